@@ -1,0 +1,1 @@
+"""Stable-Baselines3 tuners over the quadmanip-gym environments."""

@@ -1,0 +1,75 @@
+"""State conventions between MuJoCo (qpos, qvel) and pinocchio (q, v), in one place.
+
+Both models come from the same generated MJCF, so joints are in the same order:
+base (free joint), legs lf, lh, rf, rh x (haa, hfe, kfe), arm joints 1-7.
+Two things differ:
+
+* the base quaternion: MuJoCo stores (w, x, y, z), pinocchio (x, y, z, w);
+* the base velocity: MuJoCo's free joint has [linear in world; angular in body],
+  pinocchio's free-flyer [linear in body; angular in body], so
+  v[:3] = R^T qvel[:3] with R the base orientation (body to world).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+LEGS = ("lf", "lh", "rf", "rh")
+LEG_JOINTS = ("haa", "hfe", "kfe")
+ARM_DOF = 7
+
+
+class IndexMap:
+    """Named slices into q/qpos (configuration) and v/qvel/u (velocity) of the HyQ + Gen3 model."""
+
+    nq = 7 + 3 * len(LEGS) + ARM_DOF
+    nv = 6 + 3 * len(LEGS) + ARM_DOF
+    base_pos_q = slice(0, 3)
+    base_quat_q = slice(3, 7)
+    legs_q = slice(7, 19)
+    arm_q = slice(19, 26)
+    joints_q = slice(7, 26)
+    base_v = slice(0, 6)
+    base_lin_v = slice(0, 3)
+    base_ang_v = slice(3, 6)
+    legs_v = slice(6, 18)
+    arm_v = slice(18, 25)
+    joints_v = slice(6, 25)  # the actuated DoF, in actuator (ctrl) order
+
+    def leg_v(self, leg: str) -> slice:
+        """Velocity slice of one leg's (haa, hfe, kfe)."""
+        i = LEGS.index(leg)
+        return slice(6 + 3 * i, 9 + 3 * i)
+
+
+INDEX = IndexMap()
+
+
+def quat_wxyz_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = quat_wxyz / np.linalg.norm(quat_wxyz)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(qpos, qvel) of MuJoCo -> (q, v) of pinocchio."""
+    q = np.array(qpos, dtype=float)
+    q[3:7] = qpos[[4, 5, 6, 3]]
+    v = np.array(qvel, dtype=float)
+    v[:3] = quat_wxyz_to_matrix(qpos[3:7]).T @ qvel[:3]
+    return q, v
+
+
+def pinocchio_to_mujoco(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(q, v) of pinocchio -> (qpos, qvel) of MuJoCo."""
+    qpos = np.array(q, dtype=float)
+    qpos[3:7] = q[[6, 3, 4, 5]]
+    qvel = np.array(v, dtype=float)
+    qvel[:3] = quat_wxyz_to_matrix(qpos[3:7]) @ v[:3]
+    return qpos, qvel

@@ -1,0 +1,1 @@
+"""quadmanip-gym: whole-body impedance control of HyQ + Kinova Gen3 in MuJoCo."""

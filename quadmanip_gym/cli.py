@@ -1,0 +1,81 @@
+"""The `quadmanip` command line: one entry point, one subcommand per job."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from quadmanip_gym.config import ConfigError
+
+
+def _robot(args):
+    from quadmanip_gym.config import load_robot_config
+    from quadmanip_gym.robot import build_robot
+
+    return build_robot(load_robot_config(args.robot_config))
+
+
+def cmd_model_info(args) -> int:
+    """Print DoF, masses, joint limits and named frames of the generated model."""
+    import numpy as np
+
+    from quadmanip_gym.robot import EE_SITE, FOOT_SITES, FORCE_SENSOR, TORQUE_SENSOR
+
+    robot = _robot(args)
+    m = robot.mj_model
+    print(f"model: {m.nq} qpos, {m.nv} DoF (6 base + 12 legs + 7 arm), {m.nu} torque actuators")
+    print(f"total mass: {m.body_mass.sum():.3f} kg; foot sphere radius {robot.foot_radius * 1e3:.2f} mm")
+    print(f"timestep: {m.opt.timestep * 1e3:g} ms; floor friction {m.geom('floor').friction[0]:g}")
+    print("\nbodies (mass kg):")
+    for b in range(1, m.nbody):
+        print(f"  {m.body(b).name:28s} {m.body_mass[b]:9.4f}")
+    print("\nactuated joints: range [rad], torque limit [N m]")
+    for a in range(m.nu):
+        j = m.actuator_trnid[a, 0]
+        rng = f"[{m.jnt_range[j, 0]:+.3f}, {m.jnt_range[j, 1]:+.3f}]" if m.jnt_limited[j] else "continuous"
+        print(f"  {m.joint(j).name:16s} {rng:18s} {m.actuator_ctrlrange[a, 1]:6.1f}")
+    print("\nsites:", ", ".join((*FOOT_SITES, EE_SITE)))
+    print(f"sensors: {FORCE_SENSOR}, {TORQUE_SENSOR} (wrist F/T at {EE_SITE}, site frame)")
+    key = robot.stand_state()[0]
+    print(f"standing keyframe: base height {key[2]:.4f} m, arm {np.round(key[19:], 4).tolist()}")
+    return 0
+
+
+def cmd_model_export(args) -> int:
+    """Write the generated MJCF (loadable by `python -m mujoco.viewer --mjcf FILE`)."""
+    robot = _robot(args)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(robot.xml)
+    m = robot.mj_model
+    print(f"wrote {out} (nv {m.nv}, nu {m.nu}, mass {m.body_mass.sum():.2f} kg)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="quadmanip", description=__doc__)
+    parser.add_argument(
+        "--robot-config", default="robot", help="robot config: a YAML path or a shipped name (default: robot)"
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    model = sub.add_parser("model", help="the generated HyQ + Gen3 model").add_subparsers(dest="action", required=True)
+    model.add_parser("info", help="DoF, masses, limits, frames").set_defaults(func=cmd_model_info)
+    export = model.add_parser("export", help="write the MJCF")
+    export.add_argument("--out", required=True, help="output .xml path")
+    export.set_defaults(func=cmd_model_export)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ConfigError, ValueError) as err:
+        print(f"quadmanip: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,106 @@
+"""The MuJoCo backend: the simulated robot, its sensors and the external push at the EE.
+
+Small on purpose: reset, step with joint torques, read the state in pinocchio's
+convention, apply a world-frame force at a point, read the wrist F/T sensor.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from controllers.state import INDEX, mujoco_to_pinocchio
+from quadmanip_gym.robot import BASE_BODY, EE_BODY, EE_SITE, FOOT_SITES, FORCE_SENSOR, STAND_KEY, Robot
+
+
+class SimulationDiverged(RuntimeError):
+    """The MuJoCo state became non-finite or MuJoCo raised a warning that invalidates the step."""
+
+
+class Simulation:
+    """One MuJoCo model and data of the robot on the floor."""
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        self.model = robot.mj_model
+        self.data = mujoco.MjData(self.model)
+        self.ee_body_id = self.model.body(EE_BODY).id
+        self.ee_site_id = self.model.site(EE_SITE).id
+        self.base_body_id = self.model.body(BASE_BODY).id
+        self.foot_site_ids = [self.model.site(s).id for s in FOOT_SITES]
+        self.foot_geom_ids = [self.model.geom(s).id for s in FOOT_SITES]
+        self.floor_geom_id = self.model.geom("floor").id
+        sensor = self.model.sensor(FORCE_SENSOR)
+        self._force_adr = slice(sensor.adr[0], sensor.adr[0] + 3)
+        self._ctrl_lo, self._ctrl_hi = self.model.actuator_ctrlrange.T.copy()
+        self.reset()
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        """Upper torque limit [N m] per actuated joint, in ctrl order."""
+        return self._ctrl_hi
+
+    def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
+        """Reset to the standing keyframe, or to a given state."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key(STAND_KEY).id)
+        if qpos is not None:
+            self.data.qpos[:] = qpos
+        if qvel is not None:
+            self.data.qvel[:] = qvel
+        mujoco.mj_forward(self.model, self.data)
+
+    def pinocchio_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) in pinocchio's convention (see controllers.state)."""
+        return mujoco_to_pinocchio(self.data.qpos, self.data.qvel)
+
+    def set_ee_force(self, force_in_world: np.ndarray) -> None:
+        """Push at the EE point with a world-frame force [N], held until changed.
+
+        `xfrc_applied` acts at the body's centre of mass, so the moment of the force
+        about the centre of mass is added: the wrench is that of a force at the EE point.
+        """
+        force = np.asarray(force_in_world, dtype=float)
+        lever = self.data.site_xpos[self.ee_site_id] - self.data.xipos[self.ee_body_id]
+        self.data.xfrc_applied[self.ee_body_id, :3] = force
+        self.data.xfrc_applied[self.ee_body_id, 3:] = np.cross(lever, force)
+
+    def measured_ee_force(self) -> np.ndarray:
+        """External force at the EE [N, world frame] from the wrist F/T sensor.
+
+        The sensor reads the force the arm applies to the tool, in the site frame; the
+        tool is massless, so the external force is its negative. Like a real sensor it
+        reports the previous step's value.
+        """
+        rotation = self.data.site_xmat[self.ee_site_id].reshape(3, 3)
+        return -rotation @ self.data.sensordata[self._force_adr]
+
+    def step(self, torques: np.ndarray) -> None:
+        """Apply joint torques [N m] (ctrl order) for one timestep; raise if the state is no longer finite."""
+        self.data.ctrl[:] = torques
+        mujoco.mj_step(self.model, self.data)
+        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
+            raise SimulationDiverged(f"non-finite state at t = {self.data.time:.4f} s")
+        bad = self.data.warning.number[mujoco.mjtWarning.mjWARN_BADQACC]
+        if bad:
+            raise SimulationDiverged(f"MuJoCo reported bad accelerations (mjWARN_BADQACC) at t = {self.data.time:.4f} s")
+
+    def foot_positions(self) -> np.ndarray:
+        """(4, 3) foot sphere centres [m, world], legs lf, lh, rf, rh."""
+        return self.data.site_xpos[self.foot_site_ids].copy()
+
+    def foot_contacts(self) -> np.ndarray:
+        """(4,) bool: is each foot sphere touching the floor."""
+        n = self.data.ncon
+        geom1, geom2 = self.data.contact.geom1[:n], self.data.contact.geom2[:n]
+        on_floor = np.r_[geom2[geom1 == self.floor_geom_id], geom1[geom2 == self.floor_geom_id]]
+        return np.isin(self.foot_geom_ids, on_floor)
+
+    def ee_position(self) -> np.ndarray:
+        return self.data.site_xpos[self.ee_site_id].copy()
+
+    def base_position(self) -> np.ndarray:
+        return self.data.qpos[INDEX.base_pos_q].copy()

@@ -1,0 +1,80 @@
+"""The impedance template against its closed-form properties."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from controllers.params import ImpedanceParams
+from controllers.template import ImpedanceTemplate, critical_damping, template_state_matrices
+
+NOMINAL = ImpedanceParams.critically_damped(base_mass=92, base_stiffness=1000, ee_mass=4, ee_stiffness=500)
+
+
+def test_critical_damping_matches_paper():
+    np.testing.assert_allclose(critical_damping(92, 1000), 606.6, atol=0.1)  # the paper rounds to 610
+    np.testing.assert_allclose(critical_damping(4, 500), 89.44, atol=0.01)
+    np.testing.assert_allclose(NOMINAL.ee_damping, (89.4427191,) * 3)
+    with pytest.raises(ValueError, match="mass"):
+        critical_damping(-1, 10)
+
+
+def test_steady_state_under_constant_force():
+    template = ImpedanceTemplate(NOMINAL, dt=1e-3)
+    force = np.array([50.0, -20.0, 10.0])
+    for _ in range(20000):  # 20 s, far beyond the slowest pole
+        template.step(force)
+    base, ee = template.steady_state(force)
+    np.testing.assert_allclose(base, force / 1000)
+    np.testing.assert_allclose(ee, force / 1000 + force / 500)
+    np.testing.assert_allclose(template.base_displacement, base, rtol=1e-6)
+    np.testing.assert_allclose(template.ee_displacement, ee, rtol=1e-6)
+
+
+def test_one_step_equals_analytic_solution():
+    """One exact step equals the ODE solution over dt with the force held."""
+    params = ImpedanceParams(
+        base_mass=(4, 92, 184), base_stiffness=1000, base_damping=(126.5, 610, 858),
+        ee_mass=(0.4, 4, 10), ee_stiffness=500, ee_damping=(29, 90, 142),
+    )
+    dt = 0.05
+    template = ImpedanceTemplate(params, dt)
+    x0 = np.random.default_rng(1).normal(size=(3, 4))
+    force = np.array([50.0, -30.0, 5.0])
+    template.reset(x0)
+    template.step(force)
+    a, b = template_state_matrices(params)
+    for axis in range(3):
+        sol = solve_ivp(lambda t, x: a[axis] @ x + b[axis, :, 0] * force[axis], (0, dt), x0[axis], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(template.state[axis], sol.y[:, -1], rtol=1e-8, atol=1e-10)
+
+
+def test_energy_never_grows_without_input():
+    template = ImpedanceTemplate(NOMINAL, dt=1e-3)
+    template.reset(np.random.default_rng(2).normal(size=(3, 4)))
+    energy = [template.energy()]
+    for _ in range(3000):
+        template.step(np.zeros(3))
+        energy.append(template.energy())
+    assert np.all(np.diff(energy) <= 1e-12 * energy[0])
+    assert energy[-1] < 1e-3 * energy[0]
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("base_mass", -1.0, "greater than 0"),
+        ("ee_stiffness", 0.0, "greater than 0"),
+        ("base_damping", float("nan"), "finite"),
+        ("ee_mass", (1.0, 2.0), "at least 3"),
+    ],
+)
+def test_invalid_gains_are_rejected(field, value, message):
+    good = NOMINAL.model_dump()
+    with pytest.raises(ValueError, match=message) as err:
+        ImpedanceParams(**(good | {field: value}))
+    assert field in str(err.value)
+
+
+def test_invalid_period_rejected():
+    with pytest.raises(ValueError, match="dt"):
+        ImpedanceTemplate(NOMINAL, dt=0.0)
