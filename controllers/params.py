@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Annotated
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from controllers.template import critical_damping
 
@@ -62,3 +62,54 @@ class ImpedanceParams(Strict):
             ee_stiffness=ee_stiffness,
             ee_damping=tuple(critical_damping(_broadcast3(ee_mass), _broadcast3(ee_stiffness))),
         )
+
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegativeFloat = Annotated[float, Field(ge=0)]
+Positive3 = _positive3("per-axis gain, > 0")
+
+
+class QPWeights(Strict):
+    """Weights of the cost of eq. 4 (diagonals of Q_b, Q_a, Q_r).
+
+    Each is scaled to its residual's unit: the base rows are in N and N m, the
+    arm rows in rad/s^2, the regularisation of forces in N (so it must be tiny:
+    1e-6 on newtons biases the base steady state by millimetres).
+    """
+
+    base_linear: PositiveFloat  # Q_b, rows of M_b xdd_b - F_b^d [1/N^2]
+    base_angular: PositiveFloat  # Q_b, rows of I_b wdot_b - T_b^d [1/(N m)^2]
+    arm: PositiveFloat  # Q_a [1/(rad/s^2)^2]
+    acceleration: NonNegativeFloat  # Q_r on u_dot
+    force: NonNegativeFloat  # Q_r on ground reaction forces
+    swing_slack: PositiveFloat  # Q_r on the swing slacks [1/(m/s^2)^2]
+
+
+class ControllerParams(Strict):
+    """Everything the whole-body controller needs besides the impedance template."""
+
+    control_period: Annotated[float, Field(gt=0, le=0.01, description="[s]")]
+    weights: QPWeights
+    orientation_stiffness: Positive3  # K_r [N m/rad]
+    orientation_damping: Positive3  # D_r [N m s/rad]
+    posture_stiffness: PositiveFloat  # K_p of eq. 9 [1/s^2]
+    posture_damping: PositiveFloat  # D_p of eq. 9 [1/s]
+    friction_coefficient: Annotated[float, Field(gt=0, le=2.0)]  # mu of the pyramids (<= the floor's)
+    min_normal_force: NonNegativeFloat  # f_min [N] on stance feet
+    max_normal_force: PositiveFloat  # f_max [N]
+    pinv_damping: NonNegativeFloat  # largest damping lambda of the arm pseudo-inverse
+    manipulability_threshold: PositiveFloat  # below it the damping ramps up to pinv_damping
+    joint_limit_horizon: PositiveFloat  # add eq. 21 bounds only when a limit is reachable within this time [s]
+    swing_stiffness: PositiveFloat  # Cartesian PD of the swing task [1/s^2]
+    swing_damping: PositiveFloat  # [1/s]
+    solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # "daqp", "piqp" or any qpsolvers name
+    fallback_solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # tried when `solver` fails
+    fallback_regularization: PositiveFloat  # added to the Hessian diagonal on the fallback try
+
+    @model_validator(mode="after")
+    def _force_range(self):
+        if self.max_normal_force <= self.min_normal_force:
+            raise ValueError(
+                f"max_normal_force ({self.max_normal_force} N) must exceed min_normal_force ({self.min_normal_force} N)"
+            )
+        return self

@@ -82,8 +82,13 @@ class ImpedanceTemplate:
         aug[:, :4, :4] = a
         aug[:, :4, 4:] = b
         phi = np.stack([expm(aug[i] * self.dt) for i in range(3)])
-        self._ad = phi[:, :4, :4]
-        self._bd = phi[:, :4, 4]
+        # One block-diagonal (12 x 12) transition on the flattened state: a single matmul per step.
+        self._ad = np.zeros((12, 12))
+        for i in range(3):
+            self._ad[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] = phi[i, :4, :4]
+        self._bd = np.zeros((12, 3))
+        for i in range(3):
+            self._bd[4 * i : 4 * i + 4, i] = phi[i, :4, 4]
         self.state = np.zeros((3, 4))  # per axis [x_b, x_e, v_b, v_e]
 
     def reset(self, state: np.ndarray | None = None) -> None:
@@ -92,17 +97,17 @@ class ImpedanceTemplate:
 
     def step(self, force_in_world: np.ndarray) -> None:
         """Advance one period holding the EE force [N, world frame] constant."""
-        self.state = np.einsum("aij,aj->ai", self._ad, self.state) + self._bd * np.asarray(force_in_world)[:, None]
+        self.state = (self._ad @ self.state.reshape(12) + self._bd @ force_in_world).reshape(3, 4)
 
     @property
     def base_displacement(self) -> np.ndarray:
         """x_b - x_b^d [m], world frame."""
-        return self.state[:, 0]
+        return self.state[:, 0].copy()
 
     @property
     def ee_displacement(self) -> np.ndarray:
         """x_e - x_e^d [m], world frame."""
-        return self.state[:, 1]
+        return self.state[:, 1].copy()
 
     @property
     def base_velocity(self) -> np.ndarray:

@@ -16,6 +16,33 @@ def _robot(args):
     return build_robot(load_robot_config(args.robot_config))
 
 
+def _controller_params(args):
+    from controllers.params import ControllerParams
+    from quadmanip_gym.config import load
+
+    return load(ControllerParams, args.controller_config)
+
+
+def cmd_reproduce(args) -> int:
+    """Run the paper's experiments and write CSVs, metrics.json, figures and summary.md."""
+    from tqdm import tqdm
+
+    from quadmanip_gym.config import load
+    from quadmanip_gym.experiments import PaperConfig, run_experiments, select_runs, write_outputs
+
+    robot, params = _robot(args), _controller_params(args)
+    config = load(PaperConfig, args.paper_config)
+    run_ids = select_runs(config, args.ids)
+    total = sum(round(config.runs[i].duration / params.control_period) for i in run_ids)
+    with tqdm(total=total, unit="tick", desc=f"{len(run_ids)} runs", smoothing=0.05) as bar:
+        results = run_experiments(robot, params, config, run_ids, progress=bar.update)
+    out = Path(args.out)
+    write_outputs(results, out)
+    print((out / "summary.md").read_text())
+    print(f"wrote {out}/runs/*.csv, metrics.json, summary.md and figures")
+    return 0
+
+
 def cmd_model_info(args) -> int:
     """Print DoF, masses, joint limits and named frames of the generated model."""
     import numpy as np
@@ -58,7 +85,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--robot-config", default="robot", help="robot config: a YAML path or a shipped name (default: robot)"
     )
+    parser.add_argument(
+        "--controller-config", default="controller", help="controller config: a YAML path or a shipped name"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
+
+    rep = sub.add_parser("reproduce", help="run the paper's experiments (figures, CSVs, metrics, summary)")
+    rep.add_argument("ids", nargs="*", help="figure ids (fig2 fig3 fig4 fig5) or run ids (fig2-low); none = all")
+    rep.add_argument("--out", default="out/reproduce", help="output folder (default: out/reproduce)")
+    rep.add_argument("--paper-config", default="paper", help="experiment definitions (default: shipped paper.yaml)")
+    rep.set_defaults(func=cmd_reproduce)
 
     model = sub.add_parser("model", help="the generated HyQ + Gen3 model").add_subparsers(dest="action", required=True)
     model.add_parser("info", help="DoF, masses, limits, frames").set_defaults(func=cmd_model_info)

@@ -6,9 +6,12 @@ convention, apply a world-frame force at a point, read the wrist F/T sensor.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
+from controllers.dynamics import cross
 from controllers.state import INDEX, mujoco_to_pinocchio
 from quadmanip_gym.robot import BASE_BODY, EE_BODY, EE_SITE, FOOT_SITES, FORCE_SENSOR, STAND_KEY, Robot
 
@@ -66,7 +69,7 @@ class Simulation:
         force = np.asarray(force_in_world, dtype=float)
         lever = self.data.site_xpos[self.ee_site_id] - self.data.xipos[self.ee_body_id]
         self.data.xfrc_applied[self.ee_body_id, :3] = force
-        self.data.xfrc_applied[self.ee_body_id, 3:] = np.cross(lever, force)
+        self.data.xfrc_applied[self.ee_body_id, 3:] = cross(lever, force)
 
     def measured_ee_force(self) -> np.ndarray:
         """External force at the EE [N, world frame] from the wrist F/T sensor.
@@ -82,10 +85,10 @@ class Simulation:
         """Apply joint torques [N m] (ctrl order) for one timestep; raise if the state is no longer finite."""
         self.data.ctrl[:] = torques
         mujoco.mj_step(self.model, self.data)
-        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
+        # A sum is finite only if every term is: one reduction instead of two isfinite scans.
+        if not math.isfinite(self.data.qpos.sum() + self.data.qvel.sum()):
             raise SimulationDiverged(f"non-finite state at t = {self.data.time:.4f} s")
-        bad = self.data.warning.number[mujoco.mjtWarning.mjWARN_BADQACC]
-        if bad:
+        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             raise SimulationDiverged(f"MuJoCo reported bad accelerations (mjWARN_BADQACC) at t = {self.data.time:.4f} s")
 
     def foot_positions(self) -> np.ndarray:
@@ -99,8 +102,6 @@ class Simulation:
         on_floor = np.r_[geom2[geom1 == self.floor_geom_id], geom1[geom2 == self.floor_geom_id]]
         return np.isin(self.foot_geom_ids, on_floor)
 
-    def ee_position(self) -> np.ndarray:
-        return self.data.site_xpos[self.ee_site_id].copy()
-
     def base_position(self) -> np.ndarray:
+        """Base (trunk frame origin) position [m, world] of the current state."""
         return self.data.qpos[INDEX.base_pos_q].copy()

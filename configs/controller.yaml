@@ -1,0 +1,24 @@
+# The whole-body impedance controller (controllers.params.ControllerParams).
+control_period: 0.001        # [s] one QP per MuJoCo step (1 kHz)
+weights:                     # diagonals of Q_b, Q_a, Q_r in eq. 4, scaled to their units
+  base_linear: 1.0           # on M_b xdd_b - F_b^d [N]
+  base_angular: 1.0          # on I_b wdot_b - T_b^d [N m]
+  arm: 10.0                  # on qdd_a - qdd_a^d [rad/s^2]
+  acceleration: 1.0e-6       # regularisation of u_dot
+  force: 1.0e-8              # regularisation of ground forces [N]: larger biases the base
+  swing_slack: 1.0e+3        # swing-task slacks [m/s^2]
+orientation_stiffness: 1500.0  # K_r [N m/rad]
+orientation_damping: 150.0     # D_r [N m s/rad]
+posture_stiffness: 100.0       # K_p of the arm null-space posture [1/s^2]
+posture_damping: 20.0          # D_p [1/s]
+friction_coefficient: 0.7      # mu of the pyramids: a margin below the floor's 0.8
+min_normal_force: 5.0          # f_min [N]
+max_normal_force: 1500.0       # f_max [N]
+pinv_damping: 0.05             # largest damping of the arm pseudo-inverse
+manipulability_threshold: 0.02 # below it the damping ramps up
+joint_limit_horizon: 0.1       # [s] eq. 21 bounds only where a limit is this close
+swing_stiffness: 400.0         # Cartesian PD of the swing task [1/s^2]
+swing_damping: 40.0            # [1/s]
+solver: daqp                   # daqp | piqp | any qpsolvers name
+fallback_solver: piqp
+fallback_regularization: 1.0e-6

@@ -1,0 +1,86 @@
+"""Rigid-body quantities the controller needs each tick, from one pinocchio pass.
+
+Velocities follow pinocchio's convention (controllers.state): u = [base linear
+(body frame); base angular (body frame); 12 leg joints; 7 arm joints]. Point
+Jacobians and drifts are LOCAL_WORLD_ALIGNED: J u is the world-frame velocity of
+the point and `drift` = Jdot u its classical (world) acceleration at zero u_dot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from controllers.state import LEGS
+
+EE_FRAME = "end_effector"
+FOOT_FRAMES = tuple(f"{leg}_foot" for leg in LEGS)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (np.cross costs ~50 us per call in numpy 2, this ~1 us)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+class RobotDynamics:
+    """M(q), h(q, u), foot and EE kinematics of the pinocchio model, refreshed by `update`.
+
+    Sphere feet roll: the point that does not slip is the sphere's lowest point,
+    foot centre + d with d = -r z (world). Its velocity is v_c + w x d, so its
+    Jacobian is J_lin - [d]x J_ang, and since d stays fixed in the world while the
+    sphere rolls its acceleration is a_c + alpha x d (no centripetal term).
+
+    Args:
+        model: pinocchio model parsed from the generated MJCF.
+        foot_radius: radius of the foot spheres [m].
+    """
+
+    def __init__(self, model: pin.Model, foot_radius: float):
+        self.model = model
+        self.data = model.createData()
+        self.foot_radius = float(foot_radius)
+        self.ee_frame = model.getFrameId(EE_FRAME)
+        self.foot_frames = [model.getFrameId(f) for f in FOOT_FRAMES]
+        nv, nf = model.nv, len(FOOT_FRAMES)
+        self.mass_matrix = np.zeros((nv, nv))
+        self.bias = np.zeros(nv)  # h(q, u): Coriolis, centrifugal, gravity [N, N m]
+        self.foot_jac = np.zeros((3 * nf, nv))  # contact points, world-aligned
+        self.foot_drift = np.zeros(3 * nf)
+        self.foot_pos = np.zeros((nf, 3))  # contact points (sphere bottoms) [m, world]
+        self.ee_jac = np.zeros((3, nv))
+        self.ee_drift = np.zeros(3)
+        self.ee_pos = np.zeros(3)
+        self.base_rotation = np.eye(3)  # base to world
+        self.base_pos = np.zeros(3)
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Recompute everything at (q, v) in one computeAllTerms pass."""
+        model, data = self.model, self.data
+        pin.computeAllTerms(model, data, q, v)  # also leaves data.a at zero u_dot (the drifts)
+        pin.updateFramePlacements(model, data)
+        self.mass_matrix[:] = data.M
+        self.bias[:] = data.nle
+        self.base_rotation[:] = data.oMi[1].rotation
+        self.base_pos[:] = data.oMi[1].translation
+        world = pin.LOCAL_WORLD_ALIGNED
+        r = self.foot_radius
+        for i, fid in enumerate(self.foot_frames):
+            jac = pin.getFrameJacobian(model, data, fid, world)
+            acc = pin.getFrameClassicalAcceleration(model, data, fid, world)
+            # J_lin - [d]x J_ang and a_lin + alpha x d, written out for d = (0, 0, -r).
+            rows = self.foot_jac[3 * i : 3 * i + 3]
+            rows[:] = jac[:3]
+            rows[0] -= r * jac[4]
+            rows[1] += r * jac[3]
+            alpha, lin = acc.angular, acc.linear
+            self.foot_drift[3 * i : 3 * i + 3] = (lin[0] - r * alpha[1], lin[1] + r * alpha[0], lin[2])
+            self.foot_pos[i] = data.oMf[fid].translation
+            self.foot_pos[i, 2] -= r
+        jac = pin.getFrameJacobian(model, data, self.ee_frame, world)
+        self.ee_jac[:] = jac[:3]
+        self.ee_drift[:] = pin.getFrameClassicalAcceleration(model, data, self.ee_frame, world).linear
+        self.ee_pos[:] = data.oMf[self.ee_frame].translation
+
+    def base_world_velocity(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(linear, angular) base velocity [m/s, rad/s] in the world frame."""
+        return self.base_rotation @ v[:3], self.base_rotation @ v[3:6]

@@ -1,0 +1,135 @@
+"""QP solver adapters: one `solve(problem) -> SolveResult` interface over PIQP, DAQP and qpsolvers.
+
+* "piqp": PIQP's dense interior-point solver, set up once and updated every tick.
+* "daqp": DAQP's dual active-set solver called directly (two-sided rows, no stacking).
+* any other name: the generic path through `qpsolvers.solve_problem` (e.g. "proxqp",
+  "quadprog", "osqp" if installed); slower, it rebuilds the solver on each call.
+
+A solver never raises on a bad QP: the result carries `ok`, a status and a reason.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from controllers.qp import QPProblem
+
+_DAQP_INF = 1e30  # DAQP's "no bound"
+
+
+class SolveResult(NamedTuple):
+    """The outcome of one solve; `x` is None unless `ok`."""
+
+    x: np.ndarray | None
+    ok: bool
+    status: str
+    solver: str
+    iterations: int
+    solve_time_us: float
+
+
+class PiqpSolver:
+    """PIQP dense, set up on the first call and updated afterwards (same sizes every tick)."""
+
+    name = "piqp"
+
+    def __init__(self, eps_abs: float = 1e-8, eps_rel: float = 1e-9, max_iter: int = 100):
+        import piqp
+
+        self._piqp = piqp
+        self._solver = piqp.DenseSolver()
+        self._solver.settings.eps_abs = eps_abs
+        self._solver.settings.eps_rel = eps_rel
+        self._solver.settings.max_iter = max_iter
+        self._solver.settings.verbose = False
+        self._is_setup = False
+
+    def solve(self, p: QPProblem) -> SolveResult:
+        start = time.perf_counter()
+        args = dict(P=p.H, c=p.c, A=p.A, b=p.b, G=p.G, h_l=p.g_lo, h_u=p.g_hi, x_l=p.x_lo, x_u=p.x_hi)
+        if self._is_setup:
+            self._solver.update(**args)
+        else:
+            self._solver.setup(**args)  # keyword arguments: the 6th positional is h_l, a known trap
+            self._is_setup = True
+        status = self._solver.solve()
+        elapsed = (time.perf_counter() - start) * 1e6
+        ok = status == self._piqp.PIQP_SOLVED and np.all(np.isfinite(self._solver.result.x))
+        x = self._solver.result.x.copy() if ok else None
+        return SolveResult(x, bool(ok), status.name, self.name, int(self._solver.result.info.iter), elapsed)
+
+
+class DaqpSolver:
+    """DAQP with simple bounds first, then inequality rows, then equality rows (sense 5)."""
+
+    name = "daqp"
+
+    def __init__(self, primal_tol: float = 1e-9, iter_limit: int = 1000):
+        import daqp
+
+        self._daqp = daqp
+        self._settings = dict(primal_tol=primal_tol, iter_limit=iter_limit)
+        self._rows: np.ndarray | None = None
+
+    def solve(self, p: QPProblem) -> SolveResult:
+        start = time.perf_counter()
+        n, m_in, m_eq = p.c.size, p.g_lo.size, p.b.size
+        if self._rows is None:
+            self._rows = np.empty((m_in + m_eq, n))
+            self._upper = np.empty(n + m_in + m_eq)
+            self._lower = np.empty(n + m_in + m_eq)
+            self._sense = np.zeros(n + m_in + m_eq, dtype=np.intc)
+            self._sense[n + m_in :] = 5
+        self._rows[:m_in], self._rows[m_in:] = p.G, p.A
+        for out, box, rows in ((self._upper, p.x_hi, p.g_hi), (self._lower, p.x_lo, p.g_lo)):
+            out[:n], out[n : n + m_in], out[n + m_in :] = box, rows, p.b
+            np.clip(out, -_DAQP_INF, _DAQP_INF, out=out)
+        x, _, exitflag, info = self._daqp.solve(
+            p.H, p.c, self._rows, self._upper, self._lower, self._sense, **self._settings
+        )
+        elapsed = (time.perf_counter() - start) * 1e6
+        ok = exitflag == 1 and np.all(np.isfinite(x))
+        status = {1: "SOLVED", 2: "SOFT_OPTIMAL", -1: "INFEASIBLE", -2: "CYCLING", -3: "UNBOUNDED",
+                  -4: "ITERLIMIT", -5: "NONCONVEX", -6: "OVERDETERMINED_INITIAL"}.get(exitflag, f"EXIT_{exitflag}")
+        return SolveResult(np.array(x) if ok else None, bool(ok), status, self.name, int(info["iterations"]), elapsed)
+
+
+class QpsolversSolver:
+    """Any solver qpsolvers knows, by name; two-sided rows are split into one-sided ones."""
+
+    def __init__(self, name: str):
+        import qpsolvers
+
+        if name not in qpsolvers.available_solvers:
+            raise ValueError(f"QP solver {name!r} is not installed; available: {sorted(qpsolvers.available_solvers)}")
+        self._qpsolvers = qpsolvers
+        self.name = name
+
+    def solve(self, p: QPProblem) -> SolveResult:
+        qps = self._qpsolvers
+        start = time.perf_counter()
+        upper, lower = np.isfinite(p.g_hi), np.isfinite(p.g_lo)
+        G = np.vstack([p.G[upper], -p.G[lower]])
+        h = np.r_[p.g_hi[upper], -p.g_lo[lower]]
+        problem = qps.Problem(p.H, p.c, G, h, p.A, p.b, p.x_lo, p.x_hi)
+        try:
+            solution = qps.solve_problem(problem, solver=self.name)
+            ok, status = bool(solution.found) and np.all(np.isfinite(solution.x)), "SOLVED"
+            if not ok:
+                status = "NOT_FOUND"
+        except Exception as err:  # a solver's own failure is a reported event, not a crash
+            solution, ok, status = None, False, f"{type(err).__name__}: {err}"
+        elapsed = (time.perf_counter() - start) * 1e6
+        return SolveResult(np.array(solution.x) if ok else None, ok, status, self.name, -1, elapsed)
+
+
+def make_solver(name: str):
+    """The adapter for a solver name ("piqp", "daqp" or a qpsolvers name)."""
+    if name == "piqp":
+        return PiqpSolver()
+    if name == "daqp":
+        return DaqpSolver()
+    return QpsolversSolver(name)

@@ -1,0 +1,250 @@
+"""The whole-body impedance controller (NOTES.md sections 3-4): references, QP, torques.
+
+Each tick: refresh the dynamics at (q, v); compute the desired base wrench (eqs.
+5-6) and the EE's desired acceleration from the template (eq. 8, with the full
+floating-base EE Jacobian); update the QP ingredients; solve; return the joint
+torques of eq. 26. A failed solve falls back to a second solver with more
+regularisation, then to holding the previous torques; every fallback is reported.
+"""
+
+from __future__ import annotations
+
+from time import perf_counter
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg.lapack import dposv
+
+from controllers.dynamics import RobotDynamics, cross
+from controllers.params import ControllerParams, ImpedanceParams
+from controllers.qp import (
+    VARS,
+    ArmAccelerationCost,
+    BaseWrenchCost,
+    ContactState,
+    DynamicsConsistency,
+    FootTasks,
+    FrictionPyramids,
+    JointAccelerationLimits,
+    QPProblem,
+    Regularization,
+    TorqueLimits,
+    assemble,
+)
+from controllers.solver import SolveResult, make_solver
+from controllers.state import INDEX
+
+ALL_STANCE = (True, True, True, True)
+_EYE3 = np.eye(3)
+
+
+def det3(a: np.ndarray) -> float:
+    """Determinant of a 3x3 matrix (np.linalg.det's call overhead dominates at this size)."""
+    return float(
+        a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1])
+        - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
+        + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])
+    )
+
+
+class TickTiming(NamedTuple):
+    """Wall time of one tick's stages [us]."""
+
+    dynamics: float
+    assembly: float  # references, ingredients and stacking
+    solve: float
+    torques: float
+
+
+class ControlOutput(NamedTuple):
+    """What one tick produced."""
+
+    torques: np.ndarray  # [N m], actuated joints in ctrl order
+    solve: SolveResult  # the solve whose solution was used (or the last failed one)
+    fallback: str  # "" (primary solver), "regularized", or "held" (previous torques reused)
+    base_force_desired: np.ndarray  # F_b^d of eq. 5 [N, world]
+    base_force_applied: np.ndarray  # M_b^des xdd_b at the QP optimum [N, world]
+    ground_forces: np.ndarray  # (4, 3) [N, world], zero on swing feet
+    torque_saturated: bool  # a torque reached its limit (within 0.1 %)
+    timing: TickTiming
+
+
+class ImpedanceReference(NamedTuple):
+    """Where the template is anchored: desired base position/velocity and EE offset from the base (world)."""
+
+    base_pos: np.ndarray  # x_b^d [m]
+    base_vel: np.ndarray  # xd_b^d [m/s]
+    ee_offset: np.ndarray  # x_be^d [m]
+    base_rotation: np.ndarray  # desired base orientation (base to world)
+    arm_posture: np.ndarray  # q_a^d of eq. 9 [rad]
+
+
+class WholeBodyImpedanceController:
+    """Renders the double mass-spring-damper template on the robot by solving one QP per tick.
+
+    Args:
+        model: pinocchio model of HyQ + Gen3 (from the generated MJCF).
+        foot_radius: foot sphere radius [m].
+        params: controller settings (weights, gains, limits, solver).
+        impedance: the template's masses, stiffnesses and dampings.
+        torque_limits: symmetric torque limit per actuated joint [N m], ctrl order.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        foot_radius: float,
+        params: ControllerParams,
+        impedance: ImpedanceParams,
+        torque_limits: np.ndarray,
+    ):
+        self.params = params
+        self.dyn = RobotDynamics(model, foot_radius)
+        w = params.weights
+        self.base_cost = BaseWrenchCost(w.base_linear, w.base_angular)
+        self.arm_cost = ArmAccelerationCost(w.arm)
+        self.regularization = Regularization(w.acceleration, w.force, w.swing_slack)
+        self.dynamics = DynamicsConsistency()
+        self.feet = FootTasks()
+        self.friction = FrictionPyramids(params.friction_coefficient, params.min_normal_force, params.max_normal_force)
+        q_lo = model.lowerPositionLimit[INDEX.joints_q]
+        q_hi = model.upperPositionLimit[INDEX.joints_q]
+        unlimited = (q_lo <= -1e10) | (q_hi >= 1e10) | (q_lo >= q_hi)
+        self.joint_limits = JointAccelerationLimits(
+            np.where(unlimited, -np.inf, q_lo), np.where(unlimited, np.inf, q_hi),
+            params.control_period, params.joint_limit_horizon,
+        )
+        self.torque_limits = TorqueLimits(torque_limits)
+        self.problem = QPProblem.empty(VARS.n, 6 + 3 * VARS.n_feet, self.friction.lo.size + self.torque_limits.lo.size)
+        self._slack_bounds = (np.full(3 * VARS.n_feet, -np.inf), np.full(3 * VARS.n_feet, np.inf))
+        self.solver = make_solver(params.solver)
+        self.fallback_solver = make_solver(params.fallback_solver)
+        self.set_impedance(impedance)
+        self.reference: ImpedanceReference | None = None
+        self.base_inertia = np.ones(3)
+        self._last_torques = np.zeros(INDEX.nv - 6)
+
+    def set_impedance(self, impedance: ImpedanceParams) -> None:
+        """Change the rendered template (masses, stiffnesses, dampings)."""
+        self.impedance = impedance
+        self._mb, self._kb, self._db = (np.asarray(x) for x in (impedance.base_mass, impedance.base_stiffness, impedance.base_damping))
+        self._me, self._ke, self._de = (np.asarray(x) for x in (impedance.ee_mass, impedance.ee_stiffness, impedance.ee_damping))
+
+    def reset(self, q: np.ndarray, v: np.ndarray) -> ImpedanceReference:
+        """Anchor the template at the current state and hold the current torques as the fallback.
+
+        The base's rotational inertia in the cost is the robot's composite rotational
+        inertia about its centre of mass at this posture (diagonal, world axes).
+        """
+        self.dyn.update(q, v)
+        model, data = self.dyn.model, self.dyn.data
+        pin.ccrba(model, data, q, v)
+        self.base_inertia = np.diag(data.Ig.inertia).copy()
+        self.reference = ImpedanceReference(
+            base_pos=self.dyn.base_pos.copy(),
+            base_vel=np.zeros(3),
+            ee_offset=self.dyn.ee_pos - self.dyn.base_pos,
+            base_rotation=self.dyn.base_rotation.copy(),
+            arm_posture=q[INDEX.arm_q].copy(),
+        )
+        self._last_torques = self.dyn.bias[INDEX.joints_v].copy()
+        return self.reference
+
+    def move_reference(self, base_pos: np.ndarray, base_vel: np.ndarray) -> None:
+        """Move the base template's anchor (a commanded walk): x_b^d and xd_b^d [m, m/s, world]."""
+        self.reference = self.reference._replace(base_pos=np.asarray(base_pos, float), base_vel=np.asarray(base_vel, float))
+
+    def compute(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        ee_force: np.ndarray,
+        stance: np.ndarray = ALL_STANCE,
+        swing_acc_des: np.ndarray | None = None,
+    ) -> ControlOutput:
+        """One control tick.
+
+        Args:
+            q, v: pinocchio configuration and velocity.
+            ee_force: measured external force at the EE [N, world].
+            stance: (4,) bool, legs lf, lh, rf, rh in stance.
+            swing_acc_des: (4, 3) desired contact-point accelerations of swing feet [m/s^2, world].
+        """
+        if self.reference is None:
+            raise RuntimeError("call reset(q, v) before compute()")
+        dyn, ref, p = self.dyn, self.reference, self.params
+        t0 = perf_counter()
+        dyn.update(q, v)
+        t1 = perf_counter()
+        contact = ContactState.of(stance)
+
+        # Template references (world frame).
+        base_vel, base_omega = dyn.base_world_velocity(v)
+        ee_vel = dyn.ee_jac @ v
+        offset_err = (dyn.ee_pos - dyn.base_pos) - ref.ee_offset  # x_be - x_be^d
+        offset_vel = ee_vel - base_vel  # xd_be - xd_be^d (the desired offset is constant)
+        spring_e = self._ke * offset_err + self._de * offset_vel  # the EE spring's pull on the base
+        force_des = self._kb * (ref.base_pos - dyn.base_pos) + self._db * (ref.base_vel - base_vel) + spring_e
+        rot_err = pin.log3(ref.base_rotation @ dyn.base_rotation.T)
+        torque_des = np.asarray(p.orientation_stiffness) * rot_err - np.asarray(p.orientation_damping) * base_omega
+        ee_acc_des = (ee_force - spring_e) / self._me
+
+        # Dynamically consistent, damped pseudo-inverse of the arm's EE Jacobian (world frame).
+        jac_arm = dyn.ee_jac[:, INDEX.arm_v]
+        minv_jt = dposv(dyn.mass_matrix[INDEX.arm_v, INDEX.arm_v], jac_arm.T)[1]  # M_a^-1 J^T
+        manipulability = np.sqrt(max(det3(jac_arm @ jac_arm.T), 0.0))
+        ratio = min(manipulability / p.manipulability_threshold, 1.0)
+        damping2 = (p.pinv_damping * (1.0 - ratio)) ** 2
+        pinv = dposv(jac_arm @ minv_jt + damping2 * _EYE3, minv_jt.T)[1].T  # M^-1 J^T (J M^-1 J^T + l^2 I)^-1
+        null = np.eye(jac_arm.shape[1]) - pinv @ jac_arm
+        posture_acc = p.posture_stiffness * (ref.arm_posture - q[INDEX.arm_q]) - p.posture_damping * v[INDEX.arm_v]
+
+        self.base_cost.update(dyn, v, self._mb, self.base_inertia, force_des, torque_des)
+        self.arm_cost.update(dyn, pinv, ee_acc_des, null @ posture_acc)
+        self.dynamics.update(dyn, contact, ee_force)
+        self.feet.update(dyn, contact, swing_acc_des)
+        self.friction.update(contact)
+        self.joint_limits.update(q[INDEX.joints_q], v[INDEX.joints_v])
+        self.torque_limits.update(dyn, contact, ee_force)
+        problem = assemble(
+            [self.base_cost, self.arm_cost],
+            self.regularization,
+            [self.dynamics, self.feet],
+            [self.friction, self.torque_limits],
+            [
+                (VARS.acc, self.joint_limits.lo, self.joint_limits.hi),
+                (VARS.force, self.friction.force_lo, self.friction.force_hi),
+                (VARS.slack, *self._slack_bounds),
+            ],
+            self.problem,
+        )
+        t2 = perf_counter()
+        result, fallback = self._solve(problem)
+        t3 = perf_counter()
+        if result.ok:
+            torques = self.torque_limits.torques(result.x)
+            forces = (result.x[VARS.force] * contact.force_mask).reshape(4, 3)
+            acc_lin = dyn.base_rotation @ (result.x[INDEX.base_lin_v] + cross(v[3:6], v[:3]))
+            applied = self._mb * acc_lin
+        else:
+            torques, forces, applied = self._last_torques.copy(), np.zeros((4, 3)), np.full(3, np.nan)
+        limit = self.torque_limits.tau_max
+        saturated = bool(np.any(np.abs(torques) >= 0.999 * limit))
+        torques = np.clip(torques, -limit, limit)
+        self._last_torques = torques
+        t4 = perf_counter()
+        timing = TickTiming(1e6 * (t1 - t0), 1e6 * (t2 - t1), 1e6 * (t3 - t2), 1e6 * (t4 - t3))
+        return ControlOutput(torques, result, fallback, force_des, applied, forces, saturated, timing)
+
+    def _solve(self, problem: QPProblem) -> tuple[SolveResult, str]:
+        result = self.solver.solve(problem)
+        if result.ok:
+            return result, ""
+        diag = np.diag_indices_from(problem.H)
+        problem.H[diag] += self.params.fallback_regularization
+        retry = self.fallback_solver.solve(problem)
+        problem.H[diag] -= self.params.fallback_regularization
+        if retry.ok:
+            return retry, "regularized"
+        return retry, "held"

@@ -1,0 +1,159 @@
+"""The robot in MuJoCo under the whole-body controller, with the template as the reference.
+
+`ClosedLoop.tick` is the 1 kHz loop: read the state x_k and the wrist sensor
+(which holds the force of the previous step, F_{k-1}), solve the QP, apply the
+torques and the push F_k, step MuJoCo, then advance the template with the force
+the sensor measured during that step (F_k, the force that acted on the robot).
+So reference and robot start from the same rest state and see the same input,
+and the record of tick k pairs the robot's x_k with the template's state at t_k.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from controllers.params import ControllerParams, ImpedanceParams
+from controllers.template import ImpedanceTemplate
+from controllers.wbc import ALL_STANCE, ControlOutput, WholeBodyImpedanceController
+from quadmanip_gym.robot import Robot
+from quadmanip_gym.sim import Simulation
+
+FALL_HEIGHT = 0.30  # [m] base height below which the robot has fallen
+FALL_TILT = 0.6  # [rad] base tilt beyond which the robot has fallen
+
+
+@dataclass
+class Events:
+    """What went wrong during a run, counted."""
+
+    fell: bool = False
+    fall_reason: str = ""
+    qp_failures: int = 0  # ticks whose primary solve failed
+    held_torques: int = 0  # ticks where every solve failed and the previous torques were reused
+    torque_limit_hits: int = 0  # ticks with a torque at its limit
+    failure_reasons: dict[str, int] = field(default_factory=dict)
+
+    def record(self, out: ControlOutput) -> None:
+        if out.fallback:
+            self.qp_failures += 1
+            self.held_torques += out.fallback == "held"
+            key = f"{out.solve.solver}:{out.solve.status}"
+            self.failure_reasons[key] = self.failure_reasons.get(key, 0) + 1
+        self.torque_limit_hits += out.torque_saturated
+
+    def as_dict(self) -> dict:
+        return {
+            "fell": self.fell,
+            "fall_reason": self.fall_reason,
+            "qp_failures": self.qp_failures,
+            "held_torques": self.held_torques,
+            "torque_limit_hits": self.torque_limit_hits,
+            "failure_reasons": dict(self.failure_reasons),
+        }
+
+
+class TickRecord(NamedTuple):
+    """One tick's state at its start time t_k (displacements from the desired positions, world frame)."""
+
+    t: float  # [s] since the end of the settle
+    ee_force: np.ndarray  # measured F_e the controller used [N]
+    base: np.ndarray  # x_b - x_b^d [m]
+    base_ref: np.ndarray  # the template's x_b - x_b^d [m]
+    ee: np.ndarray  # x_e - x_e^d [m]
+    ee_ref: np.ndarray  # the template's x_e - x_e^d [m]
+    control: ControlOutput
+
+
+class ClosedLoop:
+    """Simulation + controller + reference template, stepped together.
+
+    Args:
+        robot: the generated model.
+        params: controller settings.
+        impedance: the template to render.
+        settle: seconds the controller holds the robot (no push) before t = 0, so the
+            run starts at rest with the contacts settled.
+    """
+
+    def __init__(self, robot: Robot, params: ControllerParams, impedance: ImpedanceParams, settle: float = 0.5):
+        self.sim = Simulation(robot)
+        self.params = params
+        self.settle = float(settle)
+        self.controller = WholeBodyImpedanceController(
+            robot.pin_model, robot.foot_radius, params, impedance, self.sim.torque_limits
+        )
+        self.template = ImpedanceTemplate(impedance, params.control_period)
+        self.events = Events()
+        self._substeps = round(params.control_period / robot.mj_model.opt.timestep)
+        if self._substeps < 1 or abs(self._substeps * robot.mj_model.opt.timestep - params.control_period) > 1e-12:
+            raise ValueError(
+                f"control_period {params.control_period} s must be a whole multiple of the timestep "
+                f"{robot.mj_model.opt.timestep} s"
+            )
+        self.t0 = 0.0
+        self.feet_at_start = np.zeros((4, 3))
+        self.slip = np.zeros((4, 3))
+
+    @property
+    def time(self) -> float:
+        """Time since the end of the settle [s]."""
+        return self.sim.time - self.t0
+
+    def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
+        """Start at the standing keyframe (or a given state), settle, then anchor controller and template."""
+        self.sim.reset(qpos, qvel)
+        self.controller.reset(*self.sim.pinocchio_state())
+        for _ in range(round(self.settle / self.params.control_period)):
+            self._control_and_step(np.zeros(3), ALL_STANCE, None)
+        self.controller.reset(*self.sim.pinocchio_state())
+        self.feet_at_start = self.controller.dyn.foot_pos.copy()  # contact points at t = 0 [m, world]
+        self.slip = np.zeros((4, 3))  # integrated sliding of each stance foot since t = 0 [m, world]
+        self.template.reset()
+        self.events = Events()
+        self.t0 = self.sim.time
+
+    def set_impedance(self, impedance: ImpedanceParams) -> None:
+        """Render a different template from now on (the reference keeps its state)."""
+        self.controller.set_impedance(impedance)
+        state = self.template.state
+        self.template = ImpedanceTemplate(impedance, self.params.control_period)
+        self.template.reset(state)
+
+    def _control_and_step(self, force: np.ndarray, stance, swing_acc) -> tuple[ControlOutput, np.ndarray, np.ndarray]:
+        q, v = self.sim.pinocchio_state()
+        measured = self.sim.measured_ee_force()
+        out = self.controller.compute(q, v, measured, stance, swing_acc)
+        self.sim.set_ee_force(force)
+        for _ in range(self._substeps):
+            self.sim.step(out.torques)
+        return out, measured, v
+
+    def tick(self, force: np.ndarray, stance=ALL_STANCE, swing_acc: np.ndarray | None = None) -> TickRecord:
+        """One control period with an external force [N, world] at the EE."""
+        t = self.time
+        base_ref, ee_ref = self.template.base_displacement, self.template.ee_displacement
+        out, measured, v = self._control_and_step(force, stance, swing_acc)
+        dyn, ref = self.controller.dyn, self.controller.reference  # dyn holds x_k, the state the QP saw
+        # Sliding of the stance feet: the velocity of the sphere's material contact point, integrated
+        # (rolling moves the sphere bottom without sliding, so its position alone would overstate slip).
+        self.slip += (dyn.foot_jac @ v).reshape(4, 3) * (np.asarray(stance, float)[:, None] * self.params.control_period)
+        base = dyn.base_pos - ref.base_pos
+        ee = dyn.ee_pos - ref.base_pos - ref.ee_offset
+        self.template.step(self.sim.measured_ee_force())
+        self.events.record(out)
+        self._check_fall()
+        return TickRecord(t, measured, base, base_ref, ee, ee_ref, out)
+
+    def _check_fall(self) -> None:
+        if self.events.fell:
+            return
+        height = self.sim.data.qpos[2]
+        rotation = self.controller.dyn.base_rotation
+        tilt = float(np.arccos(np.clip(rotation[2, 2], -1.0, 1.0)))
+        if height < FALL_HEIGHT:
+            self.events.fell, self.events.fall_reason = True, f"base height {height:.3f} m < {FALL_HEIGHT} m"
+        elif tilt > FALL_TILT:
+            self.events.fell, self.events.fall_reason = True, f"base tilt {tilt:.3f} rad > {FALL_TILT} rad"

@@ -1,0 +1,242 @@
+"""The paper's experiments: definitions (configs/paper.yaml), closed-loop runs, metrics and files.
+
+`quadmanip reproduce` calls `reproduce`, which writes for each run
+`runs/<run-id>.csv` (one row per control tick), `metrics.json`, one PNG per paper
+figure, a Bode plot from the chirps, and `summary.md`.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Callable
+
+import numpy as np
+from pydantic import Field
+
+from controllers.params import ControllerParams, ImpedanceParams, Strict
+from quadmanip_gym import metrics
+from quadmanip_gym.closed_loop import ClosedLoop
+from quadmanip_gym.robot import Robot
+from quadmanip_gym.scenarios import ChirpForce, ForceProfile, StepForce
+
+PositiveFinite = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+Gains = tuple[PositiveFinite, PositiveFinite, PositiveFinite]  # (mass kg, stiffness N/m, damping N s/m)
+
+CSV_COLUMNS = (
+    ["t"]
+    + [f"{name}_{a}" for name in ("fe", "base", "base_ref", "ee", "ee_ref", "fb_des", "fb_app") for a in "xyz"]
+)
+
+# Figures made from the runs of another figure: fig4 is the EE side of the fig3 chirps.
+FIGURE_SOURCES = {"fig4": "fig3"}
+
+
+class PaperRun(Strict):
+    """One experiment: the template's gains, the EE force, the logged duration."""
+
+    figure: str
+    base: Gains = Field(description="(M_b kg, K_b N/m, D_b N s/m), the same on every axis")
+    ee: Gains = Field(description="(M_e kg, K_e N/m, D_e N s/m)")
+    force: ForceProfile
+    duration: PositiveFinite = Field(description="[s] logged after the settle")
+
+    def impedance(self) -> ImpedanceParams:
+        (mb, kb, db), (me, ke, de) = self.base, self.ee
+        return ImpedanceParams(
+            base_mass=mb, base_stiffness=kb, base_damping=db, ee_mass=me, ee_stiffness=ke, ee_damping=de
+        )
+
+
+class PaperConfig(Strict):
+    settle: Annotated[float, Field(ge=0, le=5)]
+    runs: dict[str, PaperRun]
+
+
+def select_runs(config: PaperConfig, ids: list[str]) -> list[str]:
+    """Run ids for figure ids (fig2), run ids (fig2-low) or nothing (all), in config order."""
+    if not ids:
+        return list(config.runs)
+    wanted: list[str] = []
+    figures = {r.figure for r in config.runs.values()}
+    for name in ids:
+        figure = FIGURE_SOURCES.get(name, name)
+        if figure in figures:
+            wanted += [rid for rid, r in config.runs.items() if r.figure == figure]
+        elif name in config.runs:
+            wanted.append(name)
+        else:
+            valid = sorted(figures | set(FIGURE_SOURCES) | set(config.runs))
+            raise ValueError(f"unknown experiment {name!r}; valid: {', '.join(valid)}")
+    return list(dict.fromkeys(wanted))
+
+
+@dataclass
+class RunResult:
+    run_id: str
+    run: PaperRun
+    table: np.ndarray  # (ticks, len(CSV_COLUMNS))
+    metrics: dict
+    events: dict
+
+    def column(self, name: str) -> np.ndarray:
+        return self.table[:, CSV_COLUMNS.index(name)]
+
+    def block(self, name: str) -> np.ndarray:
+        """(ticks, 3) of base, base_ref, ee, ee_ref, fe, fb_des or fb_app."""
+        i = CSV_COLUMNS.index(f"{name}_x")
+        return self.table[:, i : i + 3]
+
+
+def simulate(
+    robot: Robot,
+    params: ControllerParams,
+    run: PaperRun,
+    settle: float,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[np.ndarray, ClosedLoop, np.ndarray]:
+    """Run one stance experiment; returns (table, the loop at the end, per-tick controller timings [us])."""
+    loop = ClosedLoop(robot, params, run.impedance(), settle=settle)
+    loop.reset()
+    ticks = round(run.duration / params.control_period)
+    table = np.empty((ticks, len(CSV_COLUMNS)))
+    timings = np.empty((ticks, 4))
+    for k in range(ticks):
+        rec = loop.tick(run.force.force(loop.time))
+        c = rec.control
+        table[k] = (rec.t, *rec.ee_force, *rec.base, *rec.base_ref, *rec.ee, *rec.ee_ref,
+                    *c.base_force_desired, *c.base_force_applied)
+        timings[k] = c.timing
+        if loop.events.fell:
+            table, timings = table[: k + 1], timings[: k + 1]
+            break
+        if progress is not None and k % 100 == 99:
+            progress(100)
+    return table, loop, timings
+
+
+def evaluate(run_id: str, run: PaperRun, table: np.ndarray, loop: ClosedLoop, timings: np.ndarray) -> RunResult:
+    """Metrics of one finished run."""
+    result = RunResult(run_id, run, table, {}, loop.events.as_dict())
+    t = result.column("t")
+    m = {
+        "base": metrics.axis_errors(result.block("base"), result.block("base_ref")),
+        "ee": metrics.axis_errors(result.block("ee"), result.block("ee_ref")),
+        "base_force": metrics.force_tracking(result.block("fb_des"), result.block("fb_app")),
+        "stance_slip_mm": float(1e3 * np.max(np.linalg.norm(loop.slip[:, :2], axis=1))),
+        "foot_travel_mm": float(1e3 * np.max(np.linalg.norm((loop.controller.dyn.foot_pos - loop.feet_at_start)[:, :2], axis=1))),
+        "controller_tick_us": {"median": float(np.median(timings.sum(1))), "p99": float(np.percentile(timings.sum(1), 99))},
+    }
+    if isinstance(run.force, StepForce):
+        force = np.asarray(run.force.direction) * run.force.magnitude
+        base_ss, ee_ss = loop.template.steady_state(force)
+        m["steady_state"] = {
+            "base": metrics.steady_state(t, result.block("base"), base_ss),
+            "ee": metrics.steady_state(t, result.block("ee"), ee_ss),
+        }
+    result.metrics = m
+    return result
+
+
+def run_experiments(
+    robot: Robot, params: ControllerParams, config: PaperConfig, run_ids: list[str], progress=None
+) -> list[RunResult]:
+    """Simulate and evaluate the runs in order; `progress(ticks)` is called as they advance."""
+    results = []
+    for rid in run_ids:
+        table, loop, timings = simulate(robot, params, config.runs[rid], config.settle, progress)
+        results.append(evaluate(rid, config.runs[rid], table, loop, timings))
+    return results
+
+
+def params_json(run: PaperRun) -> dict:
+    (mb, kb, db), (me, ke, de) = run.base, run.ee
+    return {"Mb": mb, "Kb": kb, "Db": db, "Me": me, "Ke": ke, "De": de, "df": None, "fs": None,
+            "force": run.force.model_dump()}
+
+
+def write_outputs(results: list[RunResult], out: Path) -> dict:
+    """CSV per run, metrics.json, figures, Bode plot and summary.md; returns the metrics document."""
+    from quadmanip_gym import plots
+
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    doc = {"runs": {}}
+    for r in results:
+        np.savetxt(out / "runs" / f"{r.run_id}.csv", r.table, delimiter=",", header=",".join(CSV_COLUMNS),
+                   comments="", fmt="%.9g")
+        doc["runs"][r.run_id] = {"params": params_json(r.run), "metrics": r.metrics, "events": r.events}
+    (out / "metrics.json").write_text(json.dumps(doc, indent=2))
+    figures = plots.paper_figures(results, out)
+    chirps = [r for r in results if isinstance(r.run.force, ChirpForce)]
+    if chirps:
+        figures.append(plots.bode(chirps, out / "bode.png"))
+    (out / "summary.md").write_text(summary(results, figures))
+    return doc
+
+
+def _pct(x: float) -> str:
+    return "n/a" if x is None or not np.isfinite(x) else f"{100 * x:.2f} %"
+
+
+def summary(results: list[RunResult], figures: list[Path]) -> str:
+    """The error table and the issue's targets, as markdown."""
+    lines = [
+        "# Impedance rendering: robot vs template",
+        "",
+        "NRMSE = RMSE / max |reference displacement| along the force axis; steady state over the last 0.5 s.",
+        "",
+        "| run | force | base NRMSE | EE NRMSE | base peak err [mm] | EE peak err [mm] | base ss err | EE ss err "
+        "| slip [mm] | falls | QP failures | torque-limit ticks |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        axis = _force_axis(r.run)
+        m, e = r.metrics, r.events
+        ss = m.get("steady_state", {})
+        ss_b = ss.get("base", {}).get(axis, {}).get("rel_error")
+        ss_e = ss.get("ee", {}).get(axis, {}).get("rel_error")
+        f = r.run.force
+        force = f"step {f.magnitude:g} N" if isinstance(f, StepForce) else f"chirp {f.amplitude:g} N {f.axis}"
+        lines.append(
+            f"| {r.run_id} | {force} | {_pct(m['base'][axis]['nrmse'])} | {_pct(m['ee'][axis]['nrmse'])} "
+            f"| {1e3 * m['base'][axis]['peak_error']:.2f} | {1e3 * m['ee'][axis]['peak_error']:.2f} "
+            f"| {_pct(ss_b)} | {_pct(ss_e)} | {m['stance_slip_mm']:.2f} | {int(e['fell'])} | {e['qp_failures']} "
+            f"| {e['torque_limit_hits']} |"
+        )
+    lines += ["", "## Targets (stance, 50 N step)", ""] + _targets(results)
+    lines += ["", "## Figures", ""] + [f"- `{p.name}`" for p in figures]
+    return "\n".join(lines) + "\n"
+
+
+def _force_axis(run: PaperRun) -> str:
+    if isinstance(run.force, ChirpForce):
+        return run.force.axis
+    return "xyz"[int(np.argmax(np.abs(run.force.direction)))]
+
+
+def _targets(results: list[RunResult]) -> list[str]:
+    by_id = {r.run_id: r for r in results}
+    checks = []
+    for rid in ("fig5-low", "fig5-nominal", "fig5-high"):
+        if rid in by_id:
+            v = by_id[rid].metrics["ee"]["x"]["nrmse"]
+            checks.append((f"{rid}: EE NRMSE {_pct(v)} <= 3 %", v <= 0.03))
+    for rid in ("fig2-nominal", "fig2-high"):
+        if rid in by_id:
+            v = by_id[rid].metrics["base"]["x"]["nrmse"]
+            checks.append((f"{rid}: base NRMSE {_pct(v)} <= 5 %", v <= 0.05))
+    if "fig2-low" in by_id:
+        v = by_id["fig2-low"].metrics["base"]["x"]["nrmse"]
+        checks.append((f"fig2-low (4 kg base, the hard case, no target): base NRMSE {_pct(v)}", None))
+    for r in results:
+        ss = r.metrics.get("steady_state")
+        if ss:
+            worst = max(abs(ss["base"]["x"]["rel_error"]), abs(ss["ee"]["x"]["rel_error"]))
+            checks.append((f"{r.run_id}: steady state within {_pct(worst)} of F/K (<= 3 %)", worst <= 0.03))
+    for r in results:
+        e, slip = r.events, r.metrics["stance_slip_mm"]
+        ok = not e["fell"] and e["qp_failures"] == 0 and slip < 5.0
+        checks.append((f"{r.run_id}: no fall, {e['qp_failures']} QP failures, slip {slip:.2f} mm < 5 mm", ok))
+    mark = {True: "PASS", False: "FAIL", None: "report"}
+    return [f"- {mark[ok]}: {text}" for text, ok in checks]

@@ -1,0 +1,119 @@
+"""Figures in the paper's layout: reference dashed, simulated solid."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.ticker  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from controllers.template import template_state_matrices  # noqa: E402
+from quadmanip_gym import metrics  # noqa: E402
+
+VARIANT_COLORS = {"low": "tab:blue", "nominal": "black", "high": "tab:red"}
+AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
+
+
+def _variant(run_id: str) -> str:
+    return run_id.rsplit("-", 1)[-1]
+
+
+def _color(run_id: str) -> str:
+    return VARIANT_COLORS.get(_variant(run_id), None)
+
+
+def step_figure(results, path: Path, title: str, label) -> Path:
+    """Base (top) and EE (bottom) x displacement for each variant, as the paper's Figs. 2 and 5."""
+    fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for r in results:
+        t, c = r.column("t"), _color(r.run_id)
+        for ax, name in zip(axes, ("base", "ee")):
+            ax.plot(t, 1e3 * r.block(name)[:, 0], color=c, label=f"{label(r)} simulated")
+            ax.plot(t, 1e3 * r.block(f"{name}_ref")[:, 0], color=c, ls="--", label=f"{label(r)} reference")
+    axes[0].set_ylabel("base x [mm]")
+    axes[1].set_ylabel("end-effector x [mm]")
+    axes[1].set_xlabel("time [s]")
+    axes[0].legend(fontsize=7, ncol=3)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def chirp_figure(results, path: Path, name: str, title: str) -> Path:
+    """Rows: base masses; columns: chirp along x and y (the paper's Figs. 3 and 4)."""
+    variants = list(dict.fromkeys(_variant(r.run_id) for r in results))
+    fig, axes = plt.subplots(len(variants), 2, figsize=(10, 2.4 * len(variants)), sharex=True, squeeze=False)
+    for r in results:
+        row, col = variants.index(_variant(r.run_id)), AXIS_INDEX[r.run.force.axis]
+        ax = axes[row, min(col, 1)]
+        t = r.column("t")
+        ax.plot(t, 1e3 * r.block(name)[:, col], color="black", lw=0.8, label="simulated")
+        ax.plot(t, 1e3 * r.block(f"{name}_ref")[:, col], color="tab:red", ls="--", lw=0.8, label="reference")
+        ax.set_title(f"{r.run_id}: M_b = {r.run.base[0]:g} kg", fontsize=9)
+        ax.set_ylabel(f"{'base' if name == 'base' else 'EE'} {r.run.force.axis} [mm]")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def paper_figures(results, out: Path) -> list[Path]:
+    """Every paper figure whose runs are in `results`."""
+    by_fig: dict[str, list] = {}
+    for r in results:
+        by_fig.setdefault(r.run.figure, []).append(r)
+    made = []
+    if "fig2" in by_fig:
+        made.append(step_figure(by_fig["fig2"], out / "fig2.png", "Fig. 2: base inertia shaping, 50 N step",
+                                lambda r: f"M_b {r.run.base[0]:g} kg"))
+    if "fig3" in by_fig:
+        made.append(chirp_figure(by_fig["fig3"], out / "fig3.png", "base", "Fig. 3: base under a 0-5 Hz chirp"))
+        made.append(chirp_figure(by_fig["fig3"], out / "fig4.png", "ee", "Fig. 4: end-effector under a 0-5 Hz chirp"))
+    if "fig5" in by_fig:
+        made.append(step_figure(by_fig["fig5"], out / "fig5.png", "Fig. 5: end-effector inertia shaping, 50 N step",
+                                lambda r: f"M_e {r.run.ee[0]:g} kg"))
+    return made
+
+
+def bode(chirps, path: Path) -> Path:
+    """Rendered base and EE compliance (H1 estimate from the chirps) against the template's analytic one."""
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+    for r in chirps:
+        axis = AXIS_INDEX[r.run.force.axis]
+        t, force = r.column("t"), r.block("fe")[:, axis]
+        a, b = template_state_matrices(r.run.impedance())
+        for col, name in enumerate(("base", "ee")):
+            f, h = metrics.frequency_response(t, force, r.block(name)[:, axis], max(r.run.force.f0, 0.2), r.run.force.f1)
+            ref = metrics.template_response(a[axis], b[axis], col, f)
+            color = _color(r.run_id)
+            style = "-" if r.run.force.axis == "x" else ":"
+            label = f"{r.run_id} robot"
+            axes[0, col].semilogx(f, 20 * np.log10(np.abs(h)), color=color, ls=style, label=label)
+            axes[1, col].semilogx(f, np.degrees(np.unwrap(np.angle(h))), color=color, ls=style)
+            if r.run.force.axis == "x":
+                axes[0, col].semilogx(f, 20 * np.log10(np.abs(ref)), color=color, ls="--", lw=2, alpha=0.5,
+                                      label=f"M_b {r.run.base[0]:g} template")
+                axes[1, col].semilogx(f, np.degrees(np.unwrap(np.angle(ref))), color=color, ls="--", lw=2, alpha=0.5)
+    for col, name in enumerate(("base", "end-effector")):
+        axes[0, col].set_title(f"{name} compliance |X/F_e|")
+        axes[0, col].set_ylabel("magnitude [dB re 1 m/N]")
+        axes[1, col].set_ylabel("phase [deg]")
+        axes[1, col].set_xlabel("frequency [Hz]")
+        for ax in axes[:, col]:
+            ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].legend(fontsize=6, ncol=2)
+    fig.suptitle("Rendered compliance from the 0-5 Hz chirps (solid x, dotted y) vs template (dashed)")
+    return _save(fig, path)
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
