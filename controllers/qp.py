@@ -182,10 +182,13 @@ class FrictionPyramids:
 
 
 class JointAccelerationLimits:
-    """qdd bounds that stop each joint at its position limit within dt (eq. 21), only where reachable.
+    """qdd bounds that stop each joint at its position limit within one period (eq. 21), only where reachable.
 
-    qdd_min/max = 2/dt^2 (q_min/max - q - dt qd). They scale as 2/dt^2 and cost solver
-    iterations while inactive, so a bound is kept only when the joint could reach its
+    Eq. 21, qdd_max = 2/dt^2 (q_max - q - dt qd), assumes q' = q + dt qd + dt^2 qdd / 2.
+    MuJoCo integrates semi-implicitly, q' = q + dt (qd + dt qdd), for which the same
+    condition q' <= q_max gives the factor 1/dt^2 (with 2 the joint overshoots by up to
+    the remaining distance); we use the integrator's form. The bounds are ~1e6 and cost
+    solver iterations while inactive, so one is kept only when the joint could reach its
     limit within `horizon` seconds at its current speed, or is within a small margin of it.
     """
 
@@ -198,8 +201,8 @@ class JointAccelerationLimits:
 
     def update(self, q_joints: np.ndarray, v_joints: np.ndarray):
         dt = self.dt
-        lo = 2.0 / dt**2 * (self.q_min - q_joints - dt * v_joints)
-        hi = 2.0 / dt**2 * (self.q_max - q_joints - dt * v_joints)
+        lo = (self.q_min - q_joints - dt * v_joints) / dt**2
+        hi = (self.q_max - q_joints - dt * v_joints) / dt**2
         reach = np.abs(v_joints) * self.horizon + _LIMIT_MARGIN  # [rad] coverable within the horizon
         near_lo = self.limited & (q_joints - self.q_min < reach)
         near_hi = self.limited & (self.q_max - q_joints < reach)

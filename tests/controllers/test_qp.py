@@ -1,0 +1,90 @@
+"""QP ingredients: shapes, signs, friction, joint limits, and the assembled problem."""
+
+import numpy as np
+import pytest
+
+from controllers.dynamics import RobotDynamics
+from controllers.qp import VARS, ContactState, FrictionPyramids, JointAccelerationLimits, QPProblem, assemble
+from controllers.qp import LeastSquaresCost, Regularization
+from controllers.state import INDEX
+from controllers.wbc import WholeBodyImpedanceController
+
+
+@pytest.fixture
+def controller(robot, controller_params, nominal_impedance, stand_state):
+    ctrl = WholeBodyImpedanceController(
+        robot.pin_model, robot.foot_radius, controller_params, nominal_impedance, robot.mj_model.actuator_ctrlrange[:, 1]
+    )
+    ctrl.reset(*stand_state)
+    return ctrl
+
+
+def test_assembled_problem_shapes_and_signs(controller, stand_state):
+    q, v = stand_state
+    out = controller.compute(q, v, np.zeros(3), stance=(True, False, False, True))
+    p = controller.problem
+    n = 25 + 12 + 12
+    assert VARS.n == n
+    assert p.H.shape == (n, n) and p.A.shape == (18, n) and p.G.shape == (16 + 19, n)
+    np.testing.assert_allclose(p.H, p.H.T)
+    assert np.linalg.eigvalsh(p.H).min() > 0  # strictly convex thanks to the regularisation
+    # Base rows: M_b u_dot - J_st,b^T F = ...; a swing foot's force (lh = index 1) has no column.
+    lh = slice(VARS.force.start + 3, VARS.force.start + 6)
+    np.testing.assert_array_equal(p.A[:6, lh], 0.0)
+    assert np.any(p.A[:6, VARS.force.start : VARS.force.start + 3] != 0)
+    # Foot rows: the swing foot's slack enters with -1, a stance foot's not at all.
+    np.testing.assert_array_equal(p.A[6 + 3 : 6 + 6, VARS.slack.start + 3 : VARS.slack.start + 6], -np.eye(3))
+    np.testing.assert_array_equal(p.A[6:9, VARS.slack], 0.0)
+    # Normal-force bounds on stance feet only.
+    fz = VARS.force.start + 2 + 3 * np.arange(4)
+    np.testing.assert_allclose(p.x_lo[fz], [5.0, -np.inf, -np.inf, 5.0])
+    assert out.solve.ok
+    np.testing.assert_allclose(out.ground_forces[[1, 2]], 0.0)
+
+
+def test_friction_pyramid_rows_on_known_forces():
+    pyramid = FrictionPyramids(mu=0.5, f_min=1.0, f_max=100.0)
+    pyramid.update(ContactState.of((True, True, True, True)))
+    xi = np.zeros(VARS.n)
+    inside = [4.0, -4.0, 10.0]  # |f_t| <= 0.5 f_z on both axes
+    outside = [6.0, 0.0, 10.0]  # f_x exceeds 0.5 f_z
+    xi[VARS.force.start : VARS.force.start + 3] = inside
+    xi[VARS.force.start + 3 : VARS.force.start + 6] = outside
+    rows = pyramid.G @ xi
+    np.testing.assert_allclose(rows[:4], [4 - 5, -4 - 5, -4 - 5, 4 - 5])
+    assert np.all(rows[:4] <= pyramid.hi[:4])
+    assert rows[4] > pyramid.hi[4]  # the +x face of the second foot is violated
+    pyramid.update(ContactState.of((True, False, True, True)))
+    assert np.all(np.isinf(pyramid.hi[4:8])) and np.all(pyramid.hi[:4] == 0)
+
+
+def test_joint_limit_bounds_stop_the_joint_at_its_limit():
+    dt = 1e-3
+    q_max, q = np.array([1.0]), np.array([0.5])
+    limits = JointAccelerationLimits(np.array([-1.0]), q_max, dt, horizon=0.1)
+    qd = np.array([3.0])  # heading for the upper limit at 3 rad/s
+    history = []
+    for _ in range(2000):
+        limits.update(q, qd)
+        qdd = min(limits.hi[INDEX.joints_v][0], 1e3)  # push as hard as allowed
+        qd = qd + qdd * dt  # semi-implicit Euler, as MuJoCo integrates
+        q = q + qd * dt
+        history.append(q[0])
+    assert max(history) <= q_max[0] + 1e-9
+    assert history[-1] > q_max[0] - 1e-3  # it gets there and stays
+
+
+def test_joint_limit_bounds_absent_far_from_limits():
+    limits = JointAccelerationLimits(np.full(19, -1.0), np.full(19, 1.0), 1e-3, horizon=0.1)
+    limits.update(np.zeros(19), np.zeros(19))
+    assert np.all(np.isinf(limits.lo)) and np.all(np.isinf(limits.hi))
+
+
+def test_assemble_makes_the_least_squares_hessian():
+    cost = LeastSquaresCost(2, [1.0, 4.0])
+    cost.A[0, 0], cost.A[1, 1], cost.b[:] = 1.0, 1.0, [3.0, -2.0]
+    reg = Regularization(0.0, 0.0, 1.0)
+    out = assemble([cost], reg, [], [], [], QPProblem.empty(VARS.n, 0, 0))
+    assert out.H[0, 0] == 2.0 and out.H[1, 1] == 8.0
+    np.testing.assert_allclose(out.c[:2], [-6.0, 16.0])
+    assert out.H[VARS.slack.start, VARS.slack.start] == 2.0

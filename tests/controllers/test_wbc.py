@@ -1,0 +1,86 @@
+"""The whole-body controller against MuJoCo's own inverse dynamics, and its input checks."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers.params import ControllerParams
+from controllers.qp import VARS
+from controllers.state import INDEX, mujoco_to_pinocchio, quat_wxyz_to_matrix
+from controllers.wbc import WholeBodyImpedanceController
+from quadmanip_gym.config import ConfigError, load
+from quadmanip_gym.robot import FOOT_SITES
+
+
+def test_torques_equal_mujoco_inverse_dynamics(robot, controller_params, nominal_impedance):
+    """tau of eq. 26 at the optimum, fed back through mj_inverse with the QP's forces, balances exactly."""
+    m = mujoco.MjModel.from_xml_string(robot.xml)  # a private copy: contacts get disabled below
+    d = mujoco.MjData(m)
+    qpos, _ = robot.stand_state()
+    rng = np.random.default_rng(3)
+    qpos[INDEX.joints_q] += rng.normal(0, 0.02, 19)
+    qvel = rng.normal(0, 0.1, m.nv)
+    q, v = mujoco_to_pinocchio(qpos, qvel)
+    ctrl = WholeBodyImpedanceController(
+        robot.pin_model, robot.foot_radius, controller_params, nominal_impedance, m.actuator_ctrlrange[:, 1]
+    )
+    ctrl.reset(q, v)
+    ee_force = np.array([30.0, -10.0, 5.0])
+    out = ctrl.compute(q, v, ee_force)
+    assert out.solve.ok and not out.torque_saturated
+    xi = out.solve.x
+
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # the QP's forces stand in for the contacts
+    d.qpos[:], d.qvel[:] = qpos, qvel
+    rotation = quat_wxyz_to_matrix(qpos[3:7])
+    qacc = xi[VARS.acc].copy()
+    qacc[:3] = rotation @ (xi[:3] + np.cross(v[3:6], v[:3]))  # MuJoCo's base acceleration is d/dt of world velocity
+    d.qacc[:] = qacc
+    mujoco.mj_inverse(m, d)
+    generalized = d.qfrc_inverse.copy()
+    for i, site in enumerate(FOOT_SITES):
+        jacp = np.zeros((3, m.nv))
+        point = d.site(site).xpos - np.array([0, 0, robot.foot_radius])
+        mujoco.mj_jac(m, d, jacp, None, point, m.site(site).bodyid[0])
+        generalized -= jacp.T @ xi[VARS.force][3 * i : 3 * i + 3]
+    jacp = np.zeros((3, m.nv))
+    mujoco.mj_jacSite(m, d, jacp, None, m.site("end_effector").id)
+    generalized -= jacp.T @ ee_force
+    scale = np.abs(d.qfrc_inverse).max()
+    np.testing.assert_allclose(generalized[6:], out.torques, atol=1e-6 * scale)
+    np.testing.assert_allclose(generalized[:6], 0.0, atol=1e-6 * scale)  # the base rows: physical consistency
+
+
+def test_compute_before_reset_is_an_error(robot, controller_params, nominal_impedance, stand_state):
+    ctrl = WholeBodyImpedanceController(
+        robot.pin_model, robot.foot_radius, controller_params, nominal_impedance, robot.mj_model.actuator_ctrlrange[:, 1]
+    )
+    with pytest.raises(RuntimeError, match="reset"):
+        ctrl.compute(*stand_state, np.zeros(3))
+
+
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ({"friction_coefficient": -0.1}, "friction_coefficient"),
+        ({"posture_stiffness": float("nan")}, "posture_stiffness"),
+        ({"weights": {"base_linear": 0}}, "weights"),
+        ({"min_normal_force": 2000.0}, "max_normal_force"),
+    ],
+)
+def test_invalid_controller_params(override, field):
+    with pytest.raises(ConfigError) as err:
+        load(ControllerParams, "controller", **override)
+    assert field in str(err.value)
+
+
+def test_controllers_never_import_the_simulator(tmp_path):
+    """controllers/ is pure control: importing it with mujoco and gymnasium unimportable works."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['mujoco'] = None; sys.modules['gymnasium'] = None\n"
+        "import controllers.wbc, controllers.template, controllers.solver, controllers.dynamics\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
