@@ -42,11 +42,11 @@ class RobotDynamics:
         self.ee_frame = model.getFrameId(EE_FRAME)
         self.foot_frames = [model.getFrameId(f) for f in FOOT_FRAMES]
         nv, nf = model.nv, len(FOOT_FRAMES)
-        self.mass_matrix = np.zeros((nv, nv))
-        self.bias = np.zeros(nv)  # h(q, u): Coriolis, centrifugal, gravity [N, N m]
+        # Views into pinocchio's data, refreshed in place by computeAllTerms.
+        self.mass_matrix = self.data.M  # M(q), full symmetric
+        self.bias = self.data.nle  # h(q, u): Coriolis, centrifugal, gravity [N, N m]
         self.foot_jac = np.zeros((3 * nf, nv))  # contact points, world-aligned
         self.foot_drift = np.zeros(3 * nf)
-        self.foot_pos = np.zeros((nf, 3))  # contact points (sphere bottoms) [m, world]
         self.ee_jac = np.zeros((3, nv))
         self.ee_drift = np.zeros(3)
         self.ee_pos = np.zeros(3)
@@ -58,28 +58,29 @@ class RobotDynamics:
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)  # also leaves data.a at zero u_dot (the drifts)
         pin.updateFramePlacements(model, data)
-        self.mass_matrix[:] = data.M
-        self.bias[:] = data.nle
-        self.base_rotation[:] = data.oMi[1].rotation
-        self.base_pos[:] = data.oMi[1].translation
         world = pin.LOCAL_WORLD_ALIGNED
+        base = data.oMi[1]
+        self.base_rotation, self.base_pos = base.rotation, base.translation
+        jac = np.array([pin.getFrameJacobian(model, data, f, world) for f in self.foot_frames])  # (4, 6, nv)
+        acc = np.array([pin.getFrameClassicalAcceleration(model, data, f, world).vector for f in self.foot_frames])
+        # J_lin - [d]x J_ang and a_lin + alpha x d, written out for d = (0, 0, -r).
         r = self.foot_radius
-        for i, fid in enumerate(self.foot_frames):
-            jac = pin.getFrameJacobian(model, data, fid, world)
-            acc = pin.getFrameClassicalAcceleration(model, data, fid, world)
-            # J_lin - [d]x J_ang and a_lin + alpha x d, written out for d = (0, 0, -r).
-            rows = self.foot_jac[3 * i : 3 * i + 3]
-            rows[:] = jac[:3]
-            rows[0] -= r * jac[4]
-            rows[1] += r * jac[3]
-            alpha, lin = acc.angular, acc.linear
-            self.foot_drift[3 * i : 3 * i + 3] = (lin[0] - r * alpha[1], lin[1] + r * alpha[0], lin[2])
-            self.foot_pos[i] = data.oMf[fid].translation
-            self.foot_pos[i, 2] -= r
-        jac = pin.getFrameJacobian(model, data, self.ee_frame, world)
-        self.ee_jac[:] = jac[:3]
-        self.ee_drift[:] = pin.getFrameClassicalAcceleration(model, data, self.ee_frame, world).linear
-        self.ee_pos[:] = data.oMf[self.ee_frame].translation
+        jac[:, 0] -= r * jac[:, 4]
+        jac[:, 1] += r * jac[:, 3]
+        self.foot_jac = jac[:, :3].reshape(-1, model.nv)
+        acc[:, 0] -= r * acc[:, 4]
+        acc[:, 1] += r * acc[:, 3]
+        self.foot_drift = acc[:, :3].reshape(-1)
+        self.ee_jac = pin.getFrameJacobian(model, data, self.ee_frame, world)[:3]
+        self.ee_drift = pin.getFrameClassicalAcceleration(model, data, self.ee_frame, world).linear
+        self.ee_pos = data.oMf[self.ee_frame].translation
+
+    @property
+    def foot_pos(self) -> np.ndarray:
+        """(4, 3) contact points (sphere bottoms) [m, world] at the last update (computed on demand)."""
+        pos = np.array([self.data.oMf[f].translation for f in self.foot_frames])
+        pos[:, 2] -= self.foot_radius
+        return pos
 
     def base_world_velocity(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(linear, angular) base velocity [m/s, rad/s] in the world frame."""

@@ -1,23 +1,22 @@
 """The QP of eq. 4: one small class per ingredient, and a pure function that stacks them.
 
-Decision variables xi = [u_dot (nv); F (3 per foot, world frame); e (3 per foot)].
-The sizes never change with the contact state, so the solver can be set up once:
+Decision variables xi = [u_dot (nv); F (3 per foot, world frame); s (3 per swing foot)].
+The first two parts, the "core" columns, never change size: a swing foot's force has
+no column in the dynamics and torque rows and free bounds, so the regularisation makes
+it zero. Only the slacks follow the contact pattern, so there is one problem (and one
+solver set up once) per pattern, and at most the 16 patterns of four legs.
 
-* a swing foot's force has no column in the dynamics and torque rows and free
-  bounds, so the regularisation makes it zero;
-* the foot rows are equalities J_i u_dot + Jdot_i u - sigma_i e_i = a_i^des with
-  sigma_i = 1 on a swing foot (e_i is its slack, penalised in Q_r) and 0 on a stance
-  foot (a_i^des = 0: the contact point does not accelerate). Minimising |e|^2 under
-  J u_dot + Jdot u - a^des = e is the same optimum as the paper's -s <= r <= s with s
-  penalised (eqs. 27-28), with half the rows.
+The foot rows are equalities J_i u_dot + Jdot_i u - s_i = a_i^des, with a slack s_i
+on a swing foot (penalised in Q_r) and none on a stance foot (a_i^des = 0: the contact
+point does not accelerate, eqs. 11-13). Minimising |s|^2 under J u_dot + Jdot u - a^des
+= s has the optimum of the paper's -s <= r <= s with s penalised (eqs. 14-15, 27-28),
+with half the rows.
 
-Every ingredient fills preallocated arrays in `update` and exposes them; the
+Every ingredient fills preallocated arrays over the core columns in `update`; the
 assembler `assemble` only multiplies and stacks.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,59 +27,54 @@ INF = np.inf
 _LIMIT_MARGIN = 0.05  # [rad] joint-limit bounds are always active this close to a limit
 
 
-@dataclass(frozen=True)
 class VariableMap:
-    """Column slices of the decision vector."""
+    """Column slices of the decision vector for a given number of swing feet."""
 
-    nv: int = INDEX.nv
-    n_feet: int = 4
+    nv = INDEX.nv
+    n_feet = 4
+    acc = slice(0, INDEX.nv)
+    force = slice(INDEX.nv, INDEX.nv + 12)
+    n_core = INDEX.nv + 12  # u_dot and the forces
 
-    @property
-    def acc(self) -> slice:
-        return slice(0, self.nv)
-
-    @property
-    def force(self) -> slice:
-        return slice(self.nv, self.nv + 3 * self.n_feet)
-
-    @property
-    def slack(self) -> slice:
-        return slice(self.nv + 3 * self.n_feet, self.nv + 6 * self.n_feet)
-
-    @property
-    def n(self) -> int:
-        return self.nv + 6 * self.n_feet
+    def __init__(self, n_swing: int = 0):
+        self.n_swing = n_swing
+        self.slack = slice(self.n_core, self.n_core + 3 * n_swing)
+        self.n = self.n_core + 3 * n_swing
 
 
-VARS = VariableMap()
+VARS = VariableMap()  # the all-stance layout; ingredients use its core columns
 
 
 class ContactState:
-    """Masks of one stance pattern, built once per pattern (legs lf, lh, rf, rh)."""
+    """Masks and the variable layout of one stance pattern (legs lf, lh, rf, rh), built once per pattern."""
 
     _cache: dict[tuple[bool, ...], "ContactState"] = {}
 
     def __init__(self, stance: tuple[bool, ...]):
+        self.key = stance
         self.stance = np.array(stance, dtype=bool)  # (4,)
         self.force_mask = np.repeat(self.stance, 3).astype(float)  # (12,) 1 on stance-foot force rows
         self.stance_rows = np.repeat(self.stance, 3)  # (12,) bool
-        self.slack_columns = -np.diag(1.0 - self.force_mask)  # -sigma_i on swing-foot rows
+        self.vars = VariableMap(int(np.count_nonzero(~self.stance)))
+        self.slack_columns = -np.eye(12)[:, ~self.stance_rows]  # (12, 3 n_swing): -s_i on swing-foot rows
         self.friction_hi = np.where(np.repeat(self.stance, 4), 0.0, INF)  # (16,) pyramid faces off on swing feet
+        self.normal_on = np.repeat(self.stance, 3) & np.tile([False, False, True], 4)  # (12,) f_z of stance feet
 
     @classmethod
     def of(cls, stance) -> "ContactState":
         """The (cached) state of a stance pattern, e.g. (True, False, False, True)."""
-        key = tuple(bool(s) for s in stance)
-        if key not in cls._cache:
-            cls._cache[key] = cls(key)
-        return cls._cache[key]
+        state = cls._cache.get(stance) if isinstance(stance, tuple) else None
+        if state is None:
+            key = tuple(bool(s) for s in stance)
+            state = cls._cache.get(key) or cls._cache.setdefault(key, cls(key))
+        return state
 
 
 class LeastSquaresCost:
     """A weighted residual || A xi - b ||^2_W with preallocated A (m x n), b (m), w (m)."""
 
     def __init__(self, rows: int, weights):
-        self.A = np.zeros((rows, VARS.n))
+        self.A = np.zeros((rows, VARS.n_core))
         self.b = np.zeros(rows)
         self.w = np.broadcast_to(np.asarray(weights, dtype=float), (rows,)).copy()
 
@@ -122,20 +116,21 @@ class ArmAccelerationCost(LeastSquaresCost):
 
 
 class Regularization:
-    """|| xi ||^2_{Q_r}: a diagonal on accelerations, forces and slacks."""
+    """|| xi ||^2_{Q_r}: a diagonal on accelerations, forces and swing slacks."""
 
     def __init__(self, acceleration: float, force: float, swing_slack: float):
-        self.diag = np.zeros(VARS.n)
+        self.diag = np.zeros(VARS.n_core)
         self.diag[VARS.acc] = acceleration
         self.diag[VARS.force] = force
-        self.diag[VARS.slack] = swing_slack
+        self.swing_slack = float(swing_slack)
+        self.hessian = np.diag(2.0 * self.diag)  # its core block of H in the 1/2 x'Hx form
 
 
 class DynamicsConsistency:
     """The 6 unactuated base rows of eq. 1 (eq. 10): M_b u_dot - J_st,b^T F = -h_b + J_e,b^T F_e."""
 
     def __init__(self):
-        self.A = np.zeros((6, VARS.n))
+        self.A = np.zeros((6, VARS.n_core))
         self.b = np.zeros(6)
 
     def update(self, dyn: RobotDynamics, contact: ContactState, ee_force: np.ndarray):
@@ -145,15 +140,17 @@ class DynamicsConsistency:
 
 
 class FootTasks:
-    """Stance feet do not accelerate (eqs. 11-13); swing feet follow a_sw^des up to a slack (eqs. 14-15, 27-28)."""
+    """Stance feet do not accelerate (eqs. 11-13); swing feet follow a_sw^des up to a slack (eqs. 14-15, 27-28).
+
+    The slack columns, -I on the swing feet's rows, are the contact state's `slack_columns`.
+    """
 
     def __init__(self):
-        self.A = np.zeros((3 * VARS.n_feet, VARS.n))
+        self.A = np.zeros((3 * VARS.n_feet, VARS.n_core))
         self.b = np.zeros(3 * VARS.n_feet)
 
     def update(self, dyn: RobotDynamics, contact: ContactState, swing_acc_des: np.ndarray | None):
         self.A[:, VARS.acc] = dyn.foot_jac
-        self.A[:, VARS.slack] = contact.slack_columns
         if swing_acc_des is None:
             np.negative(dyn.foot_drift, out=self.b)
         else:
@@ -165,7 +162,7 @@ class FrictionPyramids:
 
     def __init__(self, mu: float, f_min: float, f_max: float):
         self.mu, self.f_min, self.f_max = float(mu), float(f_min), float(f_max)
-        self.G = np.zeros((4 * VARS.n_feet, VARS.n))
+        self.G = np.zeros((4 * VARS.n_feet, VARS.n_core))
         faces = np.array([[1.0, 0.0, -mu], [-1.0, 0.0, -mu], [0.0, 1.0, -mu], [0.0, -1.0, -mu]])
         for i in range(VARS.n_feet):
             cols = slice(VARS.force.start + 3 * i, VARS.force.start + 3 * i + 3)
@@ -174,11 +171,15 @@ class FrictionPyramids:
         self.hi = np.zeros(4 * VARS.n_feet)
         self.force_lo = np.full(3 * VARS.n_feet, -INF)
         self.force_hi = np.full(3 * VARS.n_feet, INF)
+        self._contact: ContactState | None = None
 
     def update(self, contact: ContactState):
+        if contact is self._contact:
+            return  # bounds depend on the stance pattern only
+        self._contact = contact
         self.hi[:] = contact.friction_hi
-        self.force_lo[2::3] = np.where(contact.stance, self.f_min, -INF)
-        self.force_hi[2::3] = np.where(contact.stance, self.f_max, INF)
+        self.force_lo[:] = np.where(contact.normal_on, self.f_min, -INF)
+        self.force_hi[:] = np.where(contact.normal_on, self.f_max, INF)
 
 
 class JointAccelerationLimits:
@@ -195,19 +196,23 @@ class JointAccelerationLimits:
     def __init__(self, q_min: np.ndarray, q_max: np.ndarray, dt: float, horizon: float):
         self.q_min, self.q_max = np.asarray(q_min, float), np.asarray(q_max, float)
         self.dt, self.horizon = float(dt), float(horizon)
-        self.limited = np.isfinite(self.q_min) & np.isfinite(self.q_max)
         self.lo = np.full(INDEX.nv, -INF)
         self.hi = np.full(INDEX.nv, INF)
+        self._active = False
 
     def update(self, q_joints: np.ndarray, v_joints: np.ndarray):
-        dt = self.dt
-        lo = (self.q_min - q_joints - dt * v_joints) / dt**2
-        hi = (self.q_max - q_joints - dt * v_joints) / dt**2
         reach = np.abs(v_joints) * self.horizon + _LIMIT_MARGIN  # [rad] coverable within the horizon
-        near_lo = self.limited & (q_joints - self.q_min < reach)
-        near_hi = self.limited & (self.q_max - q_joints < reach)
-        self.lo[INDEX.joints_v] = np.where(near_lo, lo, -INF)
-        self.hi[INDEX.joints_v] = np.where(near_hi, hi, INF)
+        room_lo, room_hi = q_joints - self.q_min, self.q_max - q_joints  # inf on continuous joints
+        near_lo, near_hi = room_lo < reach, room_hi < reach
+        if not (near_lo.any() or near_hi.any()):
+            if self._active:
+                self.lo[:], self.hi[:], self._active = -INF, INF, False
+            return
+        self._active = True
+        step = self.dt * v_joints
+        dt2 = self.dt**2
+        self.lo[INDEX.joints_v] = np.where(near_lo, (-room_lo - step) / dt2, -INF)
+        self.hi[INDEX.joints_v] = np.where(near_hi, (room_hi - step) / dt2, INF)
 
 
 class TorqueLimits:
@@ -216,7 +221,7 @@ class TorqueLimits:
     def __init__(self, tau_max: np.ndarray):
         self.tau_max = np.asarray(tau_max, dtype=float)
         n = self.tau_max.size
-        self.G = np.zeros((n, VARS.n))
+        self.G = np.zeros((n, VARS.n_core))
         self.lo = np.zeros(n)
         self.hi = np.zeros(n)
         self.offset = np.zeros(n)  # h_j - J_e,j^T F_e: the torque at xi = 0
@@ -230,27 +235,43 @@ class TorqueLimits:
 
     def torques(self, xi: np.ndarray) -> np.ndarray:
         """Joint torques of eq. 26 at a solution [N m]."""
-        return self.G @ xi + self.offset
+        return self.G @ xi[: VARS.n_core] + self.offset
 
 
-@dataclass
 class QPProblem:
-    """min 1/2 x'Hx + c'x  s.t.  A x = b,  g_lo <= G x <= g_hi,  x_lo <= x <= x_hi (dense, preallocated)."""
+    """min 1/2 x'Hx + c'x  s.t.  A x = b,  g_lo <= G x <= g_hi,  x_lo <= x <= x_hi (dense, preallocated).
 
-    H: np.ndarray
-    c: np.ndarray
-    A: np.ndarray
-    b: np.ndarray
-    G: np.ndarray
-    g_lo: np.ndarray
-    g_hi: np.ndarray
-    x_lo: np.ndarray
-    x_hi: np.ndarray
+    Stored stacked, as DAQP takes it: `lower <= [x; C x] <= upper` with C = [G; A] and
+    the equality rows last (lower = upper = b there). A, b, G, g_lo, g_hi, x_lo, x_hi
+    are views into the stacked arrays, so filling them fills both forms without copies.
+    """
+
+    def __init__(self, n: int, n_eq: int, n_ineq: int):
+        self.n, self.n_eq, self.n_ineq = n, n_eq, n_ineq
+        self.H = np.zeros((n, n))
+        self.c = np.zeros(n)
+        self.C = np.zeros((n_ineq + n_eq, n))
+        self.lower = np.zeros(n + n_ineq + n_eq)
+        self.upper = np.zeros(n + n_ineq + n_eq)
+        self.G, self.A = self.C[:n_ineq], self.C[n_ineq:]
+        self.x_lo, self.x_hi = self.lower[:n], self.upper[:n]
+        self.g_lo, self.g_hi = self.lower[n : n + n_ineq], self.upper[n : n + n_ineq]
+        self.b = self.upper[n + n_ineq :]
+        self._b_lower = self.lower[n + n_ineq :]
 
     @classmethod
     def empty(cls, n: int, n_eq: int, n_ineq: int) -> "QPProblem":
-        z = np.zeros
-        return cls(z((n, n)), z(n), z((n_eq, n)), z(n_eq), z((n_ineq, n)), z(n_ineq), z(n_ineq), z(n), z(n))
+        return cls(n, n_eq, n_ineq)
+
+    def sync_equalities(self) -> None:
+        """Copy b into the lower bounds of the equality rows (call after filling b)."""
+        self._b_lower[:] = self.b
+
+    def copy(self) -> "QPProblem":
+        out = QPProblem(self.n, self.n_eq, self.n_ineq)
+        for name in ("H", "c", "C", "lower", "upper"):
+            getattr(out, name)[:] = getattr(self, name)
+        return out
 
 
 def assemble(
@@ -259,33 +280,48 @@ def assemble(
     equalities: list,
     inequalities: list,
     bounds: list[tuple[slice, np.ndarray, np.ndarray]],
+    contact: ContactState,
     out: QPProblem,
 ) -> QPProblem:
-    """Stack the ingredients into `out` (its arrays are overwritten, never reallocated).
+    """Stack the ingredients into `out`, a problem laid out for `contact` (overwritten, never reallocated).
 
-    Costs become H = sum 2 A'WA + 2 diag(Q_r) and c = -sum 2 A'Wb (the 1/2 x'Hx form).
+    Costs become H = sum 2 A'WA + 2 diag(Q_r) and c = -sum 2 A'Wb (the 1/2 x'Hx form);
+    ingredients fill the core columns, the contact state the slack columns of the foot rows.
     """
-    np.copyto(out.H, 0.0)
-    out.H.flat[:: out.H.shape[0] + 1] = 2.0 * regularization.diag
+    core = slice(0, VARS.n_core)
+    h = out.H[core, core]
+    np.copyto(h, regularization.hessian)
     out.c[:] = 0.0
     for cost in costs:
         weighted = cost.A.T * (2.0 * cost.w)
-        out.H += weighted @ cost.A
-        out.c -= weighted @ cost.b
+        h += weighted @ cost.A
+        out.c[core] -= weighted @ cost.b
     row = 0
     for eq in equalities:
         m = eq.b.size
-        out.A[row : row + m] = eq.A
+        out.A[row : row + m, core] = eq.A
         out.b[row : row + m] = eq.b
+        if isinstance(eq, FootTasks):
+            out.A[row : row + m, contact.vars.slack] = contact.slack_columns
         row += m
     row = 0
     for ineq in inequalities:
         m = ineq.lo.size
-        out.G[row : row + m] = ineq.G
+        out.G[row : row + m, core] = ineq.G
         out.g_lo[row : row + m] = ineq.lo
         out.g_hi[row : row + m] = ineq.hi
         row += m
     for cols, lo, hi in bounds:
         out.x_lo[cols] = lo
         out.x_hi[cols] = hi
+    out.sync_equalities()
+    return out
+
+
+def problem_for(contact: ContactState, regularization: Regularization, n_eq: int, n_ineq: int) -> QPProblem:
+    """A problem laid out for a contact pattern: the slack block of H and its free bounds are set once."""
+    out = QPProblem(contact.vars.n, n_eq, n_ineq)
+    slack = contact.vars.slack
+    out.H[slack, slack] = 2.0 * regularization.swing_slack * np.eye(3 * contact.vars.n_swing)
+    out.x_lo[slack], out.x_hi[slack] = -INF, INF
     return out

@@ -17,9 +17,6 @@ import numpy as np
 
 from controllers.qp import QPProblem
 
-_DAQP_INF = 1e30  # DAQP's "no bound"
-
-
 class SolveResult(NamedTuple):
     """The outcome of one solve; `x` is None unless `ok`."""
 
@@ -63,7 +60,7 @@ class PiqpSolver:
 
 
 class DaqpSolver:
-    """DAQP with simple bounds first, then inequality rows, then equality rows (sense 5)."""
+    """DAQP on the problem's stacked form: simple bounds, inequality rows, equality rows (sense 5)."""
 
     name = "daqp"
 
@@ -72,29 +69,22 @@ class DaqpSolver:
 
         self._daqp = daqp
         self._settings = dict(primal_tol=primal_tol, iter_limit=iter_limit)
-        self._rows: np.ndarray | None = None
+        self._sense: np.ndarray | None = None
 
     def solve(self, p: QPProblem) -> SolveResult:
         start = time.perf_counter()
-        n, m_in, m_eq = p.c.size, p.g_lo.size, p.b.size
-        if self._rows is None:
-            self._rows = np.empty((m_in + m_eq, n))
-            self._upper = np.empty(n + m_in + m_eq)
-            self._lower = np.empty(n + m_in + m_eq)
-            self._sense = np.zeros(n + m_in + m_eq, dtype=np.intc)
-            self._sense[n + m_in :] = 5
-        self._rows[:m_in], self._rows[m_in:] = p.G, p.A
-        for out, box, rows in ((self._upper, p.x_hi, p.g_hi), (self._lower, p.x_lo, p.g_lo)):
-            out[:n], out[n : n + m_in], out[n + m_in :] = box, rows, p.b
-            np.clip(out, -_DAQP_INF, _DAQP_INF, out=out)
-        x, _, exitflag, info = self._daqp.solve(
-            p.H, p.c, self._rows, self._upper, self._lower, self._sense, **self._settings
-        )
+        if self._sense is None or self._sense.size != p.upper.size:
+            self._sense = np.zeros(p.upper.size, dtype=np.intc)
+            self._sense[p.n + p.n_ineq :] = 5  # equality rows
+        x, _, exitflag, info = self._daqp.solve(p.H, p.c, p.C, p.upper, p.lower, self._sense, **self._settings)
         elapsed = (time.perf_counter() - start) * 1e6
         ok = exitflag == 1 and np.all(np.isfinite(x))
-        status = {1: "SOLVED", 2: "SOFT_OPTIMAL", -1: "INFEASIBLE", -2: "CYCLING", -3: "UNBOUNDED",
-                  -4: "ITERLIMIT", -5: "NONCONVEX", -6: "OVERDETERMINED_INITIAL"}.get(exitflag, f"EXIT_{exitflag}")
+        status = _DAQP_STATUS.get(exitflag, f"EXIT_{exitflag}")
         return SolveResult(np.array(x) if ok else None, bool(ok), status, self.name, int(info["iterations"]), elapsed)
+
+
+_DAQP_STATUS = {1: "SOLVED", 2: "SOFT_OPTIMAL", -1: "INFEASIBLE", -2: "CYCLING", -3: "UNBOUNDED",
+                -4: "ITERLIMIT", -5: "NONCONVEX", -6: "OVERDETERMINED_INITIAL"}
 
 
 class QpsolversSolver:

@@ -57,12 +57,18 @@ def quat_wxyz_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
     )
 
 
-def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(qpos, qvel) of MuJoCo -> (q, v) of pinocchio."""
-    q = np.array(qpos, dtype=float)
-    q[3:7] = qpos[[4, 5, 6, 3]]
-    v = np.array(qvel, dtype=float)
-    v[:3] = quat_wxyz_to_matrix(qpos[3:7]).T @ qvel[:3]
+def mujoco_to_pinocchio(
+    qpos: np.ndarray, qvel: np.ndarray, base_rotation: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(qpos, qvel) of MuJoCo -> (q, v) of pinocchio.
+
+    `base_rotation` (body to world) may be passed when the caller has it already.
+    """
+    q = qpos.copy()
+    q[3:6], q[6] = qpos[4:7], qpos[3]
+    v = qvel.copy()
+    rotation = quat_wxyz_to_matrix(qpos[3:7]) if base_rotation is None else base_rotation
+    v[:3] = rotation.T @ qvel[:3]
     return q, v
 
 

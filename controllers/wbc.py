@@ -31,21 +31,20 @@ from controllers.qp import (
     Regularization,
     TorqueLimits,
     assemble,
+    problem_for,
 )
 from controllers.solver import SolveResult, make_solver
 from controllers.state import INDEX
 
 ALL_STANCE = (True, True, True, True)
 _EYE3 = np.eye(3)
+_EYE7 = np.eye(INDEX.arm_v.stop - INDEX.arm_v.start)
 
 
-def det3(a: np.ndarray) -> float:
+def det3(matrix: np.ndarray) -> float:
     """Determinant of a 3x3 matrix (np.linalg.det's call overhead dominates at this size)."""
-    return float(
-        a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1])
-        - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0])
-        + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])
-    )
+    (a, b, c), (d, e, f), (g, h, i) = matrix.tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
 
 
 class TickTiming(NamedTuple):
@@ -116,10 +115,12 @@ class WholeBodyImpedanceController:
             params.control_period, params.joint_limit_horizon,
         )
         self.torque_limits = TorqueLimits(torque_limits)
-        self.problem = QPProblem.empty(VARS.n, 6 + 3 * VARS.n_feet, self.friction.lo.size + self.torque_limits.lo.size)
-        self._slack_bounds = (np.full(3 * VARS.n_feet, -np.inf), np.full(3 * VARS.n_feet, np.inf))
-        self.solver = make_solver(params.solver)
-        self.fallback_solver = make_solver(params.fallback_solver)
+        self._saturation = 0.999 * self.torque_limits.tau_max  # a torque this close to its limit counts as a hit
+        self._kr, self._dr = np.asarray(params.orientation_stiffness), np.asarray(params.orientation_damping)
+        # One problem and one pair of solvers per contact pattern, made on first use (PIQP is set up once each).
+        self._per_pattern: dict[tuple, tuple[QPProblem, object, object]] = {}
+        self.problem: QPProblem | None = None  # the problem of the last tick
+        make_solver(params.solver), make_solver(params.fallback_solver)  # fail now on an unknown solver name
         self.set_impedance(impedance)
         self.reference: ImpedanceReference | None = None
         self.base_inertia = np.ones(3)
@@ -187,7 +188,7 @@ class WholeBodyImpedanceController:
         spring_e = self._ke * offset_err + self._de * offset_vel  # the EE spring's pull on the base
         force_des = self._kb * (ref.base_pos - dyn.base_pos) + self._db * (ref.base_vel - base_vel) + spring_e
         rot_err = pin.log3(ref.base_rotation @ dyn.base_rotation.T)
-        torque_des = np.asarray(p.orientation_stiffness) * rot_err - np.asarray(p.orientation_damping) * base_omega
+        torque_des = self._kr * rot_err - self._dr * base_omega
         ee_acc_des = (ee_force - spring_e) / self._me
 
         # Dynamically consistent, damped pseudo-inverse of the arm's EE Jacobian (world frame).
@@ -197,7 +198,7 @@ class WholeBodyImpedanceController:
         ratio = min(manipulability / p.manipulability_threshold, 1.0)
         damping2 = (p.pinv_damping * (1.0 - ratio)) ** 2
         pinv = dposv(jac_arm @ minv_jt + damping2 * _EYE3, minv_jt.T)[1].T  # M^-1 J^T (J M^-1 J^T + l^2 I)^-1
-        null = np.eye(jac_arm.shape[1]) - pinv @ jac_arm
+        null = _EYE7 - pinv @ jac_arm
         posture_acc = p.posture_stiffness * (ref.arm_posture - q[INDEX.arm_q]) - p.posture_damping * v[INDEX.arm_v]
 
         self.base_cost.update(dyn, v, self._mb, self.base_inertia, force_des, torque_des)
@@ -207,7 +208,8 @@ class WholeBodyImpedanceController:
         self.friction.update(contact)
         self.joint_limits.update(q[INDEX.joints_q], v[INDEX.joints_v])
         self.torque_limits.update(dyn, contact, ee_force)
-        problem = assemble(
+        problem, solver, fallback_solver = self._pattern(contact)
+        assemble(
             [self.base_cost, self.arm_cost],
             self.regularization,
             [self.dynamics, self.feet],
@@ -215,12 +217,13 @@ class WholeBodyImpedanceController:
             [
                 (VARS.acc, self.joint_limits.lo, self.joint_limits.hi),
                 (VARS.force, self.friction.force_lo, self.friction.force_hi),
-                (VARS.slack, *self._slack_bounds),
             ],
-            self.problem,
+            contact,
+            problem,
         )
+        self.problem = problem
         t2 = perf_counter()
-        result, fallback = self._solve(problem)
+        result, fallback = self._solve(problem, solver, fallback_solver)
         t3 = perf_counter()
         if result.ok:
             torques = self.torque_limits.torques(result.x)
@@ -230,21 +233,28 @@ class WholeBodyImpedanceController:
         else:
             torques, forces, applied = self._last_torques.copy(), np.zeros((4, 3)), np.full(3, np.nan)
         limit = self.torque_limits.tau_max
-        saturated = bool(np.any(np.abs(torques) >= 0.999 * limit))
-        torques = np.clip(torques, -limit, limit)
+        saturated = bool((np.abs(torques) >= self._saturation).any())
+        if saturated:
+            torques = np.clip(torques, -limit, limit)
         self._last_torques = torques
         t4 = perf_counter()
         timing = TickTiming(1e6 * (t1 - t0), 1e6 * (t2 - t1), 1e6 * (t3 - t2), 1e6 * (t4 - t3))
         return ControlOutput(torques, result, fallback, force_des, applied, forces, saturated, timing)
 
-    def _solve(self, problem: QPProblem) -> tuple[SolveResult, str]:
-        result = self.solver.solve(problem)
+    def _pattern(self, contact: ContactState) -> tuple[QPProblem, object, object]:
+        if contact.key not in self._per_pattern:
+            problem = problem_for(contact, self.regularization, 6 + 12, self.friction.lo.size + self.torque_limits.lo.size)
+            self._per_pattern[contact.key] = (problem, make_solver(self.params.solver), make_solver(self.params.fallback_solver))
+        return self._per_pattern[contact.key]
+
+    def _solve(self, problem: QPProblem, solver, fallback_solver) -> tuple[SolveResult, str]:
+        result = solver.solve(problem)
         if result.ok:
             return result, ""
-        diag = np.diag_indices_from(problem.H)
-        problem.H[diag] += self.params.fallback_regularization
-        retry = self.fallback_solver.solve(problem)
-        problem.H[diag] -= self.params.fallback_regularization
+        diagonal = problem.H.reshape(-1)[:: problem.n + 1]  # a view of H's diagonal
+        diagonal += self.params.fallback_regularization
+        retry = fallback_solver.solve(problem)
+        diagonal -= self.params.fallback_regularization
         if retry.ok:
             return retry, "regularized"
         return retry, "held"

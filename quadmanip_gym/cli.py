@@ -80,6 +80,26 @@ def cmd_model_export(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    """Controller tick time, breakdown, naive baseline and real-time factor; prints, optionally writes JSON."""
+    import json
+
+    from tqdm import tqdm
+
+    from quadmanip_gym.bench import report, run_stance_benchmark
+
+    robot, params = _robot(args), _controller_params(args)
+    ticks = round(args.duration / params.control_period)
+    with tqdm(total=ticks, unit="tick", desc="stance bench") as bar:
+        figures = run_stance_benchmark(robot, params, duration=args.duration, progress=bar.update)
+    print(report(figures))
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(figures, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="quadmanip", description=__doc__)
     parser.add_argument(
@@ -95,6 +115,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default="out/reproduce", help="output folder (default: out/reproduce)")
     rep.add_argument("--paper-config", default="paper", help="experiment definitions (default: shipped paper.yaml)")
     rep.set_defaults(func=cmd_reproduce)
+
+    bench = sub.add_parser("bench", help="controller and closed-loop speed, against a naive baseline")
+    bench.add_argument("--json", help="also write the figures to this JSON file")
+    bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    bench.set_defaults(func=cmd_bench)
 
     model = sub.add_parser("model", help="the generated HyQ + Gen3 model").add_subparsers(dest="action", required=True)
     model.add_parser("info", help="DoF, masses, limits, frames").set_defaults(func=cmd_model_info)

@@ -95,7 +95,9 @@ class ClosedLoop:
             )
         self.t0 = 0.0
         self.feet_at_start = np.zeros((4, 3))
-        self.slip = np.zeros((4, 3))
+        self._slip = np.zeros(12)
+        self._stance_dt = self._mask_dt(ALL_STANCE)
+        self._cos_fall_tilt = float(np.cos(FALL_TILT))
 
     @property
     def time(self) -> float:
@@ -110,7 +112,7 @@ class ClosedLoop:
             self._control_and_step(np.zeros(3), ALL_STANCE, None)
         self.controller.reset(*self.sim.pinocchio_state())
         self.feet_at_start = self.controller.dyn.foot_pos.copy()  # contact points at t = 0 [m, world]
-        self.slip = np.zeros((4, 3))  # integrated sliding of each stance foot since t = 0 [m, world]
+        self._slip = np.zeros(12)  # integrated sliding of each stance foot since t = 0 [m, world]
         self.template.reset()
         self.events = Events()
         self.t0 = self.sim.time
@@ -139,7 +141,7 @@ class ClosedLoop:
         dyn, ref = self.controller.dyn, self.controller.reference  # dyn holds x_k, the state the QP saw
         # Sliding of the stance feet: the velocity of the sphere's material contact point, integrated
         # (rolling moves the sphere bottom without sliding, so its position alone would overstate slip).
-        self.slip += (dyn.foot_jac @ v).reshape(4, 3) * (np.asarray(stance, float)[:, None] * self.params.control_period)
+        self._slip += (dyn.foot_jac @ v) * (self._stance_dt if stance is ALL_STANCE else self._mask_dt(stance))
         base = dyn.base_pos - ref.base_pos
         ee = dyn.ee_pos - ref.base_pos - ref.ee_offset
         self.template.step(self.sim.measured_ee_force())
@@ -147,13 +149,23 @@ class ClosedLoop:
         self._check_fall()
         return TickRecord(t, measured, base, base_ref, ee, ee_ref, out)
 
+    @property
+    def slip(self) -> np.ndarray:
+        """(4, 3) integrated sliding of each foot while in stance since t = 0 [m, world]."""
+        return self._slip.reshape(4, 3)
+
+    def _mask_dt(self, stance) -> np.ndarray:
+        return np.repeat(np.asarray(stance, dtype=float), 3) * self.params.control_period
+
     def _check_fall(self) -> None:
-        if self.events.fell:
+        """Base height or tilt (of the state the controller saw) beyond the thresholds is a fall, with its reason."""
+        dyn = self.controller.dyn
+        height, up = float(dyn.base_pos[2]), float(dyn.base_rotation[2, 2])  # up: cosine of the tilt
+        if self.events.fell or (height >= FALL_HEIGHT and up >= self._cos_fall_tilt):
             return
-        height = self.sim.data.qpos[2]
-        rotation = self.controller.dyn.base_rotation
-        tilt = float(np.arccos(np.clip(rotation[2, 2], -1.0, 1.0)))
+        tilt = float(np.arccos(np.clip(up, -1.0, 1.0)))
+        self.events.fell = True
         if height < FALL_HEIGHT:
-            self.events.fell, self.events.fall_reason = True, f"base height {height:.3f} m < {FALL_HEIGHT} m"
-        elif tilt > FALL_TILT:
-            self.events.fell, self.events.fall_reason = True, f"base tilt {tilt:.3f} rad > {FALL_TILT} rad"
+            self.events.fall_reason = f"base height {height:.3f} m < {FALL_HEIGHT} m"
+        else:
+            self.events.fall_reason = f"base tilt {tilt:.3f} rad > {FALL_TILT} rad"

@@ -34,8 +34,17 @@ class Simulation:
         self.foot_geom_ids = [self.model.geom(s).id for s in FOOT_SITES]
         self.floor_geom_id = self.model.geom("floor").id
         sensor = self.model.sensor(FORCE_SENSOR)
-        self._force_adr = slice(sensor.adr[0], sensor.adr[0] + 3)
         self._ctrl_lo, self._ctrl_hi = self.model.actuator_ctrlrange.T.copy()
+        # Views into MjData (its buffers never move): the hot path reads these, not fresh attribute views.
+        d = self.data
+        self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
+        self._force_reading = d.sensordata[sensor.adr[0] : sensor.adr[0] + 3]
+        self._ee_site_pos = d.site_xpos[self.ee_site_id]
+        self._ee_site_rot = d.site_xmat[self.ee_site_id].reshape(3, 3)
+        self._ee_com = d.xipos[self.ee_body_id]
+        self._ee_wrench = d.xfrc_applied[self.ee_body_id]
+        self._bad_qacc = d.warning.number[mujoco.mjtWarning.mjWARN_BADQACC : mujoco.mjtWarning.mjWARN_BADQACC + 1]
+        self._base_rotation = np.zeros(9)
         self.reset()
 
     @property
@@ -58,7 +67,8 @@ class Simulation:
 
     def pinocchio_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in pinocchio's convention (see controllers.state)."""
-        return mujoco_to_pinocchio(self.data.qpos, self.data.qvel)
+        mujoco.mju_quat2Mat(self._base_rotation, self._qpos[INDEX.base_quat_q])
+        return mujoco_to_pinocchio(self._qpos, self._qvel, self._base_rotation.reshape(3, 3))
 
     def set_ee_force(self, force_in_world: np.ndarray) -> None:
         """Push at the EE point with a world-frame force [N], held until changed.
@@ -67,9 +77,8 @@ class Simulation:
         about the centre of mass is added: the wrench is that of a force at the EE point.
         """
         force = np.asarray(force_in_world, dtype=float)
-        lever = self.data.site_xpos[self.ee_site_id] - self.data.xipos[self.ee_body_id]
-        self.data.xfrc_applied[self.ee_body_id, :3] = force
-        self.data.xfrc_applied[self.ee_body_id, 3:] = cross(lever, force)
+        self._ee_wrench[:3] = force
+        self._ee_wrench[3:] = cross(self._ee_site_pos - self._ee_com, force)
 
     def measured_ee_force(self) -> np.ndarray:
         """External force at the EE [N, world frame] from the wrist F/T sensor.
@@ -78,17 +87,16 @@ class Simulation:
         tool is massless, so the external force is its negative. Like a real sensor it
         reports the previous step's value.
         """
-        rotation = self.data.site_xmat[self.ee_site_id].reshape(3, 3)
-        return -rotation @ self.data.sensordata[self._force_adr]
+        return -(self._ee_site_rot @ self._force_reading)
 
     def step(self, torques: np.ndarray) -> None:
         """Apply joint torques [N m] (ctrl order) for one timestep; raise if the state is no longer finite."""
-        self.data.ctrl[:] = torques
+        self._ctrl[:] = torques
         mujoco.mj_step(self.model, self.data)
-        # A sum is finite only if every term is: one reduction instead of two isfinite scans.
-        if not math.isfinite(self.data.qpos.sum() + self.data.qvel.sum()):
+        # v.v is finite only if every entry is (one BLAS call); a finite qvel keeps qpos finite.
+        if not math.isfinite(self._qvel @ self._qvel):
             raise SimulationDiverged(f"non-finite state at t = {self.data.time:.4f} s")
-        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+        if self._bad_qacc[0]:  # MuJoCo resets the state on bad accelerations: report it, do not carry on
             raise SimulationDiverged(f"MuJoCo reported bad accelerations (mjWARN_BADQACC) at t = {self.data.time:.4f} s")
 
     def foot_positions(self) -> np.ndarray:

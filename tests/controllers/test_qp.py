@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from controllers.dynamics import RobotDynamics
-from controllers.qp import VARS, ContactState, FrictionPyramids, JointAccelerationLimits, QPProblem, assemble
-from controllers.qp import LeastSquaresCost, Regularization
+from controllers.qp import VARS, ContactState, FrictionPyramids, JointAccelerationLimits, LeastSquaresCost
+from controllers.qp import Regularization, assemble, problem_for
 from controllers.state import INDEX
 from controllers.wbc import WholeBodyImpedanceController
 
@@ -23,8 +23,8 @@ def test_assembled_problem_shapes_and_signs(controller, stand_state):
     q, v = stand_state
     out = controller.compute(q, v, np.zeros(3), stance=(True, False, False, True))
     p = controller.problem
-    n = 25 + 12 + 12
-    assert VARS.n == n
+    n = 25 + 12 + 3 * 2  # accelerations, four feet's forces, slacks of the two swing feet
+    assert VARS.n_core == 37 and p.n == n
     assert p.H.shape == (n, n) and p.A.shape == (18, n) and p.G.shape == (16 + 19, n)
     np.testing.assert_allclose(p.H, p.H.T)
     assert np.linalg.eigvalsh(p.H).min() > 0  # strictly convex thanks to the regularisation
@@ -32,9 +32,11 @@ def test_assembled_problem_shapes_and_signs(controller, stand_state):
     lh = slice(VARS.force.start + 3, VARS.force.start + 6)
     np.testing.assert_array_equal(p.A[:6, lh], 0.0)
     assert np.any(p.A[:6, VARS.force.start : VARS.force.start + 3] != 0)
-    # Foot rows: the swing foot's slack enters with -1, a stance foot's not at all.
-    np.testing.assert_array_equal(p.A[6 + 3 : 6 + 6, VARS.slack.start + 3 : VARS.slack.start + 6], -np.eye(3))
-    np.testing.assert_array_equal(p.A[6:9, VARS.slack], 0.0)
+    # Foot rows: each swing foot (lh, rf) has its own slack with -1; a stance foot's rows have none.
+    np.testing.assert_array_equal(p.A[6 + 3 : 6 + 9, 37:], -np.eye(6))
+    np.testing.assert_array_equal(p.A[6:9, 37:], 0.0)
+    np.testing.assert_array_equal(p.A[:6, 37:], 0.0)
+    assert p.H[40, 40] > 0 and np.all(np.isinf(p.x_lo[37:]))
     # Normal-force bounds on stance feet only.
     fz = VARS.force.start + 2 + 3 * np.arange(4)
     np.testing.assert_allclose(p.x_lo[fz], [5.0, -np.inf, -np.inf, 5.0])
@@ -45,7 +47,7 @@ def test_assembled_problem_shapes_and_signs(controller, stand_state):
 def test_friction_pyramid_rows_on_known_forces():
     pyramid = FrictionPyramids(mu=0.5, f_min=1.0, f_max=100.0)
     pyramid.update(ContactState.of((True, True, True, True)))
-    xi = np.zeros(VARS.n)
+    xi = np.zeros(VARS.n_core)
     inside = [4.0, -4.0, 10.0]  # |f_t| <= 0.5 f_z on both axes
     outside = [6.0, 0.0, 10.0]  # f_x exceeds 0.5 f_z
     xi[VARS.force.start : VARS.force.start + 3] = inside
@@ -84,7 +86,8 @@ def test_assemble_makes_the_least_squares_hessian():
     cost = LeastSquaresCost(2, [1.0, 4.0])
     cost.A[0, 0], cost.A[1, 1], cost.b[:] = 1.0, 1.0, [3.0, -2.0]
     reg = Regularization(0.0, 0.0, 1.0)
-    out = assemble([cost], reg, [], [], [], QPProblem.empty(VARS.n, 0, 0))
+    contact = ContactState.of((False, True, True, True))
+    out = assemble([cost], reg, [], [], [], contact, problem_for(contact, reg, 0, 0))
     assert out.H[0, 0] == 2.0 and out.H[1, 1] == 8.0
     np.testing.assert_allclose(out.c[:2], [-6.0, 16.0])
-    assert out.H[VARS.slack.start, VARS.slack.start] == 2.0
+    np.testing.assert_allclose(np.diag(out.H)[37:], 2.0)  # the one swing foot's three slacks

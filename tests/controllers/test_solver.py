@@ -17,6 +17,7 @@ def tiny_problem() -> QPProblem:
     p.G[:] = [[1.0, -1.0, 0.0]]
     p.g_lo[:], p.g_hi[:] = [-0.5], [np.inf]
     p.x_lo[:], p.x_hi[:] = -np.inf, [np.inf, np.inf, 10.0]
+    p.sync_equalities()
     return p
 
 

@@ -1,0 +1,111 @@
+"""`quadmanip bench`: controller tick time, its breakdown, the naive baseline and the real-time factor.
+
+One 10 s stance run with a 50 N step at the EE. Every tick's stage times are
+recorded; every 10th QP is copied, and after the run the same QPs are solved the
+naive way (fresh one-sided matrices and `qpsolvers.solve_qp(..., solver="piqp")`
+per tick), so the baseline is measured on this machine, in this run, on the
+same problems. Figures are printed; nothing here is a pass/fail test.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+
+import numpy as np
+
+from controllers.params import ControllerParams, ImpedanceParams
+from controllers.state import INDEX
+from quadmanip_gym.closed_loop import ClosedLoop
+from quadmanip_gym.robot import Robot
+from quadmanip_gym.scenarios import StepForce
+
+STAGES = ("dynamics", "assembly", "solve", "torques")
+
+
+def naive_solve(problem) -> tuple[np.ndarray | None, float]:
+    """The baseline: build fresh one-sided matrices and call qpsolvers' generic PIQP path; (x, time us)."""
+    import qpsolvers
+
+    start = time.perf_counter()
+    upper, lower = np.isfinite(problem.g_hi), np.isfinite(problem.g_lo)
+    G = np.vstack([problem.G[upper], -problem.G[lower]])
+    h = np.concatenate([problem.g_hi[upper], -problem.g_lo[lower]])
+    x = qpsolvers.solve_qp(
+        problem.H.copy(), problem.c.copy(), G, h, problem.A.copy(), problem.b.copy(),
+        problem.x_lo.copy(), problem.x_hi.copy(), solver="piqp",
+    )
+    return x, (time.perf_counter() - start) * 1e6
+
+
+def _stats(values: np.ndarray) -> dict[str, float]:
+    return {"median": float(np.median(values)), "p99": float(np.percentile(values, 99)), "max": float(np.max(values))}
+
+
+def run_stance_benchmark(
+    robot: Robot, params: ControllerParams, duration: float = 10.0, sample_every: int = 10, progress=None
+) -> dict:
+    """The figures of `quadmanip bench` as a dict (see the module docstring)."""
+    impedance = ImpedanceParams.critically_damped(base_mass=92, base_stiffness=1000, ee_mass=4, ee_stiffness=500)
+    loop = ClosedLoop(robot, params, impedance)
+    loop.reset()
+    step = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=0.2)
+    ticks = round(duration / params.control_period)
+    timings = np.empty((ticks, 4))
+    sampled, ours = [], []
+    start = time.perf_counter()
+    for k in range(ticks):
+        rec = loop.tick(step.force(loop.time))
+        timings[k] = rec.control.timing
+        if k % sample_every == 0:
+            sampled.append(loop.controller.problem.copy())
+            ours.append(rec.control.solve.x)
+        if progress is not None and k % 100 == 99:
+            progress(100)
+    wall = time.perf_counter() - start
+
+    # Compare what matters physically: the joint torques (the torque rows of G are the last 19), since
+    # the split of the weight among four feet is set only by the tiny force regularisation.
+    naive_times, disagreement = [], 0.0
+    torque_rows = slice(-(INDEX.nv - 6), None)
+    for problem, x_ours in zip(sampled, ours):
+        x, us = naive_solve(problem)
+        naive_times.append(us)
+        if x is not None and x_ours is not None:
+            delta = problem.G[torque_rows] @ (x - x_ours)
+            disagreement = max(disagreement, float(np.max(np.abs(delta))))
+    tick = timings.sum(axis=1)
+    non_solve = np.median(timings[:, [0, 1, 3]].sum(axis=1))
+    naive_tick = float(non_solve + np.median(naive_times))
+    return {
+        "tick_us": _stats(tick),
+        "breakdown_us": {name: float(np.median(timings[:, i])) for i, name in enumerate(STAGES)},
+        "naive_tick_us": naive_tick,
+        "naive_solve_us": _stats(np.array(naive_times)),
+        "speedup_vs_naive": naive_tick / float(np.median(tick)),
+        "naive_max_torque_difference_nm": disagreement,
+        "rtf": {"stance": duration / wall},
+        "solver": params.solver,
+        "qp_size": {"variables": int(loop.controller.problem.c.size), "equalities": int(loop.controller.problem.b.size),
+                    "inequalities": int(loop.controller.problem.g_lo.size)},
+        "events": loop.events.as_dict(),
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.machine()},
+        "duration_s": duration,
+    }
+
+
+def report(figures: dict) -> str:
+    """Human-readable lines of the benchmark figures."""
+    t, b = figures["tick_us"], figures["breakdown_us"]
+    lines = [
+        f"controller tick [us]: median {t['median']:.0f}, p99 {t['p99']:.0f}, max {t['max']:.0f}"
+        f"   (targets: median <= 200, p99 <= 500)",
+        "breakdown (median us): " + ", ".join(f"{k} {v:.0f}" for k, v in b.items()),
+        f"naive path (fresh matrices + qpsolvers.solve_qp piqp) [us/tick]: {figures['naive_tick_us']:.0f}"
+        f"  -> speedup {figures['speedup_vs_naive']:.2f}x   (target >= 2x)",
+        f"  naive and ours give the same torques to {figures['naive_max_torque_difference_nm']:.1e} N m",
+    ]
+    lines += [f"real-time factor {k}: {v:.2f}   (target >= 3)" for k, v in figures["rtf"].items()]
+    lines.append(f"solver {figures['solver']}, QP {figures['qp_size']}, events {figures['events']}")
+    return "\n".join(lines)
