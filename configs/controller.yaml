@@ -5,7 +5,7 @@ weights:                     # diagonals of Q_b, Q_a, Q_r in eq. 4, scaled to th
   base_angular: 1.0          # on I_b wdot_b - T_b^d [N m]
   arm: 10.0                  # on qdd_a - qdd_a^d [rad/s^2]
   acceleration: 1.0e-6       # regularisation of u_dot
-  force: 1.0e-8              # regularisation of ground forces [N]: larger biases the base
+  force: 1.0e-4             # on ground forces [1/N^2], towards the weight share (so it cannot bias the base)
   swing_slack: 1.0e+3        # swing-task slacks [m/s^2]
 orientation_stiffness: 1500.0  # K_r [N m/rad]
 orientation_damping: 150.0     # D_r [N m s/rad]

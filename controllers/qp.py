@@ -116,7 +116,14 @@ class ArmAccelerationCost(LeastSquaresCost):
 
 
 class Regularization:
-    """|| xi ||^2_{Q_r}: a diagonal on accelerations, forces and swing slacks."""
+    """|| xi - xi_ref ||^2_{Q_r}: a diagonal on accelerations, forces and swing slacks.
+
+    The forces are pulled towards a reference, the robot's weight shared evenly by the
+    stance feet, not towards zero: a pull towards zero competes with carrying the
+    weight and biases the base (1e-6 on newtons cost millimetres), while the
+    reference only settles the internal forces that the tasks leave free, which
+    would otherwise be set by solver tolerance.
+    """
 
     def __init__(self, acceleration: float, force: float, swing_slack: float):
         self.diag = np.zeros(VARS.n_core)
@@ -124,6 +131,13 @@ class Regularization:
         self.diag[VARS.force] = force
         self.swing_slack = float(swing_slack)
         self.hessian = np.diag(2.0 * self.diag)  # its core block of H in the 1/2 x'Hx form
+        self.gradient = np.zeros(VARS.n_core)  # its part of c: -2 Q_r xi_ref
+
+    def set_force_reference(self, contact: ContactState, weight: float) -> None:
+        """Reference forces: `weight` [N] shared by the stance feet, vertical, world frame."""
+        reference = np.zeros(VARS.n_core)
+        reference[VARS.force][contact.normal_on] = weight / max(np.count_nonzero(contact.stance), 1)
+        self.gradient[:] = -2.0 * self.diag * reference
 
 
 class DynamicsConsistency:
@@ -291,7 +305,7 @@ def assemble(
     core = slice(0, VARS.n_core)
     h = out.H[core, core]
     np.copyto(h, regularization.hessian)
-    out.c[:] = 0.0
+    out.c[core] = regularization.gradient
     for cost in costs:
         weighted = cost.A.T * (2.0 * cost.w)
         h += weighted @ cost.A

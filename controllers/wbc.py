@@ -104,6 +104,8 @@ class WholeBodyImpedanceController:
         self.base_cost = BaseWrenchCost(w.base_linear, w.base_angular)
         self.arm_cost = ArmAccelerationCost(w.arm)
         self.regularization = Regularization(w.acceleration, w.force, w.swing_slack)
+        self.weight = float(pin.computeTotalMass(model) * np.linalg.norm(model.gravity.linear))  # [N]
+        self._force_reference_for: ContactState | None = None
         self.dynamics = DynamicsConsistency()
         self.feet = FootTasks()
         self.friction = FrictionPyramids(params.friction_coefficient, params.min_normal_force, params.max_normal_force)
@@ -208,6 +210,9 @@ class WholeBodyImpedanceController:
         self.friction.update(contact)
         self.joint_limits.update(q[INDEX.joints_q], v[INDEX.joints_v])
         self.torque_limits.update(dyn, contact, ee_force)
+        if contact is not self._force_reference_for:
+            self.regularization.set_force_reference(contact, self.weight)
+            self._force_reference_for = contact
         problem, solver, fallback_solver = self._pattern(contact)
         assemble(
             [self.base_cost, self.arm_cost],
