@@ -74,6 +74,7 @@ class RobotDynamics:
         self.ee_jac = pin.getFrameJacobian(model, data, self.ee_frame, world)[:3]
         self.ee_drift = pin.getFrameClassicalAcceleration(model, data, self.ee_frame, world).linear
         self.ee_pos = data.oMf[self.ee_frame].translation
+        self.com = data.com[0]  # centre of mass [m, world] (computeAllTerms fills it)
 
     @property
     def foot_pos(self) -> np.ndarray:

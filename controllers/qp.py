@@ -57,7 +57,6 @@ class ContactState:
         self.stance_rows = np.repeat(self.stance, 3)  # (12,) bool
         self.vars = VariableMap(int(np.count_nonzero(~self.stance)))
         self.slack_columns = -np.eye(12)[:, ~self.stance_rows]  # (12, 3 n_swing): -s_i on swing-foot rows
-        self.friction_hi = np.where(np.repeat(self.stance, 4), 0.0, INF)  # (16,) pyramid faces off on swing feet
         self.normal_on = np.repeat(self.stance, 3) & np.tile([False, False, True], 4)  # (12,) f_z of stance feet
 
     @classmethod
@@ -188,10 +187,10 @@ class FrictionPyramids:
         self._contact: ContactState | None = None
 
     def update(self, contact: ContactState):
+        """Swing feet keep their pyramid rows (F = 0 satisfies them) so no row is ever unbounded on both sides."""
         if contact is self._contact:
             return  # bounds depend on the stance pattern only
         self._contact = contact
-        self.hi[:] = contact.friction_hi
         self.force_lo[:] = np.where(contact.normal_on, self.f_min, -INF)
         self.force_hi[:] = np.where(contact.normal_on, self.f_max, INF)
 

@@ -127,6 +127,7 @@ class WholeBodyImpedanceController:
         self.reference: ImpedanceReference | None = None
         self.base_inertia = np.ones(3)
         self._last_torques = np.zeros(INDEX.nv - 6)
+        self._dynamics_us = 0.0
 
     def set_impedance(self, impedance: ImpedanceParams) -> None:
         """Change the rendered template (masses, stiffnesses, dampings)."""
@@ -154,6 +155,12 @@ class WholeBodyImpedanceController:
         self._last_torques = self.dyn.bias[INDEX.joints_v].copy()
         return self.reference
 
+    def refresh(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Recompute the rigid-body quantities at (q, v) (timed as the tick's dynamics stage)."""
+        t0 = perf_counter()
+        self.dyn.update(q, v)
+        self._dynamics_us = 1e6 * (perf_counter() - t0)
+
     def move_reference(self, base_pos: np.ndarray, base_vel: np.ndarray) -> None:
         """Move the base template's anchor (a commanded walk): x_b^d and xd_b^d [m, m/s, world]."""
         self.reference = self.reference._replace(base_pos=np.asarray(base_pos, float), base_vel=np.asarray(base_vel, float))
@@ -163,8 +170,9 @@ class WholeBodyImpedanceController:
         q: np.ndarray,
         v: np.ndarray,
         ee_force: np.ndarray,
-        stance: np.ndarray = ALL_STANCE,
+        stance: tuple[bool, ...] = ALL_STANCE,
         swing_acc_des: np.ndarray | None = None,
+        refresh: bool = True,
     ) -> ControlOutput:
         """One control tick.
 
@@ -173,12 +181,13 @@ class WholeBodyImpedanceController:
             ee_force: measured external force at the EE [N, world].
             stance: (4,) bool, legs lf, lh, rf, rh in stance.
             swing_acc_des: (4, 3) desired contact-point accelerations of swing feet [m/s^2, world].
+            refresh: recompute the dynamics at (q, v); False when `refresh(q, v)` was called this tick already.
         """
         if self.reference is None:
             raise RuntimeError("call reset(q, v) before compute()")
         dyn, ref, p = self.dyn, self.reference, self.params
-        t0 = perf_counter()
-        dyn.update(q, v)
+        if refresh:
+            self.refresh(q, v)
         t1 = perf_counter()
         contact = ContactState.of(stance)
 
@@ -243,7 +252,7 @@ class WholeBodyImpedanceController:
             torques = np.clip(torques, -limit, limit)
         self._last_torques = torques
         t4 = perf_counter()
-        timing = TickTiming(1e6 * (t1 - t0), 1e6 * (t2 - t1), 1e6 * (t3 - t2), 1e6 * (t4 - t3))
+        timing = TickTiming(self._dynamics_us, 1e6 * (t2 - t1), 1e6 * (t3 - t2), 1e6 * (t4 - t3))
         return ControlOutput(torques, result, fallback, force_des, applied, forces, saturated, timing)
 
     def _pattern(self, contact: ContactState) -> tuple[QPProblem, object, object]:

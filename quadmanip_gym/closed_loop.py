@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controllers.gait import GaitParams, TrotGait, push_lean
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.template import ImpedanceTemplate
 from controllers.wbc import ALL_STANCE, ControlOutput, WholeBodyImpedanceController
@@ -55,6 +56,15 @@ class Events:
         }
 
 
+def _yaw(rotation: np.ndarray) -> float:
+    return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+
+
+def _yaw_matrix(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 class TickRecord(NamedTuple):
     """One tick's state at its start time t_k (displacements from the desired positions, world frame)."""
 
@@ -78,8 +88,19 @@ class ClosedLoop:
             run starts at rest with the contacts settled.
     """
 
-    def __init__(self, robot: Robot, params: ControllerParams, impedance: ImpedanceParams, settle: float = 0.5):
+    def __init__(
+        self,
+        robot: Robot,
+        params: ControllerParams,
+        impedance: ImpedanceParams,
+        settle: float = 0.5,
+        gait: GaitParams | None = None,
+        command_velocity=(0.0, 0.0),
+    ):
         self.sim = Simulation(robot)
+        self.gait_params = gait
+        self.gait: TrotGait | None = None
+        self.command_velocity = np.array([*command_velocity, 0.0], dtype=float)  # [m/s, world], planar
         self.params = params
         self.settle = float(settle)
         self.controller = WholeBodyImpedanceController(
@@ -94,6 +115,7 @@ class ClosedLoop:
                 f"{robot.mj_model.opt.timestep} s"
             )
         self.t0 = 0.0
+        self.stance = ALL_STANCE
         self.feet_at_start = np.zeros((4, 3))
         self._slip = np.zeros(12)
         self._stance_dt = self._mask_dt(ALL_STANCE)
@@ -112,6 +134,14 @@ class ClosedLoop:
             self._control_and_step(np.zeros(3), ALL_STANCE, None)
         self.controller.reset(*self.sim.pinocchio_state())
         self.feet_at_start = self.controller.dyn.foot_pos.copy()  # contact points at t = 0 [m, world]
+        self._base_start = self.controller.reference.base_pos.copy()
+        if self.gait_params is not None:
+            dyn = self.controller.dyn
+            yaw = _yaw(dyn.base_rotation)
+            nominal = (self.feet_at_start - dyn.base_pos) @ _yaw_matrix(yaw)  # rows: R_yaw^T (p - p_b)
+            p = self.params
+            self.gait = TrotGait(self.gait_params, nominal, p.swing_stiffness, p.swing_damping)
+            self.gait.reset(0.0)
         self._slip = np.zeros(12)  # integrated sliding of each stance foot since t = 0 [m, world]
         self.template.reset()
         self.events = Events()
@@ -127,20 +157,41 @@ class ClosedLoop:
     def _control_and_step(self, force: np.ndarray, stance, swing_acc) -> tuple[ControlOutput, np.ndarray, np.ndarray]:
         q, v = self.sim.pinocchio_state()
         measured = self.sim.measured_ee_force()
-        out = self.controller.compute(q, v, measured, stance, swing_acc)
+        if self.gait is None:
+            out = self.controller.compute(q, v, measured, stance, swing_acc)
+        else:
+            out = self._gait_tick(q, v, measured)
         self.sim.set_ee_force(force)
         for _ in range(self._substeps):
             self.sim.step(out.torques)
         return out, measured, v
 
+    def _gait_tick(self, q: np.ndarray, v: np.ndarray, measured: np.ndarray) -> ControlOutput:
+        """Trot: move the base template's anchor with the command, let the gait pick stance and swing."""
+        ctrl = self.controller
+        ctrl.refresh(q, v)
+        dyn, t, command = ctrl.dyn, self.time, self.command_velocity
+        if command.any():
+            ctrl.move_reference(self._base_start + command * t, command)
+        base_vel, _ = dyn.base_world_velocity(v)
+        foot_vel = (dyn.foot_jac @ v).reshape(4, 3)
+        feet = dyn.foot_pos
+        lean = push_lean(measured, dyn.ee_pos[2] - feet[:, 2].mean(), ctrl.weight)
+        stance, swing_acc = self.gait.update(
+            t, feet, foot_vel, self.sim.foot_contacts(), dyn.com, base_vel, _yaw(dyn.base_rotation), command, lean
+        )
+        self.stance = stance
+        return ctrl.compute(q, v, measured, stance, swing_acc, refresh=False)
+
     def tick(self, force: np.ndarray, stance=ALL_STANCE, swing_acc: np.ndarray | None = None) -> TickRecord:
-        """One control period with an external force [N, world] at the EE."""
+        """One control period with an external force [N, world] at the EE (stance and swing_acc: without a gait)."""
         t = self.time
         base_ref, ee_ref = self.template.base_displacement, self.template.ee_displacement
         out, measured, v = self._control_and_step(force, stance, swing_acc)
         dyn, ref = self.controller.dyn, self.controller.reference  # dyn holds x_k, the state the QP saw
         # Sliding of the stance feet: the velocity of the sphere's material contact point, integrated
         # (rolling moves the sphere bottom without sliding, so its position alone would overstate slip).
+        stance = self.stance if self.gait is not None else stance
         self._slip += (dyn.foot_jac @ v) * (self._stance_dt if stance is ALL_STANCE else self._mask_dt(stance))
         base = dyn.base_pos - ref.base_pos
         ee = dyn.ee_pos - ref.base_pos - ref.ee_offset

@@ -57,7 +57,7 @@ def test_friction_pyramid_rows_on_known_forces():
     assert np.all(rows[:4] <= pyramid.hi[:4])
     assert rows[4] > pyramid.hi[4]  # the +x face of the second foot is violated
     pyramid.update(ContactState.of((True, False, True, True)))
-    assert np.all(np.isinf(pyramid.hi[4:8])) and np.all(pyramid.hi[:4] == 0)
+    assert np.isinf(pyramid.force_lo[5]) and pyramid.force_lo[2] == 1.0  # a swing foot has no f_min
 
 
 def test_joint_limit_bounds_stop_the_joint_at_its_limit():

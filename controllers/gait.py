@@ -1,0 +1,201 @@
+"""Walking trot: contact schedule, touch-down handling, Raibert footholds and swing trajectories.
+
+Legs are ordered lf, lh, rf, rh. Diagonal pairs LF+RH and RF+LH alternate: leg i
+has phase phi_i = (fs t + offset_i) mod 1 with offsets (0, 1/2, 1/2, 0); it is in
+stance for phi < df and in swing for phi >= df, so a swing lasts (1 - df)/fs and
+df > 0.5 gives four-stance windows of (df - 0.5)/fs.
+
+Touch-down rule (the schedule is a plan; contact decides):
+* early touch-down: a swing foot past half its swing that touches the ground
+  becomes a stance foot at once;
+* late touch-down: a foot whose swing time is over but that has not touched the
+  ground stays a swing foot, descending at `touchdown_speed` below its foothold,
+  until it touches or `max_touchdown_delay` has passed, then it is a stance foot
+  anyway. A stance foot in the QP is a zero-acceleration constraint, so neither
+  case can make the QP infeasible; they only decide where force may be applied.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field
+
+from controllers.params import Strict
+
+PHASE_OFFSETS = np.array([0.0, 0.5, 0.5, 0.0])  # lf, lh, rf, rh: LF+RH, then RF+LH
+
+
+class GaitParams(Strict):
+    """A walking trot and its foot placement."""
+
+    duty_factor: Annotated[float, Field(ge=0.5, lt=0.95, description="stance time / gait period, in [0.5, 0.95)")]
+    step_frequency: Annotated[float, Field(gt=0.2, le=4.0, description="gait cycles per second [Hz], in (0.2, 4]")]
+    swing_height: Annotated[float, Field(gt=0.0, le=0.3, description="apex of the swing above lift-off [m]")] = 0.08
+    raibert_gain: Annotated[float, Field(ge=0.0, le=1.0, description="foothold gain on (v - v_cmd) [s]")] = 0.1
+    touchdown_speed: Annotated[float, Field(gt=0.0, le=2.0, description="late touch-down descent [m/s]")] = 0.3
+    max_touchdown_delay: Annotated[float, Field(ge=0.0, le=0.5, description="[s]")] = 0.1
+
+    @property
+    def swing_duration(self) -> float:
+        return (1.0 - self.duty_factor) / self.step_frequency
+
+    @property
+    def stance_duration(self) -> float:
+        return self.duty_factor / self.step_frequency
+
+
+def scheduled_phase(t: float, step_frequency: float) -> np.ndarray:
+    """(4,) gait phase of each leg in [0, 1)."""
+    return np.mod(step_frequency * t + PHASE_OFFSETS, 1.0)
+
+
+def scheduled_stance(t: float, params: GaitParams) -> np.ndarray:
+    """(4,) bool: the legs the schedule puts in stance at time t."""
+    return scheduled_phase(t, params.step_frequency) < params.duty_factor
+
+
+def push_lean(force: np.ndarray, push_height: float, weight: float) -> np.ndarray:
+    """Foothold shift [m, world] under which gravity balances a horizontal push at a height.
+
+    A force F at height h above the feet tips the robot with moment F h; with the feet
+    moved by F h / (m g) along F, the weight m g acting behind the support balances it.
+    On two diagonal feet the QP cannot produce a moment about the support line, so without
+    this shift it balances by accelerating the base, which biases the base position.
+    """
+    out = np.zeros(3)
+    out[:2] = np.asarray(force)[:2] * push_height / weight
+    return out
+
+
+def _blend(s: float) -> tuple[float, float, float]:
+    """Quintic 0 -> 1 with zero velocity and acceleration at both ends: value, d/ds, d2/ds2."""
+    return 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4, 60 * s - 180 * s**2 + 120 * s**3
+
+
+def _bump(s: float) -> tuple[float, float, float]:
+    """64 s^3 (1 - s)^3: 0 at both ends with zero velocity and acceleration, 1 at s = 1/2."""
+    return (
+        64 * s**3 * (1 - s) ** 3,
+        192 * s**2 * (1 - s) ** 2 * (1 - 2 * s),
+        192 * (2 * s * (1 - s) ** 2 * (1 - 2 * s) - 2 * s**2 * (1 - s) * (1 - 2 * s) - 2 * s**2 * (1 - s) ** 2),
+    )
+
+
+def swing_reference(
+    start: np.ndarray, end: np.ndarray, height: float, s: float, duration: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position, velocity, acceleration [m, m/s, m/s^2] of a swing from `start` to `end` at progress s in [0, 1]."""
+    s = min(max(s, 0.0), 1.0)
+    b, db, ddb = _blend(s)
+    h, dh, ddh = _bump(s)
+    delta = end - start
+    up = np.array([0.0, 0.0, height])
+    rate = 1.0 / duration
+    pos = start + delta * b + up * h
+    vel = (delta * db + up * dh) * rate
+    acc = (delta * ddb + up * ddh) * rate**2
+    return pos, vel, acc
+
+
+class TrotGait:
+    """Decides each tick which feet stand and where swing feet should accelerate.
+
+    Args:
+        params: duty factor, step frequency, swing height, foothold gains.
+        nominal_feet: (4, 3) contact points of the nominal stance in the base's horizontal
+            frame (yaw only); only their pattern counts: footholds are placed with the
+            pattern's centre under the centre of mass, so that two diagonal feet carry the
+            weight without a tipping moment [m].
+        swing_stiffness, swing_damping: Cartesian PD of the swing task [1/s^2, 1/s].
+    """
+
+    def __init__(self, params: GaitParams, nominal_feet: np.ndarray, swing_stiffness: float, swing_damping: float):
+        self.params = params
+        pattern = np.array(nominal_feet, dtype=float)
+        pattern[:, :2] -= pattern[:, :2].mean(axis=0)
+        pattern[:, 2] = 0.0
+        self.pattern = pattern
+        self.kp, self.kd = float(swing_stiffness), float(swing_damping)
+        self.in_stance = np.ones(4, dtype=bool)
+        self.liftoff = np.zeros((4, 3))
+        self.foothold = np.zeros((4, 3))
+        self.swing_start = np.zeros(4)
+        self._t_offset = 0.0
+        self._planned = np.ones(4, dtype=bool)  # the schedule's stance at the previous tick
+
+    def set_params(self, params: GaitParams, t: float) -> None:
+        """Change duty factor or step frequency at time t, keeping each leg's phase continuous."""
+        phase = scheduled_phase(t - self._t_offset, self.params.step_frequency)[0]
+        self.params = params
+        self._t_offset = t - phase / params.step_frequency  # leg 0's phase is unchanged at t
+
+    def reset(self, t: float = 0.0) -> None:
+        """All feet down; the schedule starts at t."""
+        self.in_stance[:] = True
+        self.swing_start[:] = t
+        self._t_offset = t
+        self._planned[:] = True
+
+    def update(
+        self,
+        t: float,
+        foot_pos: np.ndarray,
+        foot_vel: np.ndarray,
+        touching: np.ndarray,
+        com: np.ndarray,
+        base_vel: np.ndarray,
+        base_yaw: float,
+        command_vel: np.ndarray,
+        lean: np.ndarray | None = None,
+    ) -> tuple[tuple[bool, ...], np.ndarray]:
+        """One tick: (stance tuple for the QP, (4, 3) desired swing accelerations [m/s^2, world]).
+
+        `lean` [m, world] shifts new footholds, e.g. so that gravity balances the moment of
+        an external push (see `push_lean`).
+        """
+        p = self.params
+        planned = scheduled_stance(t - self._t_offset, p)
+        lifting = self._planned & ~planned  # the schedule's stance -> swing transitions
+        self._planned = planned
+        acc = np.zeros((4, 3))
+        for leg in range(4):
+            if self.in_stance[leg]:
+                if lifting[leg]:  # lift-off
+                    self.in_stance[leg] = False
+                    self.swing_start[leg] = t
+                    self.liftoff[leg] = foot_pos[leg]
+                    self.foothold[leg] = self._foothold(leg, com, base_vel, base_yaw, command_vel)
+                    if lean is not None:
+                        self.foothold[leg, :2] += lean[:2]
+                    self.foothold[leg, 2] = foot_pos[leg, 2]
+                else:
+                    continue
+            elapsed = t - self.swing_start[leg]
+            s = elapsed / p.swing_duration
+            if touching[leg] and s > 0.5:  # early (or on-time) touch-down
+                self.in_stance[leg] = True
+                continue
+            if s > 1.0 and elapsed - p.swing_duration > p.max_touchdown_delay:  # late and out of time
+                self.in_stance[leg] = True
+                continue
+            ref_pos, ref_vel, ref_acc = swing_reference(
+                self.liftoff[leg], self.foothold[leg], p.swing_height, s, p.swing_duration
+            )
+            if s > 1.0:  # late touch-down: keep descending
+                late = elapsed - p.swing_duration
+                ref_pos = self.foothold[leg] - np.array([0.0, 0.0, p.touchdown_speed * late])
+                ref_vel, ref_acc = np.array([0.0, 0.0, -p.touchdown_speed]), np.zeros(3)
+            acc[leg] = ref_acc + self.kp * (ref_pos - foot_pos[leg]) + self.kd * (ref_vel - foot_vel[leg])
+        return tuple(bool(x) for x in self.in_stance), acc
+
+    def _foothold(self, leg: int, com, base_vel, base_yaw: float, command_vel) -> np.ndarray:
+        """Raibert: the stance pattern around the centre of mass at touch-down, plus v T_stance / 2 and k (v - v_cmd)."""
+        p = self.params
+        c, s = np.cos(base_yaw), np.sin(base_yaw)
+        yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        hip_at_touchdown = com + yaw @ self.pattern[leg] + command_vel * p.swing_duration
+        velocity = np.array([base_vel[0], base_vel[1], 0.0])
+        command = np.array([command_vel[0], command_vel[1], 0.0])
+        return hip_at_touchdown + velocity * p.stance_duration / 2 + p.raibert_gain * (velocity - command)
