@@ -16,3 +16,13 @@ runs:
   fig5-low:     {figure: fig5, base: [92, 1000, 610], ee: [0.4, 500, 29], force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 0.2}, duration: 6.0}
   fig5-nominal: {figure: fig5, base: [92, 1000, 610], ee: [4, 500, 90],   force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 0.2}, duration: 6.0}
   fig5-high:    {figure: fig5, base: [92, 1000, 610], ee: [10, 500, 142], force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 0.2}, duration: 6.0}
+  # Trotting in place, 50 N step along x after 1 s, then 10 s of trot. GP1 {0.55, 1.4}, GP2 {0.65, 1.4},
+  # GP3 {0.55, 1.8}, GP4 {0.65, 1.8}; fig6 low EE inertia (0.4 kg), fig7 high (10 kg).
+  fig6-gp1: {figure: fig6, base: [92, 1000, 610], ee: [0.4, 500, 29], gait: {duty_factor: 0.55, step_frequency: 1.4}, force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 1.0}, duration: 11.0}
+  fig6-gp2: {figure: fig6, base: [92, 1000, 610], ee: [0.4, 500, 29], gait: {duty_factor: 0.65, step_frequency: 1.4}, force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 1.0}, duration: 11.0}
+  fig6-gp3: {figure: fig6, base: [92, 1000, 610], ee: [0.4, 500, 29], gait: {duty_factor: 0.55, step_frequency: 1.8}, force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 1.0}, duration: 11.0}
+  fig6-gp4: {figure: fig6, base: [92, 1000, 610], ee: [0.4, 500, 29], gait: {duty_factor: 0.65, step_frequency: 1.8}, force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 1.0}, duration: 11.0}
+  fig7-gp1: {figure: fig7, base: [92, 1000, 610], ee: [10, 500, 142], gait: {duty_factor: 0.55, step_frequency: 1.4}, force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 1.0}, duration: 11.0}
+  fig7-gp2: {figure: fig7, base: [92, 1000, 610], ee: [10, 500, 142], gait: {duty_factor: 0.65, step_frequency: 1.4}, force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 1.0}, duration: 11.0}
+  fig7-gp3: {figure: fig7, base: [92, 1000, 610], ee: [10, 500, 142], gait: {duty_factor: 0.55, step_frequency: 1.8}, force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 1.0}, duration: 11.0}
+  fig7-gp4: {figure: fig7, base: [92, 1000, 610], ee: [10, 500, 142], gait: {duty_factor: 0.65, step_frequency: 1.8}, force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 1.0}, duration: 11.0}

@@ -33,7 +33,9 @@ def cmd_reproduce(args) -> int:
     robot, params = _robot(args), _controller_params(args)
     config = load(PaperConfig, args.paper_config)
     run_ids = select_runs(config, args.ids)
-    total = sum(round(config.runs[i].duration / params.control_period) for i in run_ids)
+    # A trot also runs its no-force twin (for the gait-subtracted error): twice the ticks.
+    total = sum(round(config.runs[i].duration / params.control_period) * (1 + (config.runs[i].gait is not None))
+                for i in run_ids)
     with tqdm(total=total, unit="tick", desc=f"{len(run_ids)} runs", smoothing=0.05) as bar:
         results = run_experiments(robot, params, config, run_ids, progress=bar.update)
     out = Path(args.out)

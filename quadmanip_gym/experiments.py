@@ -15,6 +15,7 @@ from typing import Annotated, Callable
 import numpy as np
 from pydantic import Field
 
+from controllers.gait import GaitParams
 from controllers.params import ControllerParams, ImpedanceParams, Strict
 from quadmanip_gym import metrics
 from quadmanip_gym.closed_loop import ClosedLoop
@@ -29,8 +30,8 @@ CSV_COLUMNS = (
     + [f"{name}_{a}" for name in ("fe", "base", "base_ref", "ee", "ee_ref", "fb_des", "fb_app") for a in "xyz"]
 )
 
-# Figures made from the runs of another figure: fig4 is the EE side of the fig3 chirps.
-FIGURE_SOURCES = {"fig4": "fig3"}
+# Figures made from the runs of others: fig4 is the EE side of the fig3 chirps, fig8 the base force of fig6-7.
+FIGURE_SOURCES = {"fig4": ("fig3",), "fig8": ("fig6", "fig7")}
 
 
 class PaperRun(Strict):
@@ -41,6 +42,7 @@ class PaperRun(Strict):
     ee: Gains = Field(description="(M_e kg, K_e N/m, D_e N s/m)")
     force: ForceProfile
     duration: PositiveFinite = Field(description="[s] logged after the settle")
+    gait: GaitParams | None = Field(None, description="trot while the force acts (None: stance)")
 
     def impedance(self) -> ImpedanceParams:
         (mb, kb, db), (me, ke, de) = self.base, self.ee
@@ -61,9 +63,9 @@ def select_runs(config: PaperConfig, ids: list[str]) -> list[str]:
     wanted: list[str] = []
     figures = {r.figure for r in config.runs.values()}
     for name in ids:
-        figure = FIGURE_SOURCES.get(name, name)
-        if figure in figures:
-            wanted += [rid for rid, r in config.runs.items() if r.figure == figure]
+        sources = FIGURE_SOURCES.get(name, (name,))
+        if all(f in figures for f in sources):
+            wanted += [rid for rid, r in config.runs.items() if r.figure in sources]
         elif name in config.runs:
             wanted.append(name)
         else:
@@ -79,14 +81,20 @@ class RunResult:
     table: np.ndarray  # (ticks, len(CSV_COLUMNS))
     metrics: dict
     events: dict
+    twin: np.ndarray | None = None  # trot only: the same run without the force (same columns)
 
     def column(self, name: str) -> np.ndarray:
         return self.table[:, CSV_COLUMNS.index(name)]
 
-    def block(self, name: str) -> np.ndarray:
-        """(ticks, 3) of base, base_ref, ee, ee_ref, fe, fb_des or fb_app."""
+    def block(self, name: str, table: np.ndarray | None = None) -> np.ndarray:
+        """(ticks, 3) of base, base_ref, ee, ee_ref, fe, fb_des or fb_app (of `table`, default the run's)."""
         i = CSV_COLUMNS.index(f"{name}_x")
-        return self.table[:, i : i + 3]
+        return (self.table if table is None else table)[:, i : i + 3]
+
+    def gait_subtracted(self, name: str) -> np.ndarray:
+        """Trot: displacement minus the no-force twin's, the force response without the gait's own sway."""
+        n = min(len(self.table), len(self.twin))
+        return self.block(name)[:n] - self.block(name, self.twin)[:n]
 
 
 def simulate(
@@ -95,15 +103,18 @@ def simulate(
     run: PaperRun,
     settle: float,
     progress: Callable[[int], None] | None = None,
+    with_force: bool = True,
 ) -> tuple[np.ndarray, ClosedLoop, np.ndarray]:
-    """Run one stance experiment; returns (table, the loop at the end, per-tick controller timings [us])."""
-    loop = ClosedLoop(robot, params, run.impedance(), settle=settle)
+    """Run one experiment (stance, or trot if the run has a gait); returns (table, the loop at the end,
+    per-tick controller timings [us]). `with_force=False` runs the same experiment without the push."""
+    loop = ClosedLoop(robot, params, run.impedance(), settle=settle, gait=run.gait)
     loop.reset()
     ticks = round(run.duration / params.control_period)
     table = np.empty((ticks, len(CSV_COLUMNS)))
     timings = np.empty((ticks, 4))
+    no_force = np.zeros(3)
     for k in range(ticks):
-        rec = loop.tick(run.force.force(loop.time))
+        rec = loop.tick(run.force.force(loop.time) if with_force else no_force)
         c = rec.control
         table[k] = (rec.t, *rec.ee_force, *rec.base, *rec.base_ref, *rec.ee, *rec.ee_ref,
                     *c.base_force_desired, *c.base_force_applied)
@@ -116,9 +127,11 @@ def simulate(
     return table, loop, timings
 
 
-def evaluate(run_id: str, run: PaperRun, table: np.ndarray, loop: ClosedLoop, timings: np.ndarray) -> RunResult:
-    """Metrics of one finished run."""
-    result = RunResult(run_id, run, table, {}, loop.events.as_dict())
+def evaluate(
+    run_id: str, run: PaperRun, table: np.ndarray, loop: ClosedLoop, timings: np.ndarray, twin: np.ndarray | None = None
+) -> RunResult:
+    """Metrics of one finished run (and of its no-force twin, for a trot)."""
+    result = RunResult(run_id, run, table, {}, loop.events.as_dict(), twin)
     t = result.column("t")
     m = {
         "base": metrics.axis_errors(result.block("base"), result.block("base_ref")),
@@ -128,6 +141,12 @@ def evaluate(run_id: str, run: PaperRun, table: np.ndarray, loop: ClosedLoop, ti
         "foot_travel_mm": float(1e3 * np.max(np.linalg.norm((loop.controller.dyn.foot_pos - loop.feet_at_start)[:, :2], axis=1))),
         "controller_tick_us": {"median": float(np.median(timings.sum(1))), "p99": float(np.percentile(timings.sum(1), 99))},
     }
+    if twin is not None:
+        n = min(len(table), len(twin))
+        m["gait_subtracted"] = {
+            "base": metrics.axis_errors(result.gait_subtracted("base"), result.block("base_ref")[:n]),
+            "ee": metrics.axis_errors(result.gait_subtracted("ee"), result.block("ee_ref")[:n]),
+        }
     if isinstance(run.force, StepForce):
         force = np.asarray(run.force.direction) * run.force.magnitude
         base_ss, ee_ss = loop.template.steady_state(force)
@@ -145,14 +164,20 @@ def run_experiments(
     """Simulate and evaluate the runs in order; `progress(ticks)` is called as they advance."""
     results = []
     for rid in run_ids:
-        table, loop, timings = simulate(robot, params, config.runs[rid], config.settle, progress)
-        results.append(evaluate(rid, config.runs[rid], table, loop, timings))
+        run = config.runs[rid]
+        table, loop, timings = simulate(robot, params, run, config.settle, progress)
+        twin = None
+        if run.gait is not None:  # the gait-subtracted variant needs the same trot without the push
+            twin = simulate(robot, params, run, config.settle, progress, with_force=False)[0]
+        results.append(evaluate(rid, run, table, loop, timings, twin))
     return results
 
 
 def params_json(run: PaperRun) -> dict:
     (mb, kb, db), (me, ke, de) = run.base, run.ee
-    return {"Mb": mb, "Kb": kb, "Db": db, "Me": me, "Ke": ke, "De": de, "df": None, "fs": None,
+    gait = run.gait
+    return {"Mb": mb, "Kb": kb, "Db": db, "Me": me, "Ke": ke, "De": de,
+            "df": gait.duty_factor if gait else None, "fs": gait.step_frequency if gait else None,
             "force": run.force.model_dump()}
 
 
@@ -163,8 +188,10 @@ def write_outputs(results: list[RunResult], out: Path) -> dict:
     (out / "runs").mkdir(parents=True, exist_ok=True)
     doc = {"runs": {}}
     for r in results:
-        np.savetxt(out / "runs" / f"{r.run_id}.csv", r.table, delimiter=",", header=",".join(CSV_COLUMNS),
-                   comments="", fmt="%.9g")
+        for suffix, table in (("", r.table), ("-noforce", r.twin)):
+            if table is not None:
+                np.savetxt(out / "runs" / f"{r.run_id}{suffix}.csv", table, delimiter=",",
+                           header=",".join(CSV_COLUMNS), comments="", fmt="%.9g")
         doc["runs"][r.run_id] = {"params": params_json(r.run), "metrics": r.metrics, "events": r.events}
     (out / "metrics.json").write_text(json.dumps(doc, indent=2))
     figures = plots.paper_figures(results, out)
@@ -204,9 +231,65 @@ def summary(results: list[RunResult], figures: list[Path]) -> str:
             f"| {_pct(ss_b)} | {_pct(ss_e)} | {m['stance_slip_mm']:.2f} | {int(e['fell'])} | {e['qp_failures']} "
             f"| {e['torque_limit_hits']} |"
         )
-    lines += ["", "## Targets (stance, 50 N step)", ""] + _targets(results)
+    trots = [r for r in results if r.run.gait is not None]
+    if trots:
+        lines += ["", "## Trot: rendering error while trotting in place", ""] + _trot_table(trots)
+        lines += ["", "### The paper's findings, checked against these numbers", ""] + _trot_findings(trots)
+    lines += ["", "## Targets", ""] + _targets(results)
     lines += ["", "## Figures", ""] + [f"- `{p.name}`" for p in figures]
     return "\n".join(lines) + "\n"
+
+
+def _trot_table(trots: list[RunResult]) -> list[str]:
+    lines = [
+        "Raw: robot minus template (the paper's measure). Gait-subtracted: the same run without the push "
+        "subtracted first, which removes the gait's own sway.",
+        "",
+        "| run | M_e [kg] | df | fs [Hz] | base NRMSE raw | EE NRMSE raw | base NRMSE gait-sub. | EE NRMSE gait-sub. "
+        "| base force NRMSE (x) | falls | QP failures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in trots:
+        m, g = r.metrics, r.metrics["gait_subtracted"]
+        lines.append(
+            f"| {r.run_id} | {r.run.ee[0]:g} | {r.run.gait.duty_factor:g} | {r.run.gait.step_frequency:g} "
+            f"| {_pct(m['base']['x']['nrmse'])} | {_pct(m['ee']['x']['nrmse'])} | {_pct(g['base']['x']['nrmse'])} "
+            f"| {_pct(g['ee']['x']['nrmse'])} | {_pct(m['base_force']['x']['nrmse'])} | {int(r.events['fell'])} "
+            f"| {r.events['qp_failures']} |"
+        )
+    return lines
+
+
+def _trot_findings(trots: list[RunResult]) -> list[str]:
+    """The paper's qualitative claims, decided by the EE NRMSE (raw) of these runs."""
+    def ee(r):
+        return r.metrics["ee"]["x"]["nrmse"]
+
+    lines = []
+    low = [ee(r) for r in trots if r.run.figure == "fig6"]
+    high = [ee(r) for r in trots if r.run.figure == "fig7"]
+    if low and high:
+        holds = np.mean(high) > np.mean(low)
+        lines.append(f"- High EE inertia more sensitive to trot: mean EE NRMSE {_pct(np.mean(high))} (10 kg) vs "
+                     f"{_pct(np.mean(low))} (0.4 kg): **{'holds' if holds else 'does not hold'}**.")
+    for figure in ("fig6", "fig7"):
+        runs = [r for r in trots if r.run.figure == figure]
+        if len(runs) < 4:
+            continue
+        by = {(r.run.gait.duty_factor, r.run.gait.step_frequency): ee(r) for r in runs}
+        dfs, fss = sorted({k[0] for k in by}), sorted({k[1] for k in by})
+        df_effect = np.mean([by[(dfs[1], f)] - by[(dfs[0], f)] for f in fss])  # raising df
+        fs_effect = np.mean([by[(d, fss[1])] - by[(d, fss[0])] for d in dfs])  # raising fs
+        best = min(runs, key=ee)
+        lines.append(
+            f"- {figure}: raising df {dfs[0]:g} -> {dfs[1]:g} changes EE NRMSE by {100 * df_effect:+.2f} points, "
+            f"raising fs {fss[0]:g} -> {fss[1]:g} by {100 * fs_effect:+.2f} points. Duty factor matters more than "
+            f"step frequency: **{'holds' if abs(df_effect) > abs(fs_effect) else 'does not hold'}**. Larger df renders "
+            f"better: **{'holds' if df_effect < 0 else 'does not hold'}**. Lower fs renders better: "
+            f"**{'holds' if fs_effect > 0 else 'does not hold'}**. Best: {best.run_id} "
+            f"(df {best.run.gait.duty_factor:g}, fs {best.run.gait.step_frequency:g}; the paper's best is GP2)."
+        )
+    return lines
 
 
 def _force_axis(run: PaperRun) -> str:
@@ -230,8 +313,17 @@ def _targets(results: list[RunResult]) -> list[str]:
         v = by_id["fig2-low"].metrics["base"]["x"]["nrmse"]
         checks.append((f"fig2-low (4 kg base, the hard case, no target): base NRMSE {_pct(v)}", None))
     for r in results:
+        if r.run.figure == "fig6":
+            v = r.metrics["ee"]["x"]["nrmse"]
+            checks.append((f"{r.run_id}: EE NRMSE while trotting {_pct(v)} <= 15 %", v <= 0.15))
+        elif r.run.figure == "fig7":
+            checks.append((f"{r.run_id}: EE NRMSE while trotting {_pct(r.metrics['ee']['x']['nrmse'])}", None))
+        if r.run.gait is not None:
+            after = r.table[-1, 0] - r.run.force.onset
+            checks.append((f"{r.run_id}: {after:.1f} s of trot after the step (>= 10 s)", after >= 10.0 - 2e-3))
+    for r in results:
         ss = r.metrics.get("steady_state")
-        if ss:
+        if ss and r.run.gait is None:
             worst = max(abs(ss["base"]["x"]["rel_error"]), abs(ss["ee"]["x"]["rel_error"]))
             checks.append((f"{r.run_id}: steady state within {_pct(worst)} of F/K (<= 3 %)", worst <= 0.03))
     for r in results:

@@ -61,6 +61,52 @@ def chirp_figure(results, path: Path, name: str, title: str) -> Path:
     return _save(fig, path)
 
 
+GP_COLORS = {"gp1": "tab:blue", "gp2": "black", "gp3": "tab:orange", "gp4": "tab:red"}
+
+
+def trot_figure(results, path: Path, title: str) -> Path:
+    """Base (top) and EE (bottom) x while trotting for GP1-GP4: raw (left) and gait-subtracted (right)."""
+    fig, axes = plt.subplots(2, 2, figsize=(12, 6), sharex=True)
+    for r in results:
+        t, c = r.column("t"), GP_COLORS.get(_variant(r.run_id))
+        g = r.run.gait
+        label = f"{_variant(r.run_id).upper()} (df {g.duty_factor:g}, fs {g.step_frequency:g})"
+        for row, name in enumerate(("base", "ee")):
+            ref = 1e3 * r.block(f"{name}_ref")[:, 0]
+            axes[row, 0].plot(t, 1e3 * r.block(name)[:, 0], color=c, lw=0.9, label=label)
+            sub = 1e3 * r.gait_subtracted(name)[:, 0]
+            axes[row, 1].plot(t[: len(sub)], sub, color=c, lw=0.9, label=label)
+            for ax in axes[row]:
+                ax.plot(t, ref, color=c, ls="--", lw=0.8)
+    for col, kind in enumerate(("raw", "gait-subtracted")):
+        axes[0, col].set_title(f"{kind} (reference dashed)", fontsize=9)
+        axes[1, col].set_xlabel("time [s]")
+    axes[0, 0].set_ylabel("base x [mm]")
+    axes[1, 0].set_ylabel("end-effector x [mm]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def base_force_figure(results, path: Path) -> Path:
+    """Fig. 8: desired vs applied base force along x for each trot run, with the tracking error."""
+    cols = 4
+    rows = int(np.ceil(len(results) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(14, 2.8 * rows), sharex=True, squeeze=False)
+    for ax, r in zip(axes.flat, results):
+        t = r.column("t")
+        ax.plot(t, r.block("fb_des")[:, 0], color="tab:red", ls="--", lw=0.8, label="desired F_b^d")
+        ax.plot(t, r.block("fb_app")[:, 0], color="black", lw=0.6, label="applied M_b xdd_b")
+        err = r.metrics["base_force"]["x"]
+        ax.set_title(f"{r.run_id}: RMSE {err['rmse']:.1f} N ({100 * err['nrmse']:.0f} %)", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    axes[0, 0].set_ylabel("base force x [N]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Fig. 8: desired vs applied base force along x while trotting")
+    return _save(fig, path)
+
+
 def paper_figures(results, out: Path) -> list[Path]:
     """Every paper figure whose runs are in `results`."""
     by_fig: dict[str, list] = {}
@@ -76,6 +122,13 @@ def paper_figures(results, out: Path) -> list[Path]:
     if "fig5" in by_fig:
         made.append(step_figure(by_fig["fig5"], out / "fig5.png", "Fig. 5: end-effector inertia shaping, 50 N step",
                                 lambda r: f"M_e {r.run.ee[0]:g} kg"))
+    for fig_id, inertia in (("fig6", "low (0.4 kg)"), ("fig7", "high (10 kg)")):
+        if fig_id in by_fig:
+            made.append(trot_figure(by_fig[fig_id], out / f"{fig_id}.png",
+                                    f"Fig. {fig_id[-1]}: trotting in place, 50 N step, {inertia} EE inertia"))
+    trots = by_fig.get("fig6", []) + by_fig.get("fig7", [])
+    if trots:
+        made.append(base_force_figure(trots, out / "fig8.png"))
     return made
 
 
