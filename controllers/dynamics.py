@@ -76,12 +76,16 @@ class RobotDynamics:
         self.ee_pos = data.oMf[self.ee_frame].translation
         self.com = data.com[0]  # centre of mass [m, world] (computeAllTerms fills it)
 
+    def foot_position(self, leg: int) -> np.ndarray:
+        """Contact point (sphere bottom) of one foot [m, world] at the last update."""
+        pos = self.data.oMf[self.foot_frames[leg]].translation.copy()
+        pos[2] -= self.foot_radius
+        return pos
+
     @property
     def foot_pos(self) -> np.ndarray:
         """(4, 3) contact points (sphere bottoms) [m, world] at the last update (computed on demand)."""
-        pos = np.array([self.data.oMf[f].translation for f in self.foot_frames])
-        pos[:, 2] -= self.foot_radius
-        return pos
+        return np.array([self.foot_position(leg) for leg in range(len(self.foot_frames))])
 
     def base_world_velocity(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(linear, angular) base velocity [m/s, rad/s] in the world frame."""

@@ -22,6 +22,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field
 
+from controllers.dynamics import RobotDynamics
 from controllers.params import Strict
 
 PHASE_OFFSETS = np.array([0.0, 0.5, 0.5, 0.0])  # lf, lh, rf, rh: LF+RH, then RF+LH
@@ -51,6 +52,12 @@ def scheduled_phase(t: float, step_frequency: float) -> np.ndarray:
     return np.mod(step_frequency * t + PHASE_OFFSETS, 1.0)
 
 
+def _pair_stance(t: float, params: "GaitParams") -> tuple[bool, bool]:
+    """Scheduled stance of the two diagonal pairs (LF+RH, RF+LH) at t, without arrays (hot path)."""
+    phase = (params.step_frequency * t) % 1.0
+    return phase < params.duty_factor, (phase + 0.5) % 1.0 < params.duty_factor
+
+
 def scheduled_stance(t: float, params: GaitParams) -> np.ndarray:
     """(4,) bool: the legs the schedule puts in stance at time t."""
     return scheduled_phase(t, params.step_frequency) < params.duty_factor
@@ -64,9 +71,7 @@ def push_lean(force: np.ndarray, push_height: float, weight: float) -> np.ndarra
     On two diagonal feet the QP cannot produce a moment about the support line, so without
     this shift it balances by accelerating the base, which biases the base position.
     """
-    out = np.zeros(3)
-    out[:2] = np.asarray(force)[:2] * push_height / weight
-    return out
+    return np.array([force[0], force[1], 0.0]) * (push_height / weight)
 
 
 def _blend(s: float) -> tuple[float, float, float]:
@@ -86,16 +91,22 @@ def _bump(s: float) -> tuple[float, float, float]:
 def swing_reference(
     start: np.ndarray, end: np.ndarray, height: float, s: float, duration: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration [m, m/s, m/s^2] of a swing from `start` to `end` at progress s in [0, 1]."""
+    """Position, velocity, acceleration [m, m/s, m/s^2] of a swing from `start` to `end` at progress s in [0, 1].
+
+    Horizontal and vertical travel follow the quintic blend; the apex `height` above the
+    straight line is added by the bump, so all three are smooth and at rest at both ends.
+    """
     s = min(max(s, 0.0), 1.0)
     b, db, ddb = _blend(s)
     h, dh, ddh = _bump(s)
     delta = end - start
-    up = np.array([0.0, 0.0, height])
     rate = 1.0 / duration
-    pos = start + delta * b + up * h
-    vel = (delta * db + up * dh) * rate
-    acc = (delta * ddb + up * ddh) * rate**2
+    pos = start + delta * b
+    pos[2] += height * h
+    vel = delta * (db * rate)
+    vel[2] += height * dh * rate
+    acc = delta * (ddb * rate * rate)
+    acc[2] += height * ddh * rate * rate
     return pos, vel, acc
 
 
@@ -123,7 +134,7 @@ class TrotGait:
         self.foothold = np.zeros((4, 3))
         self.swing_start = np.zeros(4)
         self._t_offset = 0.0
-        self._planned = np.ones(4, dtype=bool)  # the schedule's stance at the previous tick
+        self._planned = (True, True, True, True)  # the schedule's stance at the previous tick
 
     def set_params(self, params: GaitParams, t: float) -> None:
         """Change duty factor or step frequency at time t, keeping each leg's phase continuous."""
@@ -136,59 +147,63 @@ class TrotGait:
         self.in_stance[:] = True
         self.swing_start[:] = t
         self._t_offset = t
-        self._planned[:] = True
+        self._planned = (True, True, True, True)
 
     def update(
         self,
         t: float,
-        foot_pos: np.ndarray,
-        foot_vel: np.ndarray,
+        dyn: RobotDynamics,
+        v: np.ndarray,
         touching: np.ndarray,
-        com: np.ndarray,
-        base_vel: np.ndarray,
-        base_yaw: float,
         command_vel: np.ndarray,
         lean: np.ndarray | None = None,
-    ) -> tuple[tuple[bool, ...], np.ndarray]:
-        """One tick: (stance tuple for the QP, (4, 3) desired swing accelerations [m/s^2, world]).
+    ) -> tuple[tuple[bool, ...], np.ndarray | None]:
+        """One tick: (stance tuple for the QP, (4, 3) desired swing accelerations [m/s^2, world] or None).
 
-        `lean` [m, world] shifts new footholds, e.g. so that gravity balances the moment of
-        an external push (see `push_lean`).
+        `dyn` holds the current state's kinematics, `touching` the simulated contact of each foot.
+        `lean` [m, world] shifts new footholds, e.g. so that gravity balances the moment of an
+        external push (see `push_lean`).
         """
         p = self.params
-        planned = scheduled_stance(t - self._t_offset, p)
-        lifting = self._planned & ~planned  # the schedule's stance -> swing transitions
-        self._planned = planned
-        acc = np.zeros((4, 3))
+        first, second = _pair_stance(t - self._t_offset, p)
+        planned = (first, second, second, first)  # lf, lh, rf, rh
+        previous, self._planned = self._planned, planned
+        acc = None
         for leg in range(4):
             if self.in_stance[leg]:
-                if lifting[leg]:  # lift-off
-                    self.in_stance[leg] = False
-                    self.swing_start[leg] = t
-                    self.liftoff[leg] = foot_pos[leg]
-                    self.foothold[leg] = self._foothold(leg, com, base_vel, base_yaw, command_vel)
-                    if lean is not None:
-                        self.foothold[leg, :2] += lean[:2]
-                    self.foothold[leg, 2] = foot_pos[leg, 2]
-                else:
+                if not (previous[leg] and not planned[leg]):  # lift off on the schedule's stance -> swing edge
                     continue
+                self._lift_off(leg, t, dyn, v, command_vel, lean)
             elapsed = t - self.swing_start[leg]
             s = elapsed / p.swing_duration
-            if touching[leg] and s > 0.5:  # early (or on-time) touch-down
-                self.in_stance[leg] = True
+            if (touching[leg] and s > 0.5) or (s > 1.0 and elapsed - p.swing_duration > p.max_touchdown_delay):
+                self.in_stance[leg] = True  # touched down (early or on time), or late and out of time
                 continue
-            if s > 1.0 and elapsed - p.swing_duration > p.max_touchdown_delay:  # late and out of time
-                self.in_stance[leg] = True
-                continue
-            ref_pos, ref_vel, ref_acc = swing_reference(
-                self.liftoff[leg], self.foothold[leg], p.swing_height, s, p.swing_duration
-            )
-            if s > 1.0:  # late touch-down: keep descending
-                late = elapsed - p.swing_duration
-                ref_pos = self.foothold[leg] - np.array([0.0, 0.0, p.touchdown_speed * late])
+            if s <= 1.0:
+                ref_pos, ref_vel, ref_acc = swing_reference(
+                    self.liftoff[leg], self.foothold[leg], p.swing_height, s, p.swing_duration
+                )
+            else:  # late touch-down: keep descending below the foothold
+                ref_pos = self.foothold[leg] - np.array([0.0, 0.0, p.touchdown_speed * (elapsed - p.swing_duration)])
                 ref_vel, ref_acc = np.array([0.0, 0.0, -p.touchdown_speed]), np.zeros(3)
-            acc[leg] = ref_acc + self.kp * (ref_pos - foot_pos[leg]) + self.kd * (ref_vel - foot_vel[leg])
-        return tuple(bool(x) for x in self.in_stance), acc
+            pos, vel = dyn.foot_position(leg), dyn.foot_jac[3 * leg : 3 * leg + 3] @ v
+            if acc is None:
+                acc = np.zeros((4, 3))
+            acc[leg] = ref_acc + self.kp * (ref_pos - pos) + self.kd * (ref_vel - vel)
+        return (bool(self.in_stance[0]), bool(self.in_stance[1]), bool(self.in_stance[2]), bool(self.in_stance[3])), acc
+
+    def _lift_off(self, leg: int, t: float, dyn: RobotDynamics, v: np.ndarray, command_vel: np.ndarray, lean) -> None:
+        """Start a swing: remember where the foot leaves and choose where it will land."""
+        self.in_stance[leg] = False
+        self.swing_start[leg] = t
+        self.liftoff[leg] = dyn.foot_position(leg)
+        rotation = dyn.base_rotation
+        base_vel = rotation @ v[:3]
+        self.foothold[leg] = self._foothold(leg, dyn.com, base_vel, float(np.arctan2(rotation[1, 0], rotation[0, 0])),
+                                            command_vel)
+        if lean is not None:
+            self.foothold[leg, :2] += lean[:2]
+        self.foothold[leg, 2] = self.liftoff[leg, 2]
 
     def _foothold(self, leg: int, com, base_vel, base_yaw: float, command_vel) -> np.ndarray:
         """Raibert: the stance pattern around the centre of mass at touch-down, plus v T_stance / 2 and k (v - v_cmd)."""

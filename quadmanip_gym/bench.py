@@ -1,6 +1,7 @@
 """`quadmanip bench`: controller tick time, its breakdown, the naive baseline and the real-time factor.
 
-One 10 s stance run with a 50 N step at the EE. Every tick's stage times are
+One 10 s stance run with a 50 N step at the EE (and a 10 s trot in place for the
+trot real-time factor). Every tick's stage times are
 recorded; every 10th QP is copied, and after the run the same QPs are solved the
 naive way (fresh one-sided matrices and `qpsolvers.solve_qp(..., solver="piqp")`
 per tick), so the baseline is measured on this machine, in this run, on the
@@ -15,6 +16,7 @@ import time
 
 import numpy as np
 
+from controllers.gait import GaitParams
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.state import INDEX
 from quadmanip_gym.closed_loop import ClosedLoop
@@ -75,6 +77,7 @@ def run_stance_benchmark(
         if x is not None and x_ours is not None:
             delta = problem.G[torque_rows] @ (x - x_ours)
             disagreement = max(disagreement, float(np.max(np.abs(delta))))
+    rtf_trot = trot_real_time_factor(robot, params, impedance, duration, progress)
     tick = timings.sum(axis=1)
     non_solve = np.median(timings[:, [0, 1, 3]].sum(axis=1))
     naive_tick = float(non_solve + np.median(naive_times))
@@ -85,7 +88,7 @@ def run_stance_benchmark(
         "naive_solve_us": _stats(np.array(naive_times)),
         "speedup_vs_naive": naive_tick / float(np.median(tick)),
         "naive_max_torque_difference_nm": disagreement,
-        "rtf": {"stance": duration / wall},
+        "rtf": {"stance": duration / wall, "trot": rtf_trot},
         "solver": params.solver,
         "qp_size": {"variables": int(loop.controller.problem.c.size), "equalities": int(loop.controller.problem.b.size),
                     "inequalities": int(loop.controller.problem.g_lo.size)},
@@ -93,6 +96,20 @@ def run_stance_benchmark(
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.machine()},
         "duration_s": duration,
     }
+
+
+def trot_real_time_factor(robot, params, impedance, duration: float, progress=None) -> float:
+    """Simulated / wall time of the closed loop trotting in place (GP2) with a 50 N step after 1 s."""
+    loop = ClosedLoop(robot, params, impedance, gait=GaitParams(duty_factor=0.65, step_frequency=1.4))
+    loop.reset()
+    step = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=1.0)
+    ticks = round(duration / params.control_period)
+    start = time.perf_counter()
+    for k in range(ticks):
+        loop.tick(step.force(loop.time))
+        if progress is not None and k % 100 == 99:
+            progress(100)
+    return duration / (time.perf_counter() - start)
 
 
 def report(figures: dict) -> str:

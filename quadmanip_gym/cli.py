@@ -91,8 +91,8 @@ def cmd_bench(args) -> int:
     from quadmanip_gym.bench import report, run_stance_benchmark
 
     robot, params = _robot(args), _controller_params(args)
-    ticks = round(args.duration / params.control_period)
-    with tqdm(total=ticks, unit="tick", desc="stance bench") as bar:
+    ticks = 2 * round(args.duration / params.control_period)  # stance, then trot
+    with tqdm(total=ticks, unit="tick", desc="bench") as bar:
         figures = run_stance_benchmark(robot, params, duration=args.duration, progress=bar.update)
     print(report(figures))
     if args.json:

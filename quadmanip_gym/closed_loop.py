@@ -101,6 +101,7 @@ class ClosedLoop:
         self.gait_params = gait
         self.gait: TrotGait | None = None
         self.command_velocity = np.array([*command_velocity, 0.0], dtype=float)  # [m/s, world], planar
+        self._moving = bool(self.command_velocity.any())
         self.params = params
         self.settle = float(settle)
         self.controller = WholeBodyImpedanceController(
@@ -118,7 +119,7 @@ class ClosedLoop:
         self.stance = ALL_STANCE
         self.feet_at_start = np.zeros((4, 3))
         self._slip = np.zeros(12)
-        self._stance_dt = self._mask_dt(ALL_STANCE)
+        self._masks: dict[tuple[bool, ...], np.ndarray] = {}
         self._cos_fall_tilt = float(np.cos(FALL_TILT))
 
     @property
@@ -135,6 +136,7 @@ class ClosedLoop:
         self.controller.reset(*self.sim.pinocchio_state())
         self.feet_at_start = self.controller.dyn.foot_pos.copy()  # contact points at t = 0 [m, world]
         self._base_start = self.controller.reference.base_pos.copy()
+        self._ground_height = float(self.feet_at_start[:, 2].mean())  # [m] a flat floor
         if self.gait_params is not None:
             dyn = self.controller.dyn
             yaw = _yaw(dyn.base_rotation)
@@ -171,15 +173,10 @@ class ClosedLoop:
         ctrl = self.controller
         ctrl.refresh(q, v)
         dyn, t, command = ctrl.dyn, self.time, self.command_velocity
-        if command.any():
+        if self._moving:
             ctrl.move_reference(self._base_start + command * t, command)
-        base_vel, _ = dyn.base_world_velocity(v)
-        foot_vel = (dyn.foot_jac @ v).reshape(4, 3)
-        feet = dyn.foot_pos
-        lean = push_lean(measured, dyn.ee_pos[2] - feet[:, 2].mean(), ctrl.weight)
-        stance, swing_acc = self.gait.update(
-            t, feet, foot_vel, self.sim.foot_contacts(), dyn.com, base_vel, _yaw(dyn.base_rotation), command, lean
-        )
+        lean = push_lean(measured, dyn.ee_pos[2] - self._ground_height, ctrl.weight)
+        stance, swing_acc = self.gait.update(t, dyn, v, self.sim.foot_contacts(), command, lean)
         self.stance = stance
         return ctrl.compute(q, v, measured, stance, swing_acc, refresh=False)
 
@@ -192,7 +189,7 @@ class ClosedLoop:
         # Sliding of the stance feet: the velocity of the sphere's material contact point, integrated
         # (rolling moves the sphere bottom without sliding, so its position alone would overstate slip).
         stance = self.stance if self.gait is not None else stance
-        self._slip += (dyn.foot_jac @ v) * (self._stance_dt if stance is ALL_STANCE else self._mask_dt(stance))
+        self._slip += (dyn.foot_jac @ v) * self._mask_dt(stance)
         base = dyn.base_pos - ref.base_pos
         ee = dyn.ee_pos - ref.base_pos - ref.ee_offset
         self.template.step(self.sim.measured_ee_force())
@@ -205,8 +202,12 @@ class ClosedLoop:
         """(4, 3) integrated sliding of each foot while in stance since t = 0 [m, world]."""
         return self._slip.reshape(4, 3)
 
-    def _mask_dt(self, stance) -> np.ndarray:
-        return np.repeat(np.asarray(stance, dtype=float), 3) * self.params.control_period
+    def _mask_dt(self, stance: tuple[bool, ...]) -> np.ndarray:
+        """(12,) control period on the rows of stance feet, 0 on swing feet (cached per pattern)."""
+        mask = self._masks.get(stance)
+        if mask is None:
+            mask = self._masks[stance] = np.repeat(np.asarray(stance, dtype=float), 3) * self.params.control_period
+        return mask
 
     def _check_fall(self) -> None:
         """Base height or tilt (of the state the controller saw) beyond the thresholds is a fall, with its reason."""

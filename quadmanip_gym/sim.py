@@ -106,9 +106,15 @@ class Simulation:
     def foot_contacts(self) -> np.ndarray:
         """(4,) bool: is each foot sphere touching the floor."""
         n = self.data.ncon
-        geom1, geom2 = self.data.contact.geom1[:n], self.data.contact.geom2[:n]
-        on_floor = np.r_[geom2[geom1 == self.floor_geom_id], geom1[geom2 == self.floor_geom_id]]
-        return np.isin(self.foot_geom_ids, on_floor)
+        contact = self.data.contact
+        floor = self.floor_geom_id
+        touching = set()
+        for g1, g2 in zip(contact.geom1[:n].tolist(), contact.geom2[:n].tolist()):
+            if g1 == floor:
+                touching.add(g2)
+            elif g2 == floor:
+                touching.add(g1)
+        return np.array([g in touching for g in self.foot_geom_ids])
 
     def base_position(self) -> np.ndarray:
         """Base (trunk frame origin) position [m, world] of the current state."""
