@@ -102,6 +102,28 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_robustness(args) -> int:
+    """Trot in place and walking for every GP and seed from perturbed starts; writes robustness.json/.md."""
+    import json
+
+    from tqdm import tqdm
+
+    from quadmanip_gym.experiments import GAIT_PARAMETERS, robustness, robustness_summary
+
+    robot, params = _robot(args), _controller_params(args)
+    per_seed = round((args.in_place + args.walking) / params.control_period)
+    with tqdm(total=len(GAIT_PARAMETERS) * args.seeds * per_seed, unit="tick", desc="robustness") as bar:
+        doc = robustness(robot, params, seeds=args.seeds, in_place=args.in_place, walking=args.walking,
+                         walk_speed=args.speed, progress=bar.update)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "robustness.json").write_text(json.dumps(doc, indent=2))
+    text = robustness_summary(doc)
+    (out / "robustness.md").write_text(text + "\n")
+    print(text)
+    return 0 if doc["falls"] == 0 else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="quadmanip", description=__doc__)
     parser.add_argument(
@@ -117,6 +139,14 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default="out/reproduce", help="output folder (default: out/reproduce)")
     rep.add_argument("--paper-config", default="paper", help="experiment definitions (default: shipped paper.yaml)")
     rep.set_defaults(func=cmd_reproduce)
+
+    rob = sub.add_parser("robustness", help="trot robustness: every GP and seed, in place and walking")
+    rob.add_argument("--seeds", type=int, default=5)
+    rob.add_argument("--in-place", type=float, default=60.0, help="seconds of trot in place (default 60)")
+    rob.add_argument("--walking", type=float, default=20.0, help="seconds of walking forward (default 20)")
+    rob.add_argument("--speed", type=float, default=0.3, help="forward command [m/s] (default 0.3)")
+    rob.add_argument("--out", default="out/robustness")
+    rob.set_defaults(func=cmd_robustness)
 
     bench = sub.add_parser("bench", help="controller and closed-loop speed, against a naive baseline")
     bench.add_argument("--json", help="also write the figures to this JSON file")

@@ -332,3 +332,65 @@ def _targets(results: list[RunResult]) -> list[str]:
         checks.append((f"{r.run_id}: no fall, {e['qp_failures']} QP failures, slip {slip:.2f} mm < 5 mm", ok))
     mark = {True: "PASS", False: "FAIL", None: "report"}
     return [f"- {mark[ok]}: {text}" for text, ok in checks]
+
+
+GAIT_PARAMETERS = {"gp1": (0.55, 1.4), "gp2": (0.65, 1.4), "gp3": (0.55, 1.8), "gp4": (0.65, 1.8)}
+
+
+def robustness(
+    robot: Robot,
+    params: ControllerParams,
+    seeds: int = 5,
+    in_place: float = 60.0,
+    walking: float = 20.0,
+    walk_speed: float = 0.3,
+    perturbation: float = 0.1,
+    settle: float = 0.5,
+    progress=None,
+) -> dict:
+    """The trot robustness campaign: every GP and seed, trot in place and walk forward; did it fall?
+
+    Each run starts from the settled stance with a random velocity kick (base linear and angular
+    velocity and joint velocities, uniform in +-`perturbation` m/s or rad/s) drawn from its seed.
+    """
+    impedance = ImpedanceParams.critically_damped(base_mass=92, base_stiffness=1000, ee_mass=4, ee_stiffness=500)
+    rows = []
+    for gp, (df, fs) in GAIT_PARAMETERS.items():
+        for seed in range(seeds):
+            for mode, duration, speed in (("in_place", in_place, 0.0), ("walk", walking, walk_speed)):
+                loop = ClosedLoop(robot, params, impedance, settle=settle,
+                                  gait=GaitParams(duty_factor=df, step_frequency=fs), command_velocity=(speed, 0.0))
+                loop.reset()
+                rng = np.random.default_rng(seed)
+                loop.sim.kick(rng.uniform(-perturbation, perturbation, robot.mj_model.nv))
+                start = loop.sim.base_position()
+                ticks = round(duration / params.control_period)
+                for k in range(ticks):
+                    loop.tick(np.zeros(3))
+                    if loop.events.fell:
+                        break
+                    if progress is not None and k % 100 == 99:
+                        progress(100)
+                travelled = float(loop.sim.base_position()[0] - start[0])
+                rows.append({
+                    "gp": gp, "df": df, "fs": fs, "seed": seed, "mode": mode, "duration_s": duration,
+                    "simulated_s": loop.time, "fell": loop.events.fell, "fall_reason": loop.events.fall_reason,
+                    "qp_failures": loop.events.qp_failures, "travelled_x_m": travelled,
+                    "expected_x_m": speed * loop.time,
+                })
+    return {"runs": rows, "falls": sum(r["fell"] for r in rows), "qp_failures": sum(r["qp_failures"] for r in rows)}
+
+
+def robustness_summary(doc: dict) -> str:
+    lines = ["| GP | mode | seeds | falls | QP failures | travelled x [m] (expected) |", "|---|---|---|---|---|---|"]
+    for gp in GAIT_PARAMETERS:
+        for mode in ("in_place", "walk"):
+            rows = [r for r in doc["runs"] if r["gp"] == gp and r["mode"] == mode]
+            if rows:
+                lines.append(
+                    f"| {gp} | {mode} | {len(rows)} | {sum(r['fell'] for r in rows)} | "
+                    f"{sum(r['qp_failures'] for r in rows)} | {np.mean([r['travelled_x_m'] for r in rows]):.2f} "
+                    f"({np.mean([r['expected_x_m'] for r in rows]):.2f}) |"
+                )
+    lines.append(f"\nTotal: {doc['falls']} falls, {doc['qp_failures']} QP failures in {len(doc['runs'])} runs.")
+    return "\n".join(lines)

@@ -65,6 +65,11 @@ class Simulation:
             self.data.qvel[:] = qvel
         mujoco.mj_forward(self.model, self.data)
 
+    def kick(self, delta_qvel: np.ndarray) -> None:
+        """Add a velocity perturbation (MuJoCo's qvel layout) to the current state."""
+        self._qvel[:] += delta_qvel
+        mujoco.mj_forward(self.model, self.data)
+
     def pinocchio_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) in pinocchio's convention (see controllers.state)."""
         mujoco.mju_quat2Mat(self._base_rotation, self._qpos[INDEX.base_quat_q])

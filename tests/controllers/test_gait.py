@@ -1,0 +1,70 @@
+"""The trot: contact schedule, swing trajectories and parameter checks."""
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from controllers.gait import GaitParams, push_lean, scheduled_phase, scheduled_stance, swing_reference
+
+
+def test_schedule_diagonal_pairs_and_four_stance_windows():
+    params = GaitParams(duty_factor=0.65, step_frequency=1.4)
+    t = np.arange(0, 2 / 1.4, 1e-4)
+    stance = np.array([scheduled_stance(ti, params) for ti in t])  # legs lf, lh, rf, rh
+    np.testing.assert_array_equal(stance[:, 0], stance[:, 3])  # LF and RH together
+    np.testing.assert_array_equal(stance[:, 1], stance[:, 2])  # RF and LH together
+    assert not np.any(stance[:, 0] & ~stance[:, 0])
+    assert np.mean(stance[:, 0]) == pytest.approx(0.65, abs=1e-3)  # duty factor
+    four = np.all(stance, axis=1)
+    assert np.mean(four) == pytest.approx(2 * (0.65 - 0.5), abs=1e-3)  # two windows of (df - 0.5)/fs per cycle
+    assert not np.any(~stance[:, 0] & ~stance[:, 1])  # never fewer than two feet down
+
+
+def test_swing_lasts_one_minus_df_over_fs():
+    params = GaitParams(duty_factor=0.55, step_frequency=1.8)
+    assert params.swing_duration == pytest.approx(0.45 / 1.8)
+    t = np.arange(0, 1 / 1.8, 1e-5)
+    phase = np.array([scheduled_phase(ti, 1.8)[0] for ti in t])
+    assert np.mean(phase >= 0.55) * (1 / 1.8) == pytest.approx(params.swing_duration, rel=1e-3)
+
+
+def test_swing_trajectory_endpoints_and_continuity():
+    start, end = np.array([0.3, 0.2, 0.0]), np.array([0.35, 0.18, 0.0])
+    duration, height = 0.25, 0.08
+    p0, v0, a0 = swing_reference(start, end, height, 0.0, duration)
+    p1, v1, a1 = swing_reference(start, end, height, 1.0, duration)
+    np.testing.assert_allclose(p0, start)
+    np.testing.assert_allclose(p1, end)
+    for x in (v0, a0, v1, a1):
+        np.testing.assert_allclose(x, 0.0, atol=1e-9)  # lifts off and lands at rest
+    pm, _, _ = swing_reference(start, end, height, 0.5, duration)
+    assert pm[2] == pytest.approx(height)
+    # Velocity and acceleration are the time derivatives of position (finite differences).
+    ds = 1e-6
+    for s in (0.1, 0.37, 0.8):
+        pa, va, aa = swing_reference(start, end, height, s, duration)
+        pb, vb, _ = swing_reference(start, end, height, s + ds, duration)
+        np.testing.assert_allclose((pb - pa) / (ds * duration), va, rtol=1e-4, atol=1e-6)
+        np.testing.assert_allclose((vb - va) / (ds * duration), aa, rtol=1e-3, atol=1e-4)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field, bound",
+    [
+        ({"duty_factor": 0.45, "step_frequency": 1.4}, "duty_factor", "greater than or equal to 0.5"),
+        ({"duty_factor": 0.95, "step_frequency": 1.4}, "duty_factor", "less than 0.95"),
+        ({"duty_factor": 0.6, "step_frequency": 0.0}, "step_frequency", "greater than 0.2"),
+        ({"duty_factor": float("nan"), "step_frequency": 1.4}, "duty_factor", "finite"),
+    ],
+)
+def test_invalid_gait_parameters(kwargs, field, bound):
+    with pytest.raises(ValidationError) as err:
+        GaitParams(**kwargs)
+    text = str(err.value)
+    assert field in text and bound in text
+
+
+def test_push_lean_balances_the_moment():
+    lean = push_lean(np.array([50.0, 0.0, 0.0]), push_height=1.0, weight=931.0)
+    assert lean[0] * 931.0 == pytest.approx(50.0 * 1.0)  # m g d = F h
+    assert lean[2] == 0.0
