@@ -142,6 +142,10 @@ class TrotGait:
         self.params = params
         self._t_offset = t - phase / params.step_frequency  # leg 0's phase is unchanged at t
 
+    def phase(self, t: float) -> np.ndarray:
+        """(4,) scheduled gait phase of each leg at t, in [0, 1)."""
+        return scheduled_phase(t - self._t_offset, self.params.step_frequency)
+
     def reset(self, t: float = 0.0) -> None:
         """All feet down; the schedule starts at t."""
         self.in_stance[:] = True

@@ -1,1 +1,28 @@
-"""quadmanip-gym: whole-body impedance control of HyQ + Kinova Gen3 in MuJoCo."""
+"""quadmanip-gym: whole-body impedance control of HyQ + Kinova Gen3 in MuJoCo, as Gymnasium environments.
+
+Importing the package registers the environments:
+
+    import gymnasium as gym
+    import quadmanip_gym  # noqa: F401
+    env = gym.make("QuadManip-Trot-v0")
+"""
+
+import os
+
+# Headless machines render through EGL unless told otherwise (must be set before mujoco is imported).
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
+
+ENV_IDS = ("QuadManip-Stance-v0", "QuadManip-Trot-v0", "QuadManip-ForceDisturbance-v0")
+
+
+def register_envs() -> None:
+    """Register the three environment ids with Gymnasium (idempotent; also the plugin entry point)."""
+    import gymnasium
+
+    for env_id in ENV_IDS:
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point="quadmanip_gym.envs:QuadManipEnv", kwargs={"env_id": env_id})
+
+
+register_envs()

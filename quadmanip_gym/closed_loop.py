@@ -149,6 +149,11 @@ class ClosedLoop:
         self.events = Events()
         self.t0 = self.sim.time
 
+    def set_command(self, planar_velocity) -> None:
+        """Commanded planar base velocity [m/s, world] for the trot (the base template's anchor moves with it)."""
+        self.command_velocity = np.array([*planar_velocity, 0.0], dtype=float)
+        self._moving = bool(self.command_velocity.any())
+
     def set_impedance(self, impedance: ImpedanceParams) -> None:
         """Render a different template from now on (the reference keeps its state)."""
         self.controller.set_impedance(impedance)

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Annotated, Literal, TypeVar
 
 import yaml
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, model_validator
 
 from controllers.params import Strict
 
@@ -99,3 +99,110 @@ def load(model: type[ModelT], name_or_path: str | Path, **overrides) -> ModelT:
 def load_robot_config(name_or_path: str | Path = "robot", **overrides) -> RobotConfig:
     """The robot config (default: the shipped `configs/robot.yaml`)."""
     return load(RobotConfig, name_or_path, **overrides)
+
+
+def _ordered(pair, name="range"):
+    if pair[0] > pair[1]:
+        raise ValueError(f"{name} must be (low, high) with low <= high, got {pair}")
+    return pair
+
+
+PositivePair = Annotated[tuple[Annotated[float, Field(gt=0, allow_inf_nan=False)], Annotated[float, Field(gt=0, allow_inf_nan=False)]], Field()]
+FinitePair = tuple[Finite, Finite]
+
+
+class ActionRanges(Strict):
+    """Physical range of each action entry ([-1, 1] maps onto it; log-uniform for masses and stiffnesses)."""
+
+    base_mass: PositivePair
+    base_stiffness: PositivePair
+    base_damping_ratio: PositivePair
+    ee_mass: PositivePair
+    ee_stiffness: PositivePair
+    ee_damping_ratio: PositivePair
+    duty_factor: tuple[Annotated[float, Field(ge=0.5, lt=0.95)], Annotated[float, Field(ge=0.5, lt=0.95)]]
+    step_frequency: tuple[Annotated[float, Field(gt=0.2, le=4.0)], Annotated[float, Field(gt=0.2, le=4.0)]]
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for name in type(self).model_fields:
+            _ordered(getattr(self, name), name)
+        return self
+
+
+class SpecRanges(Strict):
+    ee_mass: PositivePair
+    ee_stiffness: PositivePair
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        _ordered(self.ee_mass, "ee_mass")
+        _ordered(self.ee_stiffness, "ee_stiffness")
+        return self
+
+
+class ForceDistribution(Strict):
+    """Random EE force profiles, one per episode."""
+
+    kinds: Annotated[list[Literal["step", "impulse", "ramp", "chirp"]], Field(min_length=1)]
+    magnitude: tuple[Annotated[float, Field(ge=0, le=500)], Annotated[float, Field(ge=0, le=500)]]
+    directions: Literal["x", "xy", "xyz"]
+    onset: tuple[Annotated[float, Field(ge=0)], Annotated[float, Field(ge=0)]]
+    chirp_frequency: PositivePair
+    impulse_duration: PositivePair
+    ramp_rise: PositivePair
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        for name in ("magnitude", "onset", "chirp_frequency", "impulse_duration", "ramp_rise"):
+            _ordered(getattr(self, name), name)
+        return self
+
+
+class RewardWeights(Strict):
+    base: Annotated[float, Field(ge=0)]
+    ee: Annotated[float, Field(ge=0)]
+    spec: Annotated[float, Field(ge=0)]
+    fall: Annotated[float, Field(ge=0)]
+    qp_failure: Annotated[float, Field(ge=0)]
+    saturation: Annotated[float, Field(ge=0)]
+
+
+class EnvConfig(Strict):
+    """One environment id's settings (a section of `configs/envs.yaml` over its `common` part)."""
+
+    mode: Literal["stance", "trot"]
+    episode_duration: Annotated[float, Field(gt=0, le=600, description="[s]")]
+    segment_duration: Annotated[float, Field(gt=0, le=10, description="[s] one env step in stance")]
+    settle: Annotated[float, Field(ge=0, le=5)]
+    initial_velocity_noise: Annotated[float, Field(ge=0, le=1)]
+    command_speed: FinitePair
+    command_lateral: FinitePair
+    actions: ActionRanges
+    spec: SpecRanges
+    force: ForceDistribution
+    reward: RewardWeights
+    max_failures_per_segment: Annotated[int, Field(ge=0)]
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        _ordered(self.command_speed, "command_speed")
+        _ordered(self.command_lateral, "command_lateral")
+        return self
+
+
+def _merge(base: dict, update: dict) -> dict:
+    out = dict(base)
+    for key, value in update.items():
+        out[key] = _merge(base[key], value) if isinstance(value, dict) and isinstance(base.get(key), dict) else value
+    return out
+
+
+def load_env_config(env_id: str, name_or_path: str | Path = "envs", **overrides) -> EnvConfig:
+    """The config of one env id: `common` merged with the id's section, then keyword overrides (nested dicts merge)."""
+    data = read_yaml(name_or_path)
+    if env_id not in data:
+        ids = sorted(k for k in data if k != "common")
+        raise ConfigError(f"no section for env {env_id!r} in {name_or_path}; known: {', '.join(ids)}")
+    merged = _merge(_merge(data.get("common", {}), data[env_id]), overrides)
+    return validate(EnvConfig, merged, f"{name_or_path}[{env_id}]")

@@ -58,4 +58,42 @@ class ChirpForce(Strict):
         return out
 
 
-ForceProfile = Annotated[Union[StepForce, ChirpForce], Field(discriminator="kind")]
+class ImpulseForce(Strict):
+    """A rectangular pulse of `duration` seconds from `onset`."""
+
+    kind: Literal["impulse"] = "impulse"
+    magnitude: Annotated[float, Field(ge=0, le=500, description="[N]")]
+    direction: tuple[Finite, Finite, Finite] = (1.0, 0.0, 0.0)
+    onset: Annotated[float, Field(ge=0, description="[s]")] = 0.2
+    duration: Annotated[float, Field(gt=0, le=5, description="[s]")] = 0.1
+
+    @field_validator("direction")
+    @classmethod
+    def _normalise(cls, value):
+        return _unit(value)
+
+    def force(self, t: float) -> np.ndarray:
+        on = self.onset <= t < self.onset + self.duration
+        return np.asarray(self.direction) * (self.magnitude if on else 0.0)
+
+
+class RampForce(Strict):
+    """A force rising linearly from 0 at `onset` to `magnitude` after `rise` seconds, then held."""
+
+    kind: Literal["ramp"] = "ramp"
+    magnitude: Annotated[float, Field(ge=0, le=500, description="[N]")]
+    direction: tuple[Finite, Finite, Finite] = (1.0, 0.0, 0.0)
+    onset: Annotated[float, Field(ge=0, description="[s]")] = 0.2
+    rise: Annotated[float, Field(gt=0, le=10, description="[s]")] = 1.0
+
+    @field_validator("direction")
+    @classmethod
+    def _normalise(cls, value):
+        return _unit(value)
+
+    def force(self, t: float) -> np.ndarray:
+        level = min(max((t - self.onset) / self.rise, 0.0), 1.0)
+        return np.asarray(self.direction) * (self.magnitude * level)
+
+
+ForceProfile = Annotated[Union[StepForce, ChirpForce, ImpulseForce, RampForce], Field(discriminator="kind")]

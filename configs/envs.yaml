@@ -1,0 +1,62 @@
+# The Gymnasium environments (quadmanip_gym.config.EnvConfig), one section per id.
+# Shared defaults live under `common`; each id's section overrides them key by key.
+common:
+  episode_duration: 4.0      # [s] simulated per episode (truncation)
+  segment_duration: 0.5      # [s] one env step in stance; in trot one step is one gait cycle (1 / fs)
+  settle: 0.5                # [s] the controller holds the stance before each episode
+  initial_velocity_noise: 0.02   # [m/s, rad/s] uniform velocity kick at reset (from the env's RNG)
+  mode: stance               # stance | trot
+  command_speed: [0.0, 0.0]  # [m/s] forward speed command sampled uniformly in this range (trot)
+  command_lateral: [0.0, 0.0]  # [m/s] lateral command range (trot)
+  actions:                   # each action entry in [-1, 1] maps onto this range (log-uniform for masses, stiffnesses)
+    base_mass: [20.0, 200.0]         # M_b [kg]
+    base_stiffness: [300.0, 3000.0]  # K_b [N/m]
+    base_damping_ratio: [0.5, 1.5]   # D_b = 2 zeta sqrt(M_b K_b)
+    ee_mass: [0.4, 10.0]             # M_e [kg]
+    ee_stiffness: [100.0, 1500.0]    # K_e [N/m]
+    ee_damping_ratio: [0.5, 1.5]     # D_e = 2 zeta sqrt(M_e K_e)
+    duty_factor: [0.55, 0.8]         # trot only
+    step_frequency: [1.2, 2.2]       # trot only [Hz]
+  spec:                      # the EE impedance the user asks for, sampled per episode (log-uniform)
+    ee_mass: [1.0, 8.0]              # [kg]
+    ee_stiffness: [300.0, 1000.0]    # [N/m]
+  force:
+    kinds: [step, chirp]
+    magnitude: [20.0, 60.0]          # [N], uniform
+    directions: x                    # x | xy | xyz: random sign along x, a random horizontal or any direction
+    onset: [0.2, 1.0]                # [s] after the episode start
+    chirp_frequency: [0.5, 3.0]      # [Hz] f1 of a chirp from 0 Hz over the rest of the episode
+    impulse_duration: [0.05, 0.3]    # [s]
+    ramp_rise: [0.3, 1.5]            # [s]
+  reward:
+    base: 0.5                # per mm of base rendering error (RMSE over the segment)
+    ee: 1.0                  # per mm of EE rendering error
+    spec: 20.0               # per unit of log-distance of the chosen EE gains from the spec
+    fall: 100.0              # once, when the robot falls
+    qp_failure: 1.0          # per tick whose primary QP solve failed
+    saturation: 5.0          # per fraction of the segment's ticks with a torque at its limit
+  max_failures_per_segment: 50   # more held-torque ticks than this in a segment ends the episode
+QuadManip-Stance-v0:
+  mode: stance
+QuadManip-Trot-v0:
+  mode: trot
+  episode_duration: 5.0
+  force:
+    kinds: [step]
+    magnitude: [30.0, 60.0]
+    directions: x
+    onset: [0.5, 1.5]
+    chirp_frequency: [0.5, 3.0]
+    impulse_duration: [0.05, 0.3]
+    ramp_rise: [0.3, 1.5]
+QuadManip-ForceDisturbance-v0:
+  mode: stance
+  episode_duration: 5.0
+  force:
+    kinds: [step, impulse, ramp, chirp]
+    magnitude: [10.0, 60.0]
+    directions: xyz
+    onset: [0.2, 2.0]
+    chirp_frequency: [0.5, 3.0]
+    impulse_duration: [0.05, 0.3]
+    ramp_rise: [0.3, 1.5]
