@@ -124,6 +124,53 @@ def cmd_robustness(args) -> int:
     return 0 if doc["falls"] == 0 else 1
 
 
+def cmd_demo(args) -> int:
+    """Trot in place with a 50 N EE step at the paper's nominal gains (GP2) for 10 s; Rerun, a plot, a table."""
+    import numpy as np
+    from tqdm import tqdm
+
+    from controllers.gait import GaitParams
+    from controllers.params import ImpedanceParams
+    from quadmanip_gym import metrics
+    from quadmanip_gym.closed_loop import ClosedLoop
+    from quadmanip_gym.plots import demo_figure
+    from quadmanip_gym.rerun_log import RerunLogger
+    from quadmanip_gym.scenarios import StepForce
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    robot, params = _robot(args), _controller_params(args)
+    impedance = ImpedanceParams(base_mass=92, base_stiffness=1000, base_damping=610,
+                                ee_mass=4, ee_stiffness=500, ee_damping=90)
+    loop = ClosedLoop(robot, params, impedance, gait=GaitParams(duty_factor=0.65, step_frequency=1.4))
+    logger = RerunLogger(robot, args.rerun or f"save:{out / 'demo.rrd'}", app_id="quadmanip-demo")
+    loop.reset()
+    push = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=1.0)
+    ticks = round(args.duration / params.control_period)
+    records = []
+    for _ in tqdm(range(ticks), unit="tick", desc="demo (trot, 50 N step)", miniters=100):
+        rec = loop.tick(push.force(loop.time))
+        logger.log_tick(loop, rec)
+        records.append(rec)
+        if loop.events.fell:
+            break
+    logger.close()
+    t = np.array([r.t for r in records])
+    blocks = {name: np.array([getattr(r, name) for r in records]) for name in ("base", "base_ref", "ee", "ee_ref")}
+    figure = demo_figure(t, blocks, out / "demo.png")
+    print("rendering error (robot vs template), trot in place GP2, 50 N step along x at t = 1 s:")
+    print(f"{'':6s} {'axis':4s} {'RMSE [mm]':>10s} {'peak [mm]':>10s} {'NRMSE':>8s}")
+    for part in ("base", "ee"):
+        errors = metrics.axis_errors(blocks[part], blocks[f"{part}_ref"])
+        for axis, e in errors.items():
+            nrmse = "n/a" if not np.isfinite(e["nrmse"]) else f"{100 * e['nrmse']:.2f} %"
+            print(f"{part:6s} {axis:4s} {1e3 * e['rmse']:10.2f} {1e3 * e['peak_error']:10.2f} {nrmse:>8s}")
+    print(f"events: {loop.events.as_dict()}")
+    where = args.rerun or f"save:{out / 'demo.rrd'}"
+    print(f"wrote {figure}; Rerun: {where}" + ("  (open it with: rerun " + where[5:] + ")" if where.startswith("save:") else ""))
+    return 1 if loop.events.fell else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="quadmanip", description=__doc__)
     parser.add_argument(
@@ -139,6 +186,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default="out/reproduce", help="output folder (default: out/reproduce)")
     rep.add_argument("--paper-config", default="paper", help="experiment definitions (default: shipped paper.yaml)")
     rep.set_defaults(func=cmd_reproduce)
+
+    demo = sub.add_parser("demo", help="trot in place, 50 N EE step, nominal gains: Rerun recording, plot, table")
+    demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
+    demo.add_argument("--rerun", help="spawn | connect[:URL] | save:PATH.rrd (default: save:OUT/demo.rrd)")
+    demo.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    demo.set_defaults(func=cmd_demo)
 
     rob = sub.add_parser("robustness", help="trot robustness: every GP and seed, in place and walking")
     rob.add_argument("--seeds", type=int, default=5)

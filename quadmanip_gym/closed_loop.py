@@ -130,6 +130,8 @@ class ClosedLoop:
     def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
         """Start at the standing keyframe (or a given state), settle, then anchor controller and template."""
         self.sim.reset(qpos, qvel)
+        self.gait = None  # the settle is a stance; a gait (re)starts at t = 0
+        self.stance = ALL_STANCE
         self.controller.reset(*self.sim.pinocchio_state())
         for _ in range(round(self.settle / self.params.control_period)):
             self._control_and_step(np.zeros(3), ALL_STANCE, None)

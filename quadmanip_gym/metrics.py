@@ -18,7 +18,7 @@ def axis_errors(actual: np.ndarray, reference: np.ndarray) -> dict[str, dict[str
     peak = np.max(np.abs(error), axis=0)
     scale = np.max(np.abs(reference), axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        nrmse = np.where(scale > 0, rmse / scale, np.nan)
+        nrmse = np.where(scale > 1e-6, rmse / scale, np.nan)  # no reference motion (< 1 um): undefined
     return {
         a: {"rmse": float(rmse[i]), "peak_error": float(peak[i]), "nrmse": float(nrmse[i]), "ref_max": float(scale[i])}
         for i, a in enumerate(AXES)

@@ -170,3 +170,20 @@ def _save(fig, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def demo_figure(t: np.ndarray, blocks: dict, path: Path) -> Path:
+    """Base (top) and EE (bottom) displacement per axis, actual solid, reference dashed."""
+    fig, axes = plt.subplots(2, 3, figsize=(12, 5.5), sharex=True)
+    for row, part in enumerate(("base", "ee")):
+        for col, axis in enumerate("xyz"):
+            ax = axes[row, col]
+            ax.plot(t, 1e3 * blocks[part][:, col], color="black", lw=0.9, label="robot")
+            ax.plot(t, 1e3 * blocks[f"{part}_ref"][:, col], color="tab:red", ls="--", lw=1.0, label="template")
+            ax.set_title(f"{'base' if part == 'base' else 'end-effector'} {axis}", fontsize=9)
+            ax.set_ylabel("[mm]")
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Demo: trot in place (df 0.65, fs 1.4 Hz), 50 N step along x at the EE, nominal gains")
+    return _save(fig, path)

@@ -1,0 +1,136 @@
+"""The Gymnasium suite: API checks, determinism, bad input, reward terms, rendering, vector envs, Rerun."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import quadmanip_gym
+from quadmanip_gym.config import ConfigError
+from quadmanip_gym.envs import FixedGainPolicy
+
+IDS = quadmanip_gym.ENV_IDS
+SHORT = {"episode_duration": 1.2, "settle": 0.2}  # CI-sized episodes
+
+
+def make(env_id, **kwargs):
+    return gym.make(env_id, **(SHORT | kwargs))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    env = make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sb3_check_env(env_id):
+    from stable_baselines3.common.env_checker import check_env
+
+    env = make(env_id)
+    check_env(env.unwrapped, warn=True)
+    env.close()
+
+
+def rollout(env_id, seed, steps=2):
+    env = make(env_id)
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, reward, *_ = env.step(env.action_space.sample())
+        out += [obs, np.array([reward])]
+    env.close()
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize("env_id", ["QuadManip-Trot-v0", "QuadManip-ForceDisturbance-v0"])
+def test_same_seed_same_trajectory(env_id):
+    a, b = rollout(env_id, 7), rollout(env_id, 7)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, rollout(env_id, 8))
+
+
+def test_nan_action_is_rejected_with_its_entry():
+    env = make("QuadManip-Stance-v0")
+    env.reset(seed=0)
+    action = np.zeros(6)
+    action[4] = np.nan
+    with pytest.raises(ValueError, match=r"QuadManip-Stance-v0: action entry 4 \(ee_stiffness\) is nan"):
+        env.step(action)
+    env.close()
+
+
+def test_out_of_range_action_is_clipped_and_flagged():
+    env = make("QuadManip-Stance-v0")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.full(6, 3.0))
+    assert info["action_clipped"]
+    assert info["parameters"]["ee_mass"] == pytest.approx(10.0)  # the top of its range
+    _, _, _, _, info = env.step(np.zeros(6))
+    assert not info["action_clipped"]
+    env.close()
+
+
+def test_reward_terms_sum_to_the_reward():
+    env = make("QuadManip-Trot-v0")
+    env.reset(seed=3)
+    for _ in range(2):
+        _, reward, _, _, info = env.step(env.action_space.sample())
+        terms = info["reward_terms"]
+        assert set(terms) == {"base_error", "ee_error", "spec_deviation", "fall", "qp_failures", "saturation"}
+        assert reward == pytest.approx(sum(terms.values()))
+    env.close()
+
+
+def test_baseline_policy_asks_for_the_spec():
+    env = make("QuadManip-Trot-v0")
+    obs, info = env.reset(seed=5)
+    policy = FixedGainPolicy(env.unwrapped, "gp2")
+    _, _, _, _, step_info = env.step(policy(obs))
+    p = step_info["parameters"]
+    assert p["ee_mass"] == pytest.approx(info["spec"]["ee_mass"], rel=1e-5)
+    assert p["duty_factor"] == pytest.approx(0.65) and p["step_frequency"] == pytest.approx(1.4)
+    assert step_info["spec_deviation"] == pytest.approx(0.0, abs=1e-5)
+    env.close()
+
+
+@pytest.mark.parametrize(
+    "kwargs, field", [({"episode_duration": -1.0}, "episode_duration"), ({"reward": {"ee": -1.0}}, "reward.ee"),
+                      ({"frobnicate": 1}, "frobnicate")]
+)
+def test_bad_make_kwargs_fail_at_construction(kwargs, field):
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        gym.make("QuadManip-Stance-v0", **kwargs)
+
+
+def test_rgb_array_render_is_not_blank():
+    env = make("QuadManip-Stance-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    image = env.render()
+    env.close()
+    assert image.shape == (480, 640, 3) and image.dtype == np.uint8
+    assert image.std() > 10  # a scene, not a flat colour
+
+
+def test_vector_envs():
+    envs = gym.vector.SyncVectorEnv([lambda: make("QuadManip-Stance-v0") for _ in range(2)])
+    obs, _ = envs.reset(seed=[0, 1])
+    obs, rewards, terminated, truncated, _ = envs.step(envs.action_space.sample())
+    assert obs.shape == (2, 38) and rewards.shape == (2,)
+    envs.close()
+
+
+def test_rerun_recording_round_trip(tmp_path):
+    import rerun
+
+    path = tmp_path / "run.rrd"
+    env = make("QuadManip-Stance-v0", rerun=f"save:{path}")
+    env.reset(seed=0)
+    env.step(np.zeros(6))
+    env.close()
+    paths = {str(c.entity_path) for c in rerun.chunk.RrdReader(str(path)).stream().to_chunks()}
+    assert "/plots/base/x/actual" in paths and "/plots/ee/x/reference" in paths
+    assert "/world/robot/trunk" in paths and any(p.startswith("/world/robot/gen3_") for p in paths)
