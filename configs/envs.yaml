@@ -4,6 +4,7 @@ common:
   episode_duration: 4.0      # [s] simulated per episode (truncation)
   segment_duration: 0.5      # [s] one env step in stance; in trot one step is one gait cycle (1 / fs)
   settle: 0.5                # [s] the controller holds the stance before each episode
+  trot_warmup: 1.0           # [s] trot envs: trot (no push) after the settle; the episode starts mid-trot
   initial_velocity_noise: 0.02   # [m/s, rad/s] uniform velocity kick at reset (from the env's RNG)
   mode: stance               # stance | trot
   command_speed: [0.0, 0.0]  # [m/s] forward speed command sampled uniformly in this range (trot)

@@ -2,6 +2,7 @@
 # Gains per axis (x, y, z alike): masses kg, stiffness N/m, damping N s/m, the paper's values.
 # Each run starts at rest after `settle` seconds under the controller; the force starts at its onset.
 settle: 0.5                      # [s] controller holds the stance before t = 0
+trot_warmup: 2.0                 # [s] trot runs: trot without push after the settle, then anchor t = 0 mid-trot
 runs:
   fig2-low:     {figure: fig2, base: [4, 1000, 126.5], ee: [4, 500, 90], force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 0.2}, duration: 6.0}
   fig2-nominal: {figure: fig2, base: [92, 1000, 610],  ee: [4, 500, 90], force: {kind: step, magnitude: 50, direction: [1, 0, 0], onset: 0.2}, duration: 6.0}

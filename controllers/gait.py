@@ -142,6 +142,11 @@ class TrotGait:
         self.params = params
         self._t_offset = t - phase / params.step_frequency  # leg 0's phase is unchanged at t
 
+    def shift_time(self, dt: float) -> None:
+        """Move the gait's clock by dt [s] (when the caller's time origin moves), keeping its state."""
+        self._t_offset += dt
+        self.swing_start += dt
+
     def phase(self, t: float) -> np.ndarray:
         """(4,) scheduled gait phase of each leg at t, in [0, 1)."""
         return scheduled_phase(t - self._t_offset, self.params.step_frequency)

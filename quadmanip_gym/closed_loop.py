@@ -86,6 +86,10 @@ class ClosedLoop:
         impedance: the template to render.
         settle: seconds the controller holds the robot (no push) before t = 0, so the
             run starts at rest with the contacts settled.
+        gait: trot with these parameters from t = 0 (None: stance).
+        command_velocity: planar velocity command [m/s] for the trot.
+        warmup: seconds of trot (no push) after the settle and before t = 0, so that a
+            trotting run starts in a steady gait rather than with its first steps.
     """
 
     def __init__(
@@ -96,9 +100,11 @@ class ClosedLoop:
         settle: float = 0.5,
         gait: GaitParams | None = None,
         command_velocity=(0.0, 0.0),
+        warmup: float = 0.0,
     ):
         self.sim = Simulation(robot)
         self.gait_params = gait
+        self.warmup = float(warmup)  # [s] of trot before t = 0 (with a gait)
         self.gait: TrotGait | None = None
         self.command_velocity = np.array([*command_velocity, 0.0], dtype=float)  # [m/s, world], planar
         self._moving = bool(self.command_velocity.any())
@@ -146,10 +152,19 @@ class ClosedLoop:
             p = self.params
             self.gait = TrotGait(self.gait_params, nominal, p.swing_stiffness, p.swing_damping)
             self.gait.reset(0.0)
+        self.t0 = self.sim.time
+        if self.gait is not None and self.warmup > 0:
+            # Trot without a push until the gait is steady, then anchor again: t = 0 falls mid-trot.
+            for _ in range(round(self.warmup / self.params.control_period)):
+                self._control_and_step(np.zeros(3), ALL_STANCE, None)
+            self.gait.shift_time(-self.time)
+            self.controller.reset(*self.sim.pinocchio_state())
+            self._base_start = self.controller.reference.base_pos.copy()
+            self.feet_at_start = self.controller.dyn.foot_pos.copy()
+            self.t0 = self.sim.time
         self._slip = np.zeros(12)  # integrated sliding of each stance foot since t = 0 [m, world]
         self.template.reset()
         self.events = Events()
-        self.t0 = self.sim.time
 
     def set_command(self, planar_velocity) -> None:
         """Commanded planar base velocity [m/s, world] for the trot (the base template's anchor moves with it)."""

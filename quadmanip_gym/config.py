@@ -175,6 +175,7 @@ class EnvConfig(Strict):
     episode_duration: Annotated[float, Field(gt=0, le=600, description="[s]")]
     segment_duration: Annotated[float, Field(gt=0, le=10, description="[s] one env step in stance")]
     settle: Annotated[float, Field(ge=0, le=5)]
+    trot_warmup: Annotated[float, Field(ge=0, le=10, description="[s] of trot before an episode starts")]
     initial_velocity_noise: Annotated[float, Field(ge=0, le=1)]
     command_speed: FinitePair
     command_lateral: FinitePair

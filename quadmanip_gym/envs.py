@@ -101,7 +101,7 @@ class QuadManipEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
         gait = GaitParams(duty_factor=GAIT_PARAMETERS["gp2"][0], step_frequency=GAIT_PARAMETERS["gp2"][1])
         self.loop = ClosedLoop(robot, self.params, self._gains_from(self._nominal_action(4.0, 500.0)),
-                               settle=self.cfg.settle, gait=gait if self.trot else None)
+                               settle=self.cfg.settle, gait=gait if self.trot else None, warmup=self.cfg.trot_warmup)
         self._renderer = None
         self._viewer = None
         self._logger = None

@@ -53,6 +53,7 @@ class PaperRun(Strict):
 
 class PaperConfig(Strict):
     settle: Annotated[float, Field(ge=0, le=5)]
+    trot_warmup: Annotated[float, Field(ge=0, le=10, description="[s] of trot before t = 0")] = 0.0
     runs: dict[str, PaperRun]
 
 
@@ -104,10 +105,11 @@ def simulate(
     settle: float,
     progress: Callable[[int], None] | None = None,
     with_force: bool = True,
+    warmup: float = 0.0,
 ) -> tuple[np.ndarray, ClosedLoop, np.ndarray]:
     """Run one experiment (stance, or trot if the run has a gait); returns (table, the loop at the end,
     per-tick controller timings [us]). `with_force=False` runs the same experiment without the push."""
-    loop = ClosedLoop(robot, params, run.impedance(), settle=settle, gait=run.gait)
+    loop = ClosedLoop(robot, params, run.impedance(), settle=settle, gait=run.gait, warmup=warmup)
     loop.reset()
     ticks = round(run.duration / params.control_period)
     table = np.empty((ticks, len(CSV_COLUMNS)))
@@ -165,10 +167,10 @@ def run_experiments(
     results = []
     for rid in run_ids:
         run = config.runs[rid]
-        table, loop, timings = simulate(robot, params, run, config.settle, progress)
+        table, loop, timings = simulate(robot, params, run, config.settle, progress, warmup=config.trot_warmup)
         twin = None
         if run.gait is not None:  # the gait-subtracted variant needs the same trot without the push
-            twin = simulate(robot, params, run, config.settle, progress, with_force=False)[0]
+            twin = simulate(robot, params, run, config.settle, progress, with_force=False, warmup=config.trot_warmup)[0]
         results.append(evaluate(rid, run, table, loop, timings, twin))
     return results
 

@@ -9,7 +9,7 @@ from quadmanip_gym.config import ConfigError
 from quadmanip_gym.envs import FixedGainPolicy
 
 IDS = quadmanip_gym.ENV_IDS
-SHORT = {"episode_duration": 1.2, "settle": 0.2}  # CI-sized episodes
+SHORT = {"episode_duration": 1.2, "settle": 0.2, "trot_warmup": 0.3}  # CI-sized episodes
 
 
 def make(env_id, **kwargs):
