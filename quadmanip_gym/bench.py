@@ -112,6 +112,50 @@ def trot_real_time_factor(robot, params, impedance, duration: float, progress=No
     return duration / (time.perf_counter() - start)
 
 
+def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
+    """Env steps per second and real-time factor through `env.step` (Stance, zero actions), Rerun off and saving.
+
+    Alongside, the bare closed loop at the same gains and push, so the env's own overhead shows as a ratio.
+    """
+    import tempfile
+
+    import gymnasium as gym
+
+    import quadmanip_gym  # noqa: F401  (registers the ids)
+
+    out = {}
+    with tempfile.TemporaryDirectory(dir=tmp_dir) as tmp:
+        for name, rerun in (("rerun_off", None), ("rerun_save", f"save:{tmp}/bench.rrd")):
+            env = gym.make("QuadManip-Stance-v0", rerun=rerun, episode_duration=duration + 0.5)
+            env.reset(seed=0)
+            action = np.zeros(env.action_space.shape)
+            _, _, _, _, info = env.step(action)  # the first step runs Gymnasium's one-off passive checks
+            first = info["simulated_time"]
+            steps, start = 0, time.perf_counter()
+            simulated = 0.0
+            while True:
+                _, _, terminated, truncated, info = env.step(action)
+                steps += 1
+                simulated = info["simulated_time"]
+                if terminated or truncated:
+                    break
+            wall = time.perf_counter() - start
+            loop = env.unwrapped.loop
+            force = env.unwrapped.force_profile
+            env.close()
+            out[name] = {"env_steps_per_s": steps / wall, "rtf": (simulated - first) / wall}
+        # The bare loop: the same gains and force as the last episode, no env around it.
+        loop.reset()
+        ticks = round(duration / loop.params.control_period)
+        start = time.perf_counter()
+        for _ in range(ticks):
+            loop.tick(force.force(loop.time))
+        out["bare_loop_rtf"] = duration / (time.perf_counter() - start)
+    out["env_overhead"] = out["bare_loop_rtf"] / out["rerun_off"]["rtf"] - 1.0
+    out["rerun_save_overhead"] = out["rerun_off"]["rtf"] / out["rerun_save"]["rtf"] - 1.0
+    return out
+
+
 def report(figures: dict) -> str:
     """Human-readable lines of the benchmark figures."""
     t, b = figures["tick_us"], figures["breakdown_us"]
@@ -124,5 +168,13 @@ def report(figures: dict) -> str:
         f"  naive and ours give the same torques to {figures['naive_max_torque_difference_nm']:.1e} N m",
     ]
     lines += [f"real-time factor {k}: {v:.2f}   (target >= 3)" for k, v in figures["rtf"].items()]
+    env = figures.get("env")
+    if env:
+        lines.append(
+            f"env.step (Stance): {env['rerun_off']['env_steps_per_s']:.2f} steps/s, RTF {env['rerun_off']['rtf']:.2f}; "
+            f"bare loop RTF {env['bare_loop_rtf']:.2f} -> env overhead {100 * env['env_overhead']:+.1f} % (target < 10 %)"
+        )
+        lines.append(f"  with Rerun saving: RTF {env['rerun_save']['rtf']:.2f} -> {100 * env['rerun_save_overhead']:+.1f} %"
+                     f" (target < 25 %)")
     lines.append(f"solver {figures['solver']}, QP {figures['qp_size']}, events {figures['events']}")
     return "\n".join(lines)

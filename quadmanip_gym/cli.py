@@ -88,12 +88,14 @@ def cmd_bench(args) -> int:
 
     from tqdm import tqdm
 
-    from quadmanip_gym.bench import report, run_stance_benchmark
+    from quadmanip_gym.bench import env_throughput, report, run_stance_benchmark
 
     robot, params = _robot(args), _controller_params(args)
     ticks = 2 * round(args.duration / params.control_period)  # stance, then trot
     with tqdm(total=ticks, unit="tick", desc="bench") as bar:
         figures = run_stance_benchmark(robot, params, duration=args.duration, progress=bar.update)
+    print("timing env.step (Rerun off, then saving) ...")
+    figures["env"] = env_throughput(duration=min(args.duration, 5.0))
     print(report(figures))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -75,6 +75,13 @@ class RerunLogger:
         )
         self._log_static()
         self._tick = 0
+        self.flush_every = 50  # logged ticks per batch of columns
+        self._buffer = {"t": [], "pos": [], "quat": [], "scalars": []}
+        self._scalar_paths = (
+            [f"/plots/{part}/{a}/{kind}" for part, kind in
+             (("base", "actual"), ("base", "reference"), ("ee", "actual"), ("ee", "reference")) for a in AXES]
+            + [f"/plots/force/{a}" for a in AXES] + [f"/plots/contacts/{s}" for s in FOOT_SITES] + ["/plots/qp/solve_us"]
+        )
 
     def _log_static(self) -> None:
         rr, rec, m = self._rr, self.rec, self.model
@@ -112,37 +119,55 @@ class RerunLogger:
 
     def new_episode(self) -> None:
         """Mark an episode boundary (time restarts per episode on the `sim_time` timeline)."""
+        self._flush()
         self.rec.log("/events", self._rr.TextLog("episode start"))
 
     def log_tick(self, loop, record) -> None:
-        """Log one control tick of a ClosedLoop (decimated)."""
+        """Log one control tick of a ClosedLoop (decimated; buffered and sent in columns)."""
         self._tick += 1
         if self._tick % self.every:
             return
-        rr, rec, d = self._rr, self.rec, loop.sim.data
-        rec.set_time("sim_time", duration=float(record.t))
-        for b in self._bodies:
-            q = d.xquat[b]
-            rec.log(self._paths[b], rr.Transform3D(translation=d.xpos[b], quaternion=[q[1], q[2], q[3], q[0]]))
-        for part, actual, reference in (("base", record.base, record.base_ref), ("ee", record.ee, record.ee_ref)):
-            for i, a in enumerate(AXES):
-                rec.log(f"/plots/{part}/{a}/actual", rr.Scalars(float(actual[i])))
-                rec.log(f"/plots/{part}/{a}/reference", rr.Scalars(float(reference[i])))
-        ee = loop.controller.dyn.ee_pos
-        rec.log("/world/ee_force", rr.Arrows3D(origins=[ee], vectors=[record.ee_force * 0.005], colors=[[230, 120, 0]]))
-        feet = loop.controller.dyn.foot_pos
-        grf = record.control.ground_forces
-        rec.log("/world/ground_forces", rr.Arrows3D(origins=feet, vectors=grf * 0.001, colors=[[40, 170, 60]]))
-        for i, a in enumerate(AXES):
-            rec.log(f"/plots/force/{a}", rr.Scalars(float(record.ee_force[i])))
-        for leg, site in enumerate(FOOT_SITES):
-            rec.log(f"/plots/contacts/{site}", rr.Scalars(float(loop.stance[leg]) + 1.5 * leg))
-        solve = record.control.solve
-        rec.log("/plots/qp/solve_us", rr.Scalars(float(solve.solve_time_us)))
+        d, dyn, buf = loop.sim.data, loop.controller.dyn, self._buffer
+        buf["t"].append(float(record.t))
+        buf["pos"].append(d.xpos[1:].copy())
+        buf["quat"].append(d.xquat[1:, [1, 2, 3, 0]].copy())  # MuJoCo w,x,y,z -> Rerun x,y,z,w
+        buf["scalars"].append(np.concatenate([
+            record.base, record.base_ref, record.ee, record.ee_ref, record.ee_force,
+            np.asarray(loop.stance, dtype=float) + 1.5 * np.arange(4), [record.control.solve.solve_time_us],
+        ]))
+        if len(buf["t"]) % 5 == 1:  # arrows at a fifth of the rate: they are drawn, not plotted
+            rr = self._rr
+            self.rec.set_time("sim_time", duration=float(record.t))
+            self.rec.log("/world/ee_force", rr.Arrows3D(origins=[dyn.ee_pos], vectors=[record.ee_force * 0.005],
+                                                        colors=[[230, 120, 0]]))
+            self.rec.log("/world/ground_forces", rr.Arrows3D(origins=dyn.foot_pos,
+                                                             vectors=record.control.ground_forces * 0.001,
+                                                             colors=[[40, 170, 60]]))
         if record.control.fallback:
-            rec.log("/events", rr.TextLog(f"QP fallback {record.control.fallback}: {solve.solver} {solve.status}",
-                                          level="WARN"))
+            solve = record.control.solve
+            self.rec.set_time("sim_time", duration=float(record.t))
+            self.rec.log("/events", self._rr.TextLog(
+                f"QP fallback {record.control.fallback}: {solve.solver} {solve.status}", level="WARN"))
+        if len(buf["t"]) >= self.flush_every:
+            self._flush()
+
+    def _flush(self) -> None:
+        buf = self._buffer
+        if not buf["t"]:
+            return
+        rr, rec = self._rr, self.rec
+        times = [rr.TimeColumn("sim_time", duration=buf["t"])]
+        pos, quat = np.array(buf["pos"]), np.array(buf["quat"])
+        for i, b in enumerate(self._bodies):
+            rec.send_columns(self._paths[b], indexes=times,
+                             columns=rr.Transform3D.columns(translation=pos[:, i], quaternion=quat[:, i]))
+        scalars = np.array(buf["scalars"])
+        for j, path in enumerate(self._scalar_paths):
+            rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=scalars[:, j]))
+        for key in buf:
+            buf[key].clear()
 
     def close(self) -> None:
+        self._flush()
         self.rec.flush()
         self.rec.disconnect()
