@@ -173,6 +173,51 @@ def cmd_demo(args) -> int:
     return 1 if loop.events.fell else 0
 
 
+def _json_kwargs(text: str | None) -> dict:
+    import json
+
+    if not text:
+        return {}
+    value = json.loads(text)
+    if not isinstance(value, dict):
+        raise ValueError(f"--env-kwargs must be a JSON object, got {text!r}")
+    return value
+
+
+def cmd_train(args) -> int:
+    """Train (or resume) an SB3 tuner; Ctrl-C saves a checkpoint."""
+    from agents.train import train
+
+    result = train(args.env, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
+                   out=args.resume or args.out, config=args.config, resume=bool(args.resume),
+                   env_kwargs=_json_kwargs(args.env_kwargs))
+    state = "interrupted, saved" if result.interrupted else "done"
+    print(f"{state}: {result.timesteps} steps, {result.simulated_seconds:.0f} simulated s in "
+          f"{result.wall_seconds:.0f} s wall -> {result.folder}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    """Tuner vs GP1-GP4, random and Optuna on held-out episodes."""
+    from tqdm import tqdm
+
+    from agents.evaluate import evaluate
+
+    with tqdm(unit="sim s", desc="evaluate") as bar:
+        def progress(name, seconds):
+            bar.set_postfix(policy=name)
+            bar.update(seconds)
+
+        doc = evaluate(args.env, model=args.model, episodes=args.episodes, out=args.out, json_path=args.json,
+                       optuna_budget=args.optuna_budget, storage=args.storage, n_jobs=args.n_jobs,
+                       env_kwargs=_json_kwargs(args.env_kwargs), progress=progress)
+    from agents.evaluate import markdown
+
+    print(markdown(doc))
+    print(f"wrote {args.out}/evaluation.md, evaluation.json, rewards.png, learning_curves.png")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="quadmanip", description=__doc__)
     parser.add_argument(
@@ -188,6 +233,32 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default="out/reproduce", help="output folder (default: out/reproduce)")
     rep.add_argument("--paper-config", default="paper", help="experiment definitions (default: shipped paper.yaml)")
     rep.set_defaults(func=cmd_reproduce)
+
+    from quadmanip_gym import ENV_IDS
+
+    tr = sub.add_parser("train", help="train an SB3 tuner (PPO default) over an env")
+    tr.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
+    tr.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    tr.add_argument("--timesteps", type=int, default=20_000, help="env steps in total (default 20000)")
+    tr.add_argument("--n-envs", type=int, help="parallel envs (default: configs/agents.yaml)")
+    tr.add_argument("--seed", type=int, default=0, help="in [0, 1000)")
+    tr.add_argument("--out", default="out/train", help="checkpoint folder")
+    tr.add_argument("--config", default="agents", help="hyperparameters (default: shipped agents.yaml)")
+    tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR (same step count, statistics, RNG)")
+    tr.add_argument("--env-kwargs", help='JSON overrides of the env config, e.g. \'{"episode_duration": 3}\'')
+    tr.set_defaults(func=cmd_train)
+
+    ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")
+    ev.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
+    ev.add_argument("--model", help="checkpoint folder (default: the shipped tuner)")
+    ev.add_argument("--episodes", type=int, default=50)
+    ev.add_argument("--json", help="also write the JSON here")
+    ev.add_argument("--out", default="out/evaluate")
+    ev.add_argument("--optuna-budget", type=float, help="simulated seconds for Optuna (default: the tuner's)")
+    ev.add_argument("--storage", help="Optuna storage: journal:FILE or an RDB URL (shared by processes)")
+    ev.add_argument("--n-jobs", type=int, default=1, help="Optuna processes sharing --storage")
+    ev.add_argument("--env-kwargs", help="JSON overrides of the env config")
+    ev.set_defaults(func=cmd_evaluate)
 
     demo = sub.add_parser("demo", help="trot in place, 50 N EE step, nominal gains: Rerun recording, plot, table")
     demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")

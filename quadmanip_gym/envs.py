@@ -249,6 +249,7 @@ class QuadManipEnv(gym.Env):
             "fell": events.fell,
             "termination_reason": reason,
             "simulated_time": self.loop.time,
+            "segment_seconds": n * self.dt,
         }
         if self.render_mode == "human":
             self.render()
@@ -274,6 +275,10 @@ class QuadManipEnv(gym.Env):
         obs[28 : 28 + len(self._action)] = self._action
         obs[36:38] = self.command
         return obs.astype(np.float32)
+
+    def set_rng(self, generator: np.random.Generator) -> None:
+        """Continue from a saved random stream (resuming training)."""
+        self._np_random = generator
 
     # ----- sampling -----
 

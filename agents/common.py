@@ -1,0 +1,113 @@
+"""What training, evaluation and the Optuna baseline share: configs, seeds, env construction, checkpoints."""
+
+from __future__ import annotations
+
+import json
+import pickle
+import random
+from pathlib import Path
+from typing import Annotated, Any
+
+import gymnasium as gym
+import numpy as np
+from pydantic import Field
+
+import quadmanip_gym  # noqa: F401  (registers the env ids)
+from controllers.params import Strict
+from quadmanip_gym.config import read_yaml, validate
+
+# Seeds: training env k of run seed s resets from s * 1000 + k; evaluation episodes use 10**6 + i;
+# Optuna trials 2 * 10**6 + trial * 100 + episode. The three never meet.
+TRAIN_SEED_STRIDE = 1000
+EVAL_SEED_BASE = 10**6
+OPTUNA_SEED_BASE = 2 * 10**6
+ALGOS = ("ppo", "sac")
+
+
+class AgentConfig(Strict):
+    """Per-env training settings (`configs/agents.yaml`: `common` merged with the env id's section)."""
+
+    n_envs: Annotated[int, Field(ge=1, le=64)]
+    normalize_observations: bool
+    normalize_rewards: bool
+    checkpoint_every: Annotated[int, Field(ge=1)]
+    ppo: dict[str, Any]
+    sac: dict[str, Any]
+
+
+def load_agent_config(env_id: str, name_or_path: str | Path = "agents") -> AgentConfig:
+    data = read_yaml(name_or_path)
+    if env_id not in data:
+        raise ValueError(f"no section for env {env_id!r} in {name_or_path}; known: {sorted(k for k in data if k != 'common')}")
+    merged = dict(data.get("common", {}))
+    for key, value in (data[env_id] or {}).items():
+        merged[key] = {**merged.get(key, {}), **value} if isinstance(value, dict) else value
+    return validate(AgentConfig, merged, f"{name_or_path}[{env_id}]")
+
+
+def make_env(env_id: str, env_kwargs: dict | None = None) -> gym.Env:
+    from stable_baselines3.common.monitor import Monitor
+
+    return Monitor(gym.make(env_id, **(env_kwargs or {})))
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict | None = None):
+    """n_envs Monitor-wrapped envs (subprocesses if more than one), seeded for training."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    if not 0 <= seed < TRAIN_SEED_STRIDE:
+        raise ValueError(f"seed must be in [0, {TRAIN_SEED_STRIDE}), got {seed}")
+    fns = [(lambda: make_env(env_id, env_kwargs)) for _ in range(n_envs)]
+    venv = SubprocVecEnv(fns, start_method="spawn") if n_envs > 1 else DummyVecEnv(fns)
+    venv.seed(seed * TRAIN_SEED_STRIDE)
+    return venv
+
+
+# ----- checkpoints -----
+
+def write_meta(folder: Path, meta: dict) -> None:
+    (folder / "meta.json").write_text(json.dumps(meta, indent=2))
+
+
+def read_meta(folder: Path) -> dict:
+    path = Path(folder) / "meta.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{folder} is not a quadmanip checkpoint (no meta.json)")
+    return json.loads(path.read_text())
+
+
+def check_compatible(meta: dict, env_id: str, observation_shape, action_shape) -> None:
+    """Refuse a checkpoint made for another env id or another observation / action layout."""
+    if meta["env_id"] != env_id:
+        raise ValueError(f"checkpoint was trained on {meta['env_id']}, not {env_id}")
+    if tuple(meta["observation_shape"]) != tuple(observation_shape) or tuple(meta["action_shape"]) != tuple(action_shape):
+        raise ValueError(
+            f"checkpoint layout obs {tuple(meta['observation_shape'])}, action {tuple(meta['action_shape'])} does not "
+            f"match {env_id}'s obs {tuple(observation_shape)}, action {tuple(action_shape)}"
+        )
+
+
+def save_rng(folder: Path, venv) -> None:
+    import torch
+
+    state = {
+        "python": random.getstate(),
+        "numpy": np.random.get_state(),
+        "torch": torch.get_rng_state(),
+        "envs": venv.get_attr("np_random"),
+    }
+    with open(folder / "rng.pkl", "wb") as f:
+        pickle.dump(state, f)
+
+
+def restore_rng(folder: Path, venv) -> None:
+    """Restore the RNG streams of a checkpoint (trusted input only: this unpickles)."""
+    import torch
+
+    with open(folder / "rng.pkl", "rb") as f:
+        state = pickle.load(f)
+    random.setstate(state["python"])
+    np.random.set_state(state["numpy"])
+    torch.set_rng_state(state["torch"])
+    for i, generator in enumerate(state["envs"][: venv.num_envs]):
+        venv.env_method("set_rng", generator, indices=[i])

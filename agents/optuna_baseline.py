@@ -1,0 +1,165 @@
+"""The black-box baseline: Optuna searches one fixed parameter vector for an env, at a simulated-time budget.
+
+The vector is spec-relative for the EE (M_e = spec * exp(d_m), K_e = spec * exp(d_k)), absolute
+for the rest (base mass, stiffness, damping ratios, and in trot duty factor and step frequency),
+so that it can express "the spec's gains with the paper's GP2" exactly. Each trial runs
+`episodes_per_trial` episodes on its own seeds (disjoint from training and evaluation) and scores
+their mean reward; the study stops when the trials' simulated seconds reach the budget.
+
+Storage: None (in memory), "journal:PATH" (Optuna's journal file, shareable by processes on one
+machine) or any Optuna RDB URL (e.g. sqlite:///study.db, postgresql://...).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from agents.common import OPTUNA_SEED_BASE
+from quadmanip_gym.envs import QuadManipEnv
+
+
+class SpecRelativePolicy:
+    """A fixed parameter vector, with the EE gains relative to each episode's spec."""
+
+    def __init__(self, env: QuadManipEnv, params: dict[str, float]):
+        self.env, self.params = env, dict(params)
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        ee_mass, ee_stiffness = (10.0 ** np.asarray(observation, dtype=float)[0:2]).tolist()
+        p = self.params
+        values = {
+            "base_mass": p["base_mass"], "base_stiffness": p["base_stiffness"],
+            "base_damping_ratio": p["base_damping_ratio"], "ee_damping_ratio": p["ee_damping_ratio"],
+            "ee_mass": ee_mass * math.exp(p["d_log_ee_mass"]),
+            "ee_stiffness": ee_stiffness * math.exp(p["d_log_ee_stiffness"]),
+            "duty_factor": p.get("duty_factor", 0.65), "step_frequency": p.get("step_frequency", 1.4),
+        }
+        return self.env.action_for(values)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self(observation), None
+
+
+def storage_from(url: str | None):
+    """An Optuna storage from None, "journal:PATH" or an RDB URL."""
+    if url is None:
+        return None
+    import optuna
+
+    if url.startswith("journal:"):
+        from optuna.storages.journal import JournalFileBackend
+
+        return optuna.storages.JournalStorage(JournalFileBackend(url[len("journal:"):]))
+    return url
+
+
+def run_episode(env: QuadManipEnv, policy, seed: int) -> dict:
+    """One episode; its total reward, mean errors and deviation, falls, QP failures and simulated seconds."""
+    obs, _ = env.reset(seed=seed)
+    total, steps, simulated = 0.0, 0, 0.0
+    base, ee, spec, failures, fell = [], [], [], 0, False
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        total += reward
+        steps += 1
+        simulated += info["segment_seconds"]
+        base.append(info["base_error_mm"])
+        ee.append(info["ee_error_mm"])
+        spec.append(info["spec_deviation"])
+        failures += info["qp_failures"]
+        fell |= bool(info["fell"]) or info["termination_reason"].startswith("simulator")
+        if terminated or truncated:
+            break
+    return {"reward": total, "steps": steps, "simulated_s": simulated, "base_err": float(np.mean(base)),
+            "ee_err": float(np.mean(ee)), "spec_dev": float(np.mean(spec)), "fell": fell, "qp_failures": failures}
+
+
+def _suggest(trial, env: QuadManipEnv) -> dict[str, float]:
+    r = env.cfg.actions
+    params = {
+        "base_mass": trial.suggest_float("base_mass", *r.base_mass, log=True),
+        "base_stiffness": trial.suggest_float("base_stiffness", *r.base_stiffness, log=True),
+        "base_damping_ratio": trial.suggest_float("base_damping_ratio", *r.base_damping_ratio),
+        "ee_damping_ratio": trial.suggest_float("ee_damping_ratio", *r.ee_damping_ratio),
+        "d_log_ee_mass": trial.suggest_float("d_log_ee_mass", -1.0, 1.0),
+        "d_log_ee_stiffness": trial.suggest_float("d_log_ee_stiffness", -1.0, 1.0),
+    }
+    if env.trot:
+        params["duty_factor"] = trial.suggest_float("duty_factor", *r.duty_factor)
+        params["step_frequency"] = trial.suggest_float("step_frequency", *r.step_frequency)
+    return params
+
+
+def optimize(
+    env_id: str,
+    budget_seconds: float,
+    storage: str | None = None,
+    study_name: str | None = None,
+    seed: int = 0,
+    episodes_per_trial: int = 2,
+    env_kwargs: dict | None = None,
+    progress=None,
+) -> dict:
+    """Run (or continue) a TPE study until its trials have simulated `budget_seconds`; returns best params and history."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    study = optuna.create_study(
+        direction="maximize", storage=storage_from(storage), study_name=study_name or f"quadmanip-{env_id}",
+        load_if_exists=True, sampler=optuna.samplers.TPESampler(seed=seed),
+    )
+    if not study.trials:  # start from the paper's choice: the spec's gains with GP2
+        start = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0, "ee_damping_ratio": 1.0,
+                 "d_log_ee_mass": 0.0, "d_log_ee_stiffness": 0.0}
+        if env.trot:
+            start |= {"duty_factor": 0.65, "step_frequency": 1.4}
+        study.enqueue_trial(start)
+
+    def used() -> float:
+        return sum(t.user_attrs.get("simulated_s", 0.0) for t in study.trials)
+
+    def objective(trial):
+        policy = SpecRelativePolicy(env, _suggest(trial, env))
+        results = [run_episode(env, policy, OPTUNA_SEED_BASE + 100 * trial.number + k) for k in range(episodes_per_trial)]
+        simulated = sum(r["simulated_s"] for r in results)
+        trial.set_user_attr("simulated_s", simulated)
+        if progress is not None:
+            progress(simulated)
+        return float(np.mean([r["reward"] for r in results]))
+
+    def stop_at_budget(study, trial):
+        if used() >= budget_seconds:
+            study.stop()
+
+    if used() < budget_seconds:
+        study.optimize(objective, callbacks=[stop_at_budget])
+    env.close()
+    history, total = [], 0.0
+    for t in study.trials:
+        if t.value is not None:
+            total += t.user_attrs.get("simulated_s", 0.0)
+            history.append({"simulated_s": total, "value": t.value})
+    return {"best_params": study.best_params, "best_value": study.best_value, "history": history,
+            "trials": len(study.trials), "simulated_s": total}
+
+
+def _worker(kwargs: dict) -> None:
+    optimize(**kwargs)
+
+
+def optimize_parallel(n_jobs: int, storage: str, **kwargs) -> dict:
+    """`n_jobs` processes share one study through `storage` (a journal file or an RDB URL) and one budget."""
+    if n_jobs <= 1:
+        return optimize(storage=storage, **kwargs)
+    if storage is None:
+        raise ValueError("n_jobs > 1 needs a shared --storage (e.g. journal:study.log)")
+    import multiprocessing as mp
+
+    seed = kwargs.pop("seed", 0)
+    jobs = [dict(kwargs, storage=storage, seed=seed + k) for k in range(n_jobs)]
+    with mp.get_context("spawn").Pool(n_jobs) as pool:
+        pool.map(_worker, jobs)
+    return optimize(storage=storage, seed=seed, **kwargs)  # reads the finished study (the budget is spent)

@@ -1,0 +1,162 @@
+"""Train a tuner: Stable-Baselines3 (PPO or SAC) over a quadmanip env, with checkpoints and resume.
+
+A checkpoint folder holds `model.zip` (SB3), `vecnormalize.pkl` (observation/reward
+statistics), `rng.pkl` (Python, NumPy, torch and per-env RNG streams), `meta.json` (env id,
+layouts, step count, simulated seconds) and `learning_curve.csv`. Loading one unpickles
+(SB3 and these files): checkpoints are trusted input only.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from agents.common import (
+    ALGOS,
+    check_compatible,
+    load_agent_config,
+    make_vec_env,
+    read_meta,
+    restore_rng,
+    save_rng,
+    write_meta,
+)
+
+
+@dataclass
+class TrainResult:
+    folder: Path
+    timesteps: int
+    simulated_seconds: float
+    wall_seconds: float
+    interrupted: bool
+
+
+class TrainingMonitor(BaseCallback):
+    """Counts simulated seconds, writes the learning curve, checkpoints, and drives a progress bar."""
+
+    def __init__(self, save, folder: Path, every: int, simulated: float, total: int, progress: bool):
+        super().__init__()
+        self.save, self.folder, self.every = save, folder, every
+        self.simulated = simulated
+        self.total, self.progress = total, progress
+        self._since_save = 0
+        self._ee_errors: list[float] = []
+        self._bar = None
+        self._curve = open(folder / "learning_curve.csv", "a", newline="")
+        self._writer = csv.writer(self._curve)
+        if self._curve.tell() == 0:
+            self._writer.writerow(["timesteps", "simulated_s", "episode_reward", "episode_steps", "ee_error_mm"])
+
+    def _on_training_start(self) -> None:
+        if self.progress:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self.total, initial=self.num_timesteps, unit="step", desc="train")
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            self.simulated += info.get("segment_seconds", 0.0)
+            self._ee_errors.append(info.get("ee_error_mm", np.nan))
+            episode = info.get("episode")
+            if episode is not None:
+                self._writer.writerow([self.num_timesteps, f"{self.simulated:.3f}", f"{episode['r']:.4f}", episode["l"],
+                                       f"{np.nanmean(self._ee_errors[-episode['l']:]):.4f}"])
+        n = len(self.locals["infos"])
+        self._since_save += n
+        if self._bar is not None:
+            self._bar.update(n)
+            self._bar.set_postfix(sim=f"{self.simulated:.0f}s", ee_mm=f"{np.nanmean(self._ee_errors[-50:]):.2f}")
+        if self._since_save >= self.every:
+            self._curve.flush()
+            self.save(self.simulated)
+            self._since_save = 0
+        return True
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+        self._curve.close()
+
+
+def train(
+    env_id: str,
+    algo: str = "ppo",
+    timesteps: int = 10_000,
+    n_envs: int | None = None,
+    seed: int = 0,
+    out: str | Path = "out/train",
+    config: str | Path = "agents",
+    resume: bool = False,
+    env_kwargs: dict | None = None,
+    progress: bool = True,
+    hyperparameters: dict | None = None,
+) -> TrainResult:
+    """Train (or resume, from `out`) until `timesteps` env steps in total; Ctrl-C saves before stopping.
+
+    `hyperparameters` override the config's entries for the algorithm (e.g. n_steps for a smoke run).
+    """
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    folder = Path(out)
+    cfg = load_agent_config(env_id, config)
+    meta = None
+    if resume:
+        meta = read_meta(folder)
+        algo, seed, n_envs = meta["algo"], meta["seed"], meta["n_envs"]  # the run's own settings
+        env_kwargs = meta.get("env_kwargs") or env_kwargs
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    if timesteps < 1:
+        raise ValueError(f"timesteps must be >= 1, got {timesteps}")
+    n_envs = n_envs or cfg.n_envs
+    torch.set_num_threads(1)
+    folder.mkdir(parents=True, exist_ok=True)
+    venv = make_vec_env(env_id, n_envs, seed, env_kwargs)
+    cls = {"ppo": PPO, "sac": SAC}[algo]
+    if resume:
+        check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape)
+        if (folder / "vecnormalize.pkl").exists():
+            venv = VecNormalize.load(str(folder / "vecnormalize.pkl"), venv)
+        model = cls.load(folder / "model.zip", env=venv, device="cpu")
+        restore_rng(folder, venv)
+        simulated = float(meta["simulated_seconds"])
+    else:
+        if cfg.normalize_observations or cfg.normalize_rewards:
+            venv = VecNormalize(venv, norm_obs=cfg.normalize_observations, norm_reward=cfg.normalize_rewards,
+                                gamma=getattr(cfg, algo).get("gamma", 0.99))
+        kwargs = {**getattr(cfg, algo), **(hyperparameters or {})}
+        model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **kwargs)
+        simulated = 0.0
+
+    def save(simulated_seconds: float) -> None:
+        model.save(folder / "model.zip")
+        if isinstance(venv, VecNormalize):
+            venv.save(str(folder / "vecnormalize.pkl"))
+        save_rng(folder, venv)
+        write_meta(folder, {
+            "env_id": env_id, "algo": algo, "seed": seed, "num_timesteps": int(model.num_timesteps),
+            "simulated_seconds": simulated_seconds, "observation_shape": list(venv.observation_space.shape),
+            "action_shape": list(venv.action_space.shape), "n_envs": n_envs, "env_kwargs": env_kwargs or {},
+        })
+
+    remaining = timesteps - int(model.num_timesteps)
+    monitor = TrainingMonitor(save, folder, cfg.checkpoint_every, simulated, timesteps, progress)
+    start, interrupted = time.perf_counter(), False
+    try:
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=monitor, reset_num_timesteps=not resume)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        monitor.close()
+        save(monitor.simulated)
+        venv.close()
+    return TrainResult(folder, int(model.num_timesteps), monitor.simulated, time.perf_counter() - start, interrupted)

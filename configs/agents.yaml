@@ -1,0 +1,28 @@
+# Stable-Baselines3 hyperparameters per env id (agents.train). Keys under ppo/sac go to the SB3 constructor.
+common:
+  n_envs: 2                  # SubprocVecEnv workers (this machine has 2 cores)
+  normalize_observations: true
+  normalize_rewards: true
+  checkpoint_every: 2048     # env steps between checkpoints
+  ppo:
+    n_steps: 128             # per env: one update per 256 env steps with 2 envs
+    batch_size: 64
+    n_epochs: 10
+    learning_rate: 3.0e-4
+    gamma: 0.95              # episodes are 7-10 steps: a short horizon
+    gae_lambda: 0.9
+    ent_coef: 0.0
+    clip_range: 0.2
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -0.5}
+  sac:
+    buffer_size: 50000
+    learning_starts: 256
+    batch_size: 128
+    learning_rate: 3.0e-4
+    gamma: 0.95
+    train_freq: 1
+    gradient_steps: 1
+    policy_kwargs: {net_arch: [64, 64]}
+QuadManip-Stance-v0: {}
+QuadManip-Trot-v0: {}
+QuadManip-ForceDisturbance-v0: {}

@@ -1,0 +1,87 @@
+"""Training, checkpoints, evaluation and the Optuna baseline, on CI-sized episodes."""
+
+import json
+
+import numpy as np
+import pytest
+
+import quadmanip_gym
+from agents.common import check_compatible, read_meta
+from agents.evaluate import TunerPolicy, evaluate
+from agents.optuna_baseline import optimize
+from agents.train import train
+from quadmanip_gym.envs import QuadManipEnv
+
+TINY = {"episode_duration": 0.6, "settle": 0.1, "trot_warmup": 0.1, "segment_duration": 0.2}
+SMOKE = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
+
+
+@pytest.mark.parametrize("env_id", quadmanip_gym.ENV_IDS)
+def test_training_smoke_run(env_id, tmp_path):
+    result = train(env_id, timesteps=64, n_envs=2 if env_id.endswith("Trot-v0") else 1, seed=3, out=tmp_path,
+                   env_kwargs=TINY, hyperparameters=SMOKE, progress=False)
+    assert result.timesteps >= 64 and result.simulated_seconds > 0
+    meta = read_meta(tmp_path)
+    assert meta["env_id"] == env_id and meta["num_timesteps"] == result.timesteps
+    for name in ("model.zip", "vecnormalize.pkl", "rng.pkl", "learning_curve.csv"):
+        assert (tmp_path / name).exists()
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("tuner")
+    train("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=5, out=folder, env_kwargs=TINY,
+          hyperparameters=SMOKE, progress=False)
+    return folder
+
+
+def test_save_load_round_trip_gives_identical_actions(trained):
+    env = QuadManipEnv("QuadManip-Stance-v0", **TINY)
+    obs, _ = env.reset(seed=0)
+    a, b = TunerPolicy(trained, env), TunerPolicy(trained, env)
+    np.testing.assert_array_equal(a(obs), b(obs))
+    env.close()
+
+
+def test_resume_continues_the_step_count(trained, tmp_path):
+    import shutil
+
+    folder = tmp_path / "run"
+    shutil.copytree(trained, folder)
+    before = read_meta(folder)["num_timesteps"]
+    result = train("QuadManip-Stance-v0", timesteps=before + 32, out=folder, resume=True, progress=False)
+    assert result.timesteps == before + 32
+    assert read_meta(folder)["simulated_seconds"] > read_meta(trained)["simulated_seconds"]
+
+
+def test_wrong_env_checkpoint_is_refused(trained):
+    meta = read_meta(trained)
+    with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0, not QuadManip-Trot-v0"):
+        check_compatible(meta, "QuadManip-Trot-v0", (38,), (8,))
+    with pytest.raises(ValueError, match="layout"):
+        check_compatible(meta, "QuadManip-Stance-v0", (40,), (6,))
+    env = QuadManipEnv("QuadManip-Trot-v0", **TINY)
+    with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0"):
+        TunerPolicy(trained, env)  # the evaluation path refuses it too
+    env.close()
+
+
+def test_evaluate_writes_every_policy(trained, tmp_path):
+    doc = evaluate("QuadManip-Stance-v0", model=trained, episodes=2, out=tmp_path, optuna_budget=0.5,
+                   env_kwargs=TINY)
+    saved = json.loads((tmp_path / "evaluation.json").read_text())
+    assert set(saved["policies"]) == {"tuner", "gp1", "gp2", "gp3", "gp4", "random", "optuna"}
+    for stats in saved["policies"].values():
+        assert {"reward_mean", "reward_std", "base_err_mean", "ee_err_mean", "spec_dev_mean", "falls",
+                "qp_failures"} <= set(stats)
+    assert saved["episodes"] == 2 and saved["env"] == "QuadManip-Stance-v0" and doc["episodes"] == 2
+    assert (tmp_path / "rewards.png").exists() and (tmp_path / "learning_curves.png").exists()
+
+
+def test_optuna_study_on_a_journal_file(tmp_path):
+    storage = f"journal:{tmp_path / 'study.log'}"
+    first = optimize("QuadManip-Stance-v0", budget_seconds=0.5, storage=storage, episodes_per_trial=1, env_kwargs=TINY)
+    assert first["trials"] == 1  # one trial of 0.6 s spends the 0.5 s budget
+    second = optimize("QuadManip-Stance-v0", budget_seconds=1.0, storage=storage, episodes_per_trial=1, env_kwargs=TINY)
+    assert second["trials"] == 2  # the study continued from the file: two trials in all
+    assert (tmp_path / "study.log").stat().st_size > 0
