@@ -30,9 +30,9 @@ common:
     impulse_duration: [0.05, 0.3]    # [s]
     ramp_rise: [0.3, 1.5]            # [s]
   reward:
-    base: 0.5                # per mm of base rendering error (RMSE over the segment)
-    ee: 1.0                  # per mm of EE rendering error
-    spec: 20.0               # per unit of log-distance of the chosen EE gains from the spec
+    base: 1.0                # per mm of base rendering error (RMSE over the segment) per second
+    ee: 2.0                  # per mm of EE rendering error per second
+    spec: 40.0               # per unit of log-distance of the chosen EE gains from the spec per second
     fall: 100.0              # once, when the robot falls
     qp_failure: 1.0          # per tick whose primary QP solve failed
     saturation: 5.0          # per fraction of the segment's ticks with a torque at its limit

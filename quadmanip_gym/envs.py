@@ -21,11 +21,12 @@ Observation (Box, 38 entries, the same layout in every env; unused entries are 0
     28:36 the parameters in force, as action values in [-1, 1] (entries 34:36 trot only)
     36:38 commanded planar velocity [m/s] (trot)
 
-Reward = -(w_base base_err + w_ee ee_err) - w_spec spec_dev - penalties, where the errors are the
+Reward = -(w_base base_err + w_ee ee_err + w_spec spec_dev) T - penalties, where the errors are the
 segment's RMS distance between robot and template [mm] (the template renders the chosen gains,
 driven by the measured force), spec_dev the mean |log| ratio of the chosen M_e, K_e to the spec's,
-and the penalties count a fall, failed QP solves and torque saturation. Each term is in
-`info["reward_terms"]`, and they sum to the reward.
+T the segment's duration [s] (so an episode's reward is a time integral, whatever the step
+frequency), and the penalties count a fall, failed QP solves and torque saturation. Each term
+is in `info["reward_terms"]`, and they sum to the reward.
 """
 
 from __future__ import annotations
@@ -223,10 +224,11 @@ class QuadManipEnv(gym.Env):
                           + abs(math.log(values["ee_stiffness"] / self.spec_gains[1])))
         qp_failures = events.qp_failures - failures_before
         saturation = (events.torque_limit_hits - saturated_before) / max(n, 1)
+        seconds = n * self.dt  # rates x duration: an episode's reward does not depend on how many steps it took
         terms = {
-            "base_error": -w.base * float(self._errors[0]),
-            "ee_error": -w.ee * float(self._errors[1]),
-            "spec_deviation": -w.spec * spec_dev,
+            "base_error": -w.base * float(self._errors[0]) * seconds,
+            "ee_error": -w.ee * float(self._errors[1]) * seconds,
+            "spec_deviation": -w.spec * spec_dev * seconds,
             "fall": -w.fall * float(events.fell and reason.startswith("fall")),
             "qp_failures": -w.qp_failure * qp_failures,
             "saturation": -w.saturation * saturation,
