@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from typing import Annotated, Literal, Union
 
 import numpy as np
@@ -21,10 +22,9 @@ def _unit(direction) -> tuple[float, float, float]:
     return tuple(d / norm)
 
 
-class StepForce(Strict):
-    """A force of constant magnitude switched on at `onset`."""
+class _DirectedForce(Strict):
+    """A force of some magnitude along a fixed direction (normalised on input), starting at `onset`."""
 
-    kind: Literal["step"] = "step"
     magnitude: Annotated[float, Field(ge=0, le=500, description="[N]")]
     direction: tuple[Finite, Finite, Finite] = (1.0, 0.0, 0.0)
     onset: Annotated[float, Field(ge=0, description="[s]")] = 0.2
@@ -34,8 +34,41 @@ class StepForce(Strict):
     def _normalise(cls, value):
         return _unit(value)
 
+    @abstractmethod
+    def level(self, t: float) -> float:
+        """The fraction of `magnitude` applied at time t."""
+
     def force(self, t: float) -> np.ndarray:
-        return np.asarray(self.direction) * (self.magnitude if t >= self.onset else 0.0)
+        return np.asarray(self.direction) * (self.magnitude * self.level(t))
+
+
+class StepForce(_DirectedForce):
+    """A force of constant magnitude switched on at `onset`."""
+
+    kind: Literal["step"] = "step"
+
+    def level(self, t: float) -> float:
+        return 1.0 if t >= self.onset else 0.0
+
+
+class ImpulseForce(_DirectedForce):
+    """A rectangular pulse of `duration` seconds from `onset`."""
+
+    kind: Literal["impulse"] = "impulse"
+    duration: Annotated[float, Field(gt=0, le=5, description="[s]")] = 0.1
+
+    def level(self, t: float) -> float:
+        return 1.0 if self.onset <= t < self.onset + self.duration else 0.0
+
+
+class RampForce(_DirectedForce):
+    """A force rising linearly from 0 at `onset` to `magnitude` after `rise` seconds, then held."""
+
+    kind: Literal["ramp"] = "ramp"
+    rise: Annotated[float, Field(gt=0, le=10, description="[s]")] = 1.0
+
+    def level(self, t: float) -> float:
+        return min(max((t - self.onset) / self.rise, 0.0), 1.0)
 
 
 class ChirpForce(Strict):
@@ -56,44 +89,6 @@ class ChirpForce(Strict):
             phase = 2 * np.pi * (self.f0 * tau + (self.f1 - self.f0) * tau**2 / (2 * self.duration))
             out[AXES[self.axis]] = self.amplitude * np.sin(phase)
         return out
-
-
-class ImpulseForce(Strict):
-    """A rectangular pulse of `duration` seconds from `onset`."""
-
-    kind: Literal["impulse"] = "impulse"
-    magnitude: Annotated[float, Field(ge=0, le=500, description="[N]")]
-    direction: tuple[Finite, Finite, Finite] = (1.0, 0.0, 0.0)
-    onset: Annotated[float, Field(ge=0, description="[s]")] = 0.2
-    duration: Annotated[float, Field(gt=0, le=5, description="[s]")] = 0.1
-
-    @field_validator("direction")
-    @classmethod
-    def _normalise(cls, value):
-        return _unit(value)
-
-    def force(self, t: float) -> np.ndarray:
-        on = self.onset <= t < self.onset + self.duration
-        return np.asarray(self.direction) * (self.magnitude if on else 0.0)
-
-
-class RampForce(Strict):
-    """A force rising linearly from 0 at `onset` to `magnitude` after `rise` seconds, then held."""
-
-    kind: Literal["ramp"] = "ramp"
-    magnitude: Annotated[float, Field(ge=0, le=500, description="[N]")]
-    direction: tuple[Finite, Finite, Finite] = (1.0, 0.0, 0.0)
-    onset: Annotated[float, Field(ge=0, description="[s]")] = 0.2
-    rise: Annotated[float, Field(gt=0, le=10, description="[s]")] = 1.0
-
-    @field_validator("direction")
-    @classmethod
-    def _normalise(cls, value):
-        return _unit(value)
-
-    def force(self, t: float) -> np.ndarray:
-        level = min(max((t - self.onset) / self.rise, 0.0), 1.0)
-        return np.asarray(self.direction) * (self.magnitude * level)
 
 
 ForceProfile = Annotated[Union[StepForce, ChirpForce, ImpulseForce, RampForce], Field(discriminator="kind")]
