@@ -15,7 +15,8 @@ import numpy as np
 
 from agents.common import EVAL_SEED_BASE, check_compatible, read_meta
 from agents.optuna_baseline import SpecRelativePolicy, optimize_parallel, run_episode
-from quadmanip_gym.envs import GAIT_PARAMETERS, FixedGainPolicy, QuadManipEnv
+from controllers.gait import PAPER_GAITS
+from quadmanip_gym.envs import FixedGainPolicy, QuadManipEnv
 
 SHIPPED = Path(__file__).parent / "tuners"
 
@@ -91,7 +92,7 @@ def evaluate(
         meta = policies["tuner"].meta
     elif model is not None:
         raise FileNotFoundError(f"no tuner checkpoint at {folder}")
-    for gp in GAIT_PARAMETERS:
+    for gp in PAPER_GAITS:
         policies[gp] = FixedGainPolicy(env, gp)
     policies["random"] = RandomPolicy(env, seed=EVAL_SEED_BASE)
     budget = optuna_budget if optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)

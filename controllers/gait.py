@@ -26,6 +26,8 @@ from controllers.dynamics import RobotDynamics
 from controllers.params import Strict
 
 PHASE_OFFSETS = np.array([0.0, 0.5, 0.5, 0.0])  # lf, lh, rf, rh: LF+RH, then RF+LH
+# The paper's gait parameters {duty factor, step frequency [Hz]}.
+PAPER_GAITS = {"gp1": (0.55, 1.4), "gp2": (0.65, 1.4), "gp3": (0.55, 1.8), "gp4": (0.65, 1.8)}
 
 
 class GaitParams(Strict):

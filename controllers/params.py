@@ -52,6 +52,11 @@ class ImpedanceParams(Strict):
     ee_damping: Damping3
 
     @classmethod
+    def paper_nominal(cls) -> "ImpedanceParams":
+        """The paper's nominal gains: base 92 kg, 1000 N/m, 610 N s/m; EE 4 kg, 500 N/m, 90 N s/m."""
+        return cls(base_mass=92, base_stiffness=1000, base_damping=610, ee_mass=4, ee_stiffness=500, ee_damping=90)
+
+    @classmethod
     def critically_damped(cls, base_mass, base_stiffness, ee_mass, ee_stiffness) -> "ImpedanceParams":
         """Each subsystem critically damped as if decoupled, D = 2 sqrt(M K) (the paper's tuning)."""
         return cls(
@@ -73,15 +78,15 @@ class QPWeights(Strict):
     """Weights of the cost of eq. 4 (diagonals of Q_b, Q_a, Q_r).
 
     Each is scaled to its residual's unit: the base rows are in N and N m, the
-    arm rows in rad/s^2, the regularisation of forces in N (so it must be tiny:
-    1e-6 on newtons biases the base steady state by millimetres).
+    arm rows in rad/s^2; the force regularisation pulls towards the weight share
+    (see controllers.qp.Regularization), so it does not bias the base.
     """
 
     base_linear: PositiveFloat  # Q_b, rows of M_b xdd_b - F_b^d [1/N^2]
     base_angular: PositiveFloat  # Q_b, rows of I_b wdot_b - T_b^d [1/(N m)^2]
     arm: PositiveFloat  # Q_a [1/(rad/s^2)^2]
     acceleration: NonNegativeFloat  # Q_r on u_dot
-    force: NonNegativeFloat  # Q_r on ground reaction forces
+    force: NonNegativeFloat  # Q_r on ground reaction forces minus the weight share [1/N^2]
     swing_slack: PositiveFloat  # Q_r on the swing slacks [1/(m/s^2)^2]
 
 

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from controllers.gait import GaitParams
+from controllers.gait import PAPER_GAITS, GaitParams
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.state import INDEX
 from quadmanip_gym.closed_loop import ClosedLoop
@@ -49,7 +49,7 @@ def run_stance_benchmark(
     robot: Robot, params: ControllerParams, duration: float = 10.0, sample_every: int = 10, progress=None
 ) -> dict:
     """The figures of `quadmanip bench` as a dict (see the module docstring)."""
-    impedance = ImpedanceParams.critically_damped(base_mass=92, base_stiffness=1000, ee_mass=4, ee_stiffness=500)
+    impedance = ImpedanceParams.paper_nominal()
     loop = ClosedLoop(robot, params, impedance)
     loop.reset()
     step = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=0.2)
@@ -100,7 +100,8 @@ def run_stance_benchmark(
 
 def trot_real_time_factor(robot, params, impedance, duration: float, progress=None) -> float:
     """Simulated / wall time of the closed loop trotting in place (GP2) with a 50 N step after 1 s."""
-    loop = ClosedLoop(robot, params, impedance, gait=GaitParams(duty_factor=0.65, step_frequency=1.4))
+    df, fs = PAPER_GAITS["gp2"]
+    loop = ClosedLoop(robot, params, impedance, gait=GaitParams(duty_factor=df, step_frequency=fs))
     loop.reset()
     step = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=1.0)
     ticks = round(duration / params.control_period)

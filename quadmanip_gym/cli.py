@@ -110,11 +110,12 @@ def cmd_robustness(args) -> int:
 
     from tqdm import tqdm
 
-    from quadmanip_gym.experiments import GAIT_PARAMETERS, robustness, robustness_summary
+    from controllers.gait import PAPER_GAITS
+    from quadmanip_gym.experiments import robustness, robustness_summary
 
     robot, params = _robot(args), _controller_params(args)
     per_seed = round((args.in_place + args.walking) / params.control_period)
-    with tqdm(total=len(GAIT_PARAMETERS) * args.seeds * per_seed, unit="tick", desc="robustness") as bar:
+    with tqdm(total=len(PAPER_GAITS) * args.seeds * per_seed, unit="tick", desc="robustness") as bar:
         doc = robustness(robot, params, seeds=args.seeds, in_place=args.in_place, walking=args.walking,
                          walk_speed=args.speed, progress=bar.update)
     out = Path(args.out)
@@ -131,7 +132,7 @@ def cmd_demo(args) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from controllers.gait import GaitParams
+    from controllers.gait import PAPER_GAITS, GaitParams
     from controllers.params import ImpedanceParams
     from quadmanip_gym import metrics
     from quadmanip_gym.closed_loop import ClosedLoop
@@ -142,9 +143,8 @@ def cmd_demo(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     robot, params = _robot(args), _controller_params(args)
-    impedance = ImpedanceParams(base_mass=92, base_stiffness=1000, base_damping=610,
-                                ee_mass=4, ee_stiffness=500, ee_damping=90)
-    loop = ClosedLoop(robot, params, impedance, gait=GaitParams(duty_factor=0.65, step_frequency=1.4))
+    df, fs = PAPER_GAITS["gp2"]
+    loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(), gait=GaitParams(duty_factor=df, step_frequency=fs))
     logger = RerunLogger(robot, args.rerun or f"save:{out / 'demo.rrd'}", app_id="quadmanip-demo")
     loop.reset()
     push = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=1.0)

@@ -36,7 +36,7 @@ import math
 import gymnasium as gym
 import numpy as np
 
-from controllers.gait import GaitParams
+from controllers.gait import PAPER_GAITS, GaitParams
 from controllers.params import ControllerParams, ImpedanceParams
 from quadmanip_gym.closed_loop import ClosedLoop
 from quadmanip_gym.config import ConfigError, EnvConfig, load, load_env_config, load_robot_config
@@ -49,7 +49,6 @@ ACTION_NAMES = ("base_mass", "base_stiffness", "base_damping_ratio", "ee_mass", 
 LOG_SCALED = {"base_mass", "base_stiffness", "ee_mass", "ee_stiffness"}
 OBS_SIZE = 38
 NOMINAL = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0, "ee_damping_ratio": 1.0}
-GAIT_PARAMETERS = {"gp1": (0.55, 1.4), "gp2": (0.65, 1.4), "gp3": (0.55, 1.8), "gp4": (0.65, 1.8)}
 
 
 def to_physical(ranges, name: str, value: float) -> float:
@@ -100,7 +99,7 @@ class QuadManipEnv(gym.Env):
         self._names = ACTION_NAMES if self.trot else ACTION_NAMES[:6]
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self._names),), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
-        gait = GaitParams(duty_factor=GAIT_PARAMETERS["gp2"][0], step_frequency=GAIT_PARAMETERS["gp2"][1])
+        gait = GaitParams(duty_factor=PAPER_GAITS["gp2"][0], step_frequency=PAPER_GAITS["gp2"][1])
         self.loop = ClosedLoop(robot, self.params, self._gains_from(self._nominal_action(4.0, 500.0)),
                                settle=self.cfg.settle, gait=gait if self.trot else None, warmup=self.cfg.trot_warmup)
         self._renderer = None
@@ -124,7 +123,7 @@ class QuadManipEnv(gym.Env):
         return np.array([to_action(self.cfg.actions, n, values[n]) for n in self._names], dtype=np.float32)
 
     def _nominal_action(self, ee_mass: float, ee_stiffness: float, gp: str = "gp2") -> np.ndarray:
-        df, fs = GAIT_PARAMETERS[gp]
+        df, fs = PAPER_GAITS[gp]
         values = dict(NOMINAL, ee_mass=ee_mass, ee_stiffness=ee_stiffness, duty_factor=df, step_frequency=fs)
         return self.action_for(values)
 
@@ -159,7 +158,7 @@ class QuadManipEnv(gym.Env):
         self._action = self._nominal_action(*self.spec_gains)
         self.loop.set_impedance(self._gains_from(self._action))
         if self.trot:
-            df, fs = GAIT_PARAMETERS["gp2"]
+            df, fs = PAPER_GAITS["gp2"]
             self.loop.gait_params = GaitParams(duty_factor=df, step_frequency=fs)
         self.loop.reset()
         noise = cfg.initial_velocity_noise
@@ -353,8 +352,8 @@ class FixedGainPolicy:
     """
 
     def __init__(self, env: QuadManipEnv, gait: str = "gp2"):
-        if gait not in GAIT_PARAMETERS:
-            raise ValueError(f"gait {gait!r} is not one of {sorted(GAIT_PARAMETERS)}")
+        if gait not in PAPER_GAITS:
+            raise ValueError(f"gait {gait!r} is not one of {sorted(PAPER_GAITS)}")
         self.env, self.gait = env, gait
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ from typing import Annotated, Callable
 import numpy as np
 from pydantic import Field
 
-from controllers.gait import GaitParams
+from controllers.gait import PAPER_GAITS, GaitParams
 from controllers.params import ControllerParams, ImpedanceParams, Strict
 from quadmanip_gym import metrics
 from quadmanip_gym.closed_loop import ClosedLoop
@@ -336,7 +336,6 @@ def _targets(results: list[RunResult]) -> list[str]:
     return [f"- {mark[ok]}: {text}" for text, ok in checks]
 
 
-GAIT_PARAMETERS = {"gp1": (0.55, 1.4), "gp2": (0.65, 1.4), "gp3": (0.55, 1.8), "gp4": (0.65, 1.8)}
 
 
 def robustness(
@@ -355,9 +354,9 @@ def robustness(
     Each run starts from the settled stance with a random velocity kick (base linear and angular
     velocity and joint velocities, uniform in +-`perturbation` m/s or rad/s) drawn from its seed.
     """
-    impedance = ImpedanceParams.critically_damped(base_mass=92, base_stiffness=1000, ee_mass=4, ee_stiffness=500)
+    impedance = ImpedanceParams.paper_nominal()
     rows = []
-    for gp, (df, fs) in GAIT_PARAMETERS.items():
+    for gp, (df, fs) in PAPER_GAITS.items():
         for seed in range(seeds):
             for mode, duration, speed in (("in_place", in_place, 0.0), ("walk", walking, walk_speed)):
                 loop = ClosedLoop(robot, params, impedance, settle=settle,
@@ -385,7 +384,7 @@ def robustness(
 
 def robustness_summary(doc: dict) -> str:
     lines = ["| GP | mode | seeds | falls | QP failures | travelled x [m] (expected) |", "|---|---|---|---|---|---|"]
-    for gp in GAIT_PARAMETERS:
+    for gp in PAPER_GAITS:
         for mode in ("in_place", "walk"):
             rows = [r for r in doc["runs"] if r["gp"] == gp and r["mode"] == mode]
             if rows:

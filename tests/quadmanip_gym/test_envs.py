@@ -134,3 +134,21 @@ def test_rerun_recording_round_trip(tmp_path):
     paths = {str(c.entity_path) for c in rerun.chunk.RrdReader(str(path)).stream().to_chunks()}
     assert "/plots/base/x/actual" in paths and "/plots/ee/x/reference" in paths
     assert "/world/robot/trunk" in paths and any(p.startswith("/world/robot/gen3_") for p in paths)
+
+
+def test_async_vector_env():
+    envs = gym.vector.AsyncVectorEnv([lambda: make("QuadManip-Trot-v0") for _ in range(2)])
+    obs, _ = envs.reset(seed=[0, 1])
+    obs, rewards, *_ = envs.step(envs.action_space.sample())
+    assert obs.shape == (2, 38) and np.all(np.isfinite(rewards))
+    envs.close()
+
+
+def test_trot_with_a_sampled_velocity_command():
+    env = make("QuadManip-Trot-v0", command_speed=[0.1, 0.3], command_lateral=[-0.1, 0.1])
+    obs, info = env.reset(seed=4)
+    vx, vy = info["command_velocity"]
+    assert 0.1 <= vx <= 0.3 and -0.1 <= vy <= 0.1
+    obs, *_ = env.step(FixedGainPolicy(env.unwrapped)(obs))
+    np.testing.assert_allclose(obs[36:38], [vx, vy], rtol=1e-6)  # the command is observed
+    env.close()
