@@ -109,14 +109,6 @@ class ImpedanceTemplate:
         """x_e - x_e^d [m], world frame."""
         return self.state[:, 1].copy()
 
-    @property
-    def base_velocity(self) -> np.ndarray:
-        return self.state[:, 2]
-
-    @property
-    def ee_velocity(self) -> np.ndarray:
-        return self.state[:, 3]
-
     def energy(self) -> float:
         """Kinetic plus elastic energy [J] of the template."""
         xb, xe, vb, ve = self.state.T

@@ -1,13 +1,13 @@
 """Stream a run to Rerun: the robot in 3D, base and EE actual vs reference, forces, contacts, the QP.
 
 Modes: "spawn" (start a viewer), "connect" or "connect:URL" (a running viewer, e.g.
-rerun+http://127.0.0.1:9876/proxy), "save:PATH.rrd" (a file; the default where there is
-no display). Logging is decimated (`every` ticks); a loop without a logger pays nothing.
+rerun+http://127.0.0.1:9876/proxy), "save:PATH.rrd" (a file; what `quadmanip demo` does by
+default, so it runs headless). Logging is decimated (`every` ticks) and buffered into
+columns; a loop without a logger pays nothing.
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import mujoco
@@ -16,11 +16,6 @@ import numpy as np
 from quadmanip_gym.robot import FOOT_SITES, Robot
 
 AXES = "xyz"
-
-
-def default_mode(out_dir: str | Path = ".") -> str:
-    """`spawn` where a display exists, else saving to `out_dir`/run.rrd."""
-    return "spawn" if os.environ.get("DISPLAY") else f"save:{Path(out_dir) / 'run.rrd'}"
 
 
 class RerunLogger:

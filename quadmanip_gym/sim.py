@@ -105,7 +105,8 @@ class Simulation:
             raise SimulationDiverged(f"MuJoCo reported bad accelerations (mjWARN_BADQACC) at t = {self.data.time:.4f} s")
 
     def foot_positions(self) -> np.ndarray:
-        """(4, 3) foot sphere centres [m, world], legs lf, lh, rf, rh."""
+        """(4, 3) foot sphere centres [m, world], legs lf, lh, rf, rh, of the last forward pass (mj_step
+        computes kinematics before integrating, so after a step this is the previous state's)."""
         return self.data.site_xpos[self.foot_site_ids].copy()
 
     def foot_contacts(self) -> np.ndarray:
