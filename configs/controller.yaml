@@ -22,3 +22,8 @@ swing_damping: 40.0            # [1/s]
 solver: daqp                   # daqp | piqp | any qpsolvers name
 fallback_solver: piqp
 fallback_regularization: 1.0e-6
+foot_placement:                # trot (controllers.gait)
+  swing_height: 0.08           # [m] apex above lift-off
+  raibert_gain: 0.1            # [s] foothold correction k (v - v_cmd)
+  touchdown_speed: 0.3         # [m/s] late touch-down: keep descending at this speed ...
+  max_touchdown_delay: 0.1     # [s] ... for at most this long, then count the foot as standing

@@ -23,7 +23,7 @@ import numpy as np
 from pydantic import Field
 
 from controllers.dynamics import RobotDynamics
-from controllers.params import Strict
+from controllers.params import FootPlacement, Strict
 
 PHASE_OFFSETS = np.array([0.0, 0.5, 0.5, 0.0])  # lf, lh, rf, rh: LF+RH, then RF+LH
 # The paper's gait parameters {duty factor, step frequency [Hz]}.
@@ -31,14 +31,10 @@ PAPER_GAITS = {"gp1": (0.55, 1.4), "gp2": (0.65, 1.4), "gp3": (0.55, 1.8), "gp4"
 
 
 class GaitParams(Strict):
-    """A walking trot and its foot placement."""
+    """A walking trot: the two high-level gait parameters (what an agent or an experiment chooses)."""
 
     duty_factor: Annotated[float, Field(ge=0.5, lt=0.95, description="stance time / gait period, in [0.5, 0.95)")]
     step_frequency: Annotated[float, Field(gt=0.2, le=4.0, description="gait cycles per second [Hz], in (0.2, 4]")]
-    swing_height: Annotated[float, Field(gt=0.0, le=0.3, description="apex of the swing above lift-off [m]")] = 0.08
-    raibert_gain: Annotated[float, Field(ge=0.0, le=1.0, description="foothold gain on (v - v_cmd) [s]")] = 0.1
-    touchdown_speed: Annotated[float, Field(gt=0.0, le=2.0, description="late touch-down descent [m/s]")] = 0.3
-    max_touchdown_delay: Annotated[float, Field(ge=0.0, le=0.5, description="[s]")] = 0.1
 
     @property
     def swing_duration(self) -> float:
@@ -116,7 +112,8 @@ class TrotGait:
     """Decides each tick which feet stand and where swing feet should accelerate.
 
     Args:
-        params: duty factor, step frequency, swing height, foothold gains.
+        params: duty factor and step frequency.
+        placement: swing height, foothold gain, touch-down settings (controller config).
         nominal_feet: (4, 3) contact points of the nominal stance in the base's horizontal
             frame (yaw only); only their pattern counts: footholds are placed with the
             pattern's centre under the centre of mass, so that two diagonal feet carry the
@@ -124,8 +121,10 @@ class TrotGait:
         swing_stiffness, swing_damping: Cartesian PD of the swing task [1/s^2, 1/s].
     """
 
-    def __init__(self, params: GaitParams, nominal_feet: np.ndarray, swing_stiffness: float, swing_damping: float):
+    def __init__(self, params: GaitParams, placement: FootPlacement, nominal_feet: np.ndarray,
+                 swing_stiffness: float, swing_damping: float):
         self.params = params
+        self.placement = placement
         pattern = np.array(nominal_feet, dtype=float)
         pattern[:, :2] -= pattern[:, :2].mean(axis=0)
         pattern[:, 2] = 0.0
@@ -175,7 +174,7 @@ class TrotGait:
         `lean` [m, world] shifts new footholds, e.g. so that gravity balances the moment of an
         external push (see `push_lean`).
         """
-        p = self.params
+        p, fp = self.params, self.placement
         first, second = _pair_stance(t - self._t_offset, p)
         planned = (first, second, second, first)  # lf, lh, rf, rh
         previous, self._planned = self._planned, planned
@@ -187,16 +186,16 @@ class TrotGait:
                 self._lift_off(leg, t, dyn, v, command_vel, lean)
             elapsed = t - self.swing_start[leg]
             s = elapsed / p.swing_duration
-            if (touching[leg] and s > 0.5) or (s > 1.0 and elapsed - p.swing_duration > p.max_touchdown_delay):
+            if (touching[leg] and s > 0.5) or (s > 1.0 and elapsed - p.swing_duration > fp.max_touchdown_delay):
                 self.in_stance[leg] = True  # touched down (early or on time), or late and out of time
                 continue
             if s <= 1.0:
                 ref_pos, ref_vel, ref_acc = swing_reference(
-                    self.liftoff[leg], self.foothold[leg], p.swing_height, s, p.swing_duration
+                    self.liftoff[leg], self.foothold[leg], fp.swing_height, s, p.swing_duration
                 )
             else:  # late touch-down: keep descending below the foothold
-                ref_pos = self.foothold[leg] - np.array([0.0, 0.0, p.touchdown_speed * (elapsed - p.swing_duration)])
-                ref_vel, ref_acc = np.array([0.0, 0.0, -p.touchdown_speed]), np.zeros(3)
+                ref_pos = self.foothold[leg] - np.array([0.0, 0.0, fp.touchdown_speed * (elapsed - p.swing_duration)])
+                ref_vel, ref_acc = np.array([0.0, 0.0, -fp.touchdown_speed]), np.zeros(3)
             pos, vel = dyn.foot_position(leg), dyn.foot_jac[3 * leg : 3 * leg + 3] @ v
             if acc is None:
                 acc = np.zeros((4, 3))
@@ -224,4 +223,4 @@ class TrotGait:
         hip_at_touchdown = com + yaw @ self.pattern[leg] + command_vel * p.swing_duration
         velocity = np.array([base_vel[0], base_vel[1], 0.0])
         command = np.array([command_vel[0], command_vel[1], 0.0])
-        return hip_at_touchdown + velocity * p.stance_duration / 2 + p.raibert_gain * (velocity - command)
+        return hip_at_touchdown + velocity * p.stance_duration / 2 + self.placement.raibert_gain * (velocity - command)

@@ -90,6 +90,15 @@ class QPWeights(Strict):
     swing_slack: PositiveFloat  # Q_r on the swing slacks [1/(m/s^2)^2]
 
 
+class FootPlacement(Strict):
+    """Swing and foothold settings of the trot (controllers.gait)."""
+
+    swing_height: Annotated[float, Field(gt=0.0, le=0.3, description="apex of the swing above lift-off [m]")]
+    raibert_gain: Annotated[float, Field(ge=0.0, le=1.0, description="foothold gain on (v - v_cmd) [s]")]
+    touchdown_speed: Annotated[float, Field(gt=0.0, le=2.0, description="late touch-down descent [m/s]")]
+    max_touchdown_delay: Annotated[float, Field(ge=0.0, le=0.5, description="late touch-down give-up time [s]")]
+
+
 class ControllerParams(Strict):
     """Everything the whole-body controller needs besides the impedance template."""
 
@@ -107,6 +116,7 @@ class ControllerParams(Strict):
     joint_limit_horizon: PositiveFloat  # add eq. 21 bounds only when a limit is reachable within this time [s]
     swing_stiffness: PositiveFloat  # Cartesian PD of the swing task [1/s^2]
     swing_damping: PositiveFloat  # [1/s]
+    foot_placement: FootPlacement
     solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # "daqp", "piqp" or any qpsolvers name
     fallback_solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # tried when `solver` fails
     fallback_regularization: PositiveFloat  # added to the Hessian diagonal on the fallback try

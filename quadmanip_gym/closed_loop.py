@@ -150,7 +150,7 @@ class ClosedLoop:
             yaw = _yaw(dyn.base_rotation)
             nominal = (self.feet_at_start - dyn.base_pos) @ _yaw_matrix(yaw)  # rows: R_yaw^T (p - p_b)
             p = self.params
-            self.gait = TrotGait(self.gait_params, nominal, p.swing_stiffness, p.swing_damping)
+            self.gait = TrotGait(self.gait_params, p.foot_placement, nominal, p.swing_stiffness, p.swing_damping)
             self.gait.reset(0.0)
         self.t0 = self.sim.time
         if self.gait is not None and self.warmup > 0:
