@@ -29,3 +29,51 @@ def test_bad_config_is_a_clear_error(tmp_path, capsys):
     assert main(["--robot-config", str(bad), "model", "info"]) == 2
     err = capsys.readouterr().err
     assert "friction" in err and "greater than 0" in err
+
+
+TINY_PAPER = """
+settle: 0.1
+trot_warmup: 0.2
+runs:
+  fig2-nominal: {figure: fig2, base: [92, 1000, 610], ee: [4, 500, 90], force: {kind: step, magnitude: 50, onset: 0.05}, duration: 0.3}
+  fig3-x-nominal: {figure: fig3, base: [92, 1000, 610], ee: [4, 500, 90], force: {kind: chirp, amplitude: 30, axis: x, f0: 0, f1: 5, duration: 0.4, onset: 0.0}, duration: 0.4}
+  fig6-gp2: {figure: fig6, base: [92, 1000, 610], ee: [0.4, 500, 29], gait: {duty_factor: 0.65, step_frequency: 1.4}, force: {kind: step, magnitude: 50, onset: 0.1}, duration: 0.4}
+"""
+
+
+def test_reproduce_writes_csvs_metrics_figures_and_summary(tmp_path, capsys):
+    import json
+
+    from quadmanip_gym.experiments import CSV_COLUMNS
+
+    paper = tmp_path / "paper.yaml"
+    paper.write_text(TINY_PAPER)
+    out = tmp_path / "out"
+    assert main(["reproduce", "--paper-config", str(paper), "--out", str(out)]) == 0
+    header = (out / "runs" / "fig2-nominal.csv").read_text().splitlines()[0]
+    assert header.split(",") == CSV_COLUMNS and CSV_COLUMNS[:4] == ["t", "fe_x", "fe_y", "fe_z"]
+    assert len((out / "runs" / "fig2-nominal.csv").read_text().splitlines()) == 1 + 300  # one row per tick
+    assert (out / "runs" / "fig6-gp2-noforce.csv").exists()  # the trot's no-force twin
+    doc = json.loads((out / "metrics.json").read_text())
+    run = doc["runs"]["fig6-gp2"]
+    assert run["params"]["df"] == 0.65 and run["params"]["fs"] == 1.4 and run["params"]["Me"] == 0.4
+    assert set(run["events"]) >= {"fell", "qp_failures", "torque_limit_hits"}
+    assert "gait_subtracted" in run["metrics"]
+    for name in ("fig2.png", "fig3.png", "fig4.png", "fig6.png", "fig8.png", "bode.png", "summary.md"):
+        assert (out / name).exists(), name
+
+
+def test_unknown_experiment_id_is_a_clear_error(capsys):
+    assert main(["reproduce", "fig99", "--out", "unused"]) == 2
+    assert "unknown experiment 'fig99'" in capsys.readouterr().err
+
+
+def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--duration", "0.3", "--json", str(out)]) == 0
+    figures = json.loads(out.read_text())
+    assert {"tick_us", "breakdown_us", "naive_tick_us", "speedup_vs_naive", "rtf"} <= set(figures)
+    assert set(figures["rtf"]) == {"stance", "trot"} and figures["tick_us"]["median"] > 0
+    assert "speedup" in capsys.readouterr().out
