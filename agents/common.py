@@ -78,8 +78,12 @@ def read_meta(folder: Path) -> dict:
 
 def check_compatible(meta: dict, env_id: str, observation_shape, action_shape) -> None:
     """Refuse a checkpoint made for another env id or another observation / action layout."""
+    from quadmanip_gym.envs import LAYOUT
+
     if meta["env_id"] != env_id:
         raise ValueError(f"checkpoint was trained on {meta['env_id']}, not {env_id}")
+    if meta.get("layout") != LAYOUT:
+        raise ValueError(f"checkpoint has observation/action layout {meta.get('layout')!r}; this version uses {LAYOUT!r}")
     if tuple(meta["observation_shape"]) != tuple(observation_shape) or tuple(meta["action_shape"]) != tuple(action_shape):
         raise ValueError(
             f"checkpoint layout obs {tuple(meta['observation_shape'])}, action {tuple(meta['action_shape'])} does not "

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from quadmanip_gym.envs import LAYOUT
 from agents.common import (
     ALGOS,
     check_compatible,
@@ -145,6 +146,7 @@ def train(
             "env_id": env_id, "algo": algo, "seed": seed, "num_timesteps": int(model.num_timesteps),
             "simulated_seconds": simulated_seconds, "observation_shape": list(venv.observation_space.shape),
             "action_shape": list(venv.action_space.shape), "n_envs": n_envs, "env_kwargs": env_kwargs or {},
+            "layout": LAYOUT,
         })
 
     remaining = timesteps - int(model.num_timesteps)

@@ -9,15 +9,18 @@ common:
   mode: stance               # stance | trot
   command_speed: [0.0, 0.0]  # [m/s] forward speed command sampled uniformly in this range (trot)
   command_lateral: [0.0, 0.0]  # [m/s] lateral command range (trot)
-  actions:                   # each action entry in [-1, 1] maps onto this range (log-uniform for masses, stiffnesses)
-    base_mass: [20.0, 200.0]         # M_b [kg]
-    base_stiffness: [300.0, 3000.0]  # K_b [N/m]
+  # Each action entry in [-1, 1] maps onto its range (log-uniform for masses, stiffnesses, ratios).
+  # Centred so that the zero action is the paper's choice: spec EE gains, 92 kg / 1000 N/m base,
+  # critical damping, GP2.
+  actions:
+    base_mass: [46.0, 184.0]         # M_b [kg] (geometric centre 92)
+    base_stiffness: [500.0, 2000.0]  # K_b [N/m] (centre 1000)
     base_damping_ratio: [0.5, 1.5]   # D_b = 2 zeta sqrt(M_b K_b)
-    ee_mass: [0.4, 10.0]             # M_e [kg]
-    ee_stiffness: [100.0, 1500.0]    # K_e [N/m]
+    ee_mass_ratio: [0.5, 2.0]        # M_e / M_e^spec (centre 1)
+    ee_stiffness_ratio: [0.5, 2.0]   # K_e / K_e^spec (centre 1)
     ee_damping_ratio: [0.5, 1.5]     # D_e = 2 zeta sqrt(M_e K_e)
-    duty_factor: [0.55, 0.8]         # trot only
-    step_frequency: [1.2, 2.2]       # trot only [Hz]
+    duty_factor: [0.5, 0.8]          # trot only (centre 0.65)
+    step_frequency: [1.0, 1.8]       # trot only [Hz] (centre 1.4)
   spec:                      # the EE impedance the user asks for, sampled per episode (log-uniform)
     ee_mass: [1.0, 8.0]              # [kg]
     ee_stiffness: [300.0, 1000.0]    # [N/m]

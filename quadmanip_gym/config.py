@@ -117,8 +117,8 @@ class ActionRanges(Strict):
     base_mass: PositivePair
     base_stiffness: PositivePair
     base_damping_ratio: PositivePair
-    ee_mass: PositivePair
-    ee_stiffness: PositivePair
+    ee_mass_ratio: PositivePair  # M_e / M_e^spec
+    ee_stiffness_ratio: PositivePair  # K_e / K_e^spec
     ee_damping_ratio: PositivePair
     duty_factor: tuple[Annotated[float, Field(ge=0.5, lt=0.95)], Annotated[float, Field(ge=0.5, lt=0.95)]]
     step_frequency: tuple[Annotated[float, Field(gt=0.2, le=4.0)], Annotated[float, Field(gt=0.2, le=4.0)]]

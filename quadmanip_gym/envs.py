@@ -4,8 +4,11 @@ One env step is one control segment: a fixed window in stance (`segment_duration
 gait cycle (1 / fs) in trot. Inside it the whole-body controller runs at 1 kHz in MuJoCo.
 
 Action (Box [-1, 1]^n, mapped onto the ranges of `configs/envs.yaml`, log-uniform for
-masses and stiffnesses):
-    0 M_b, 1 K_b, 2 zeta_b, 3 M_e, 4 K_e, 5 zeta_e  (D = 2 zeta sqrt(M K)),  trot only: 6 df, 7 fs.
+masses, stiffnesses and ratios):
+    0 M_b, 1 K_b, 2 zeta_b, 3 M_e / M_e^spec, 4 K_e / K_e^spec, 5 zeta_e  (D = 2 zeta sqrt(M K)),
+    trot only: 6 df, 7 fs.
+The shipped ranges are centred so that the zero action is the paper's choice: the spec's EE
+gains, the nominal base (92 kg, 1000 N/m), critical damping and GP2 (df 0.65, fs 1.4).
 
 Observation (Box, 38 entries, the same layout in every env; unused entries are 0):
     0:2   spec: log10 M_e^spec [kg], log10 K_e^spec [N/m]
@@ -44,9 +47,11 @@ from quadmanip_gym.robot import build_robot
 from quadmanip_gym.scenarios import ChirpForce, ImpulseForce, RampForce, StepForce
 from quadmanip_gym.sim import SimulationDiverged
 
-ACTION_NAMES = ("base_mass", "base_stiffness", "base_damping_ratio", "ee_mass", "ee_stiffness", "ee_damping_ratio",
+ACTION_NAMES = ("base_mass", "base_stiffness", "base_damping_ratio", "ee_mass_ratio", "ee_stiffness_ratio", "ee_damping_ratio",
                 "duty_factor", "step_frequency")
-LOG_SCALED = {"base_mass", "base_stiffness", "ee_mass", "ee_stiffness"}
+LOG_SCALED = {"base_mass", "base_stiffness", "ee_mass_ratio", "ee_stiffness_ratio"}
+SPEC_RELATIVE = {"ee_mass_ratio": "ee_mass", "ee_stiffness_ratio": "ee_stiffness"}  # ratio to the episode's spec
+LAYOUT = "v2-spec-relative"  # observation/action layout id, stored with checkpoints
 OBS_SIZE = 38
 NOMINAL = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0, "ee_damping_ratio": 1.0}
 
@@ -100,6 +105,7 @@ class QuadManipEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self._names),), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
         gait = GaitParams(duty_factor=PAPER_GAITS["gp2"][0], step_frequency=PAPER_GAITS["gp2"][1])
+        self._reset_state()
         self.loop = ClosedLoop(robot, self.params, self._gains_from(self._nominal_action(4.0, 500.0)),
                                settle=self.cfg.settle, gait=gait if self.trot else None, warmup=self.cfg.trot_warmup)
         self._renderer = None
@@ -115,12 +121,23 @@ class QuadManipEnv(gym.Env):
     # ----- mapping between actions and physical parameters -----
 
     def physical(self, action: np.ndarray) -> dict[str, float]:
-        """Physical parameters of an action (already in [-1, 1])."""
-        return {name: to_physical(self.cfg.actions, name, float(a)) for name, a in zip(self._names, action)}
+        """Physical parameters of an action (already in [-1, 1]); EE mass and stiffness are the spec's times a ratio."""
+        out = {}
+        spec = dict(zip(("ee_mass", "ee_stiffness"), self.spec_gains))
+        for name, a in zip(self._names, action):
+            value = to_physical(self.cfg.actions, name, float(a))
+            if name in SPEC_RELATIVE:
+                out[name] = value
+                name, value = SPEC_RELATIVE[name], spec[SPEC_RELATIVE[name]] * value
+            out[name] = value
+        return out
 
     def action_for(self, values: dict[str, float]) -> np.ndarray:
-        """The action that asks for these physical parameters (missing ones: nominal)."""
-        return np.array([to_action(self.cfg.actions, n, values[n]) for n in self._names], dtype=np.float32)
+        """The action that asks for these physical parameters (EE mass and stiffness absolute, this episode's spec)."""
+        spec = dict(zip(("ee_mass", "ee_stiffness"), self.spec_gains))
+        physical = {n: values[SPEC_RELATIVE[n]] / spec[SPEC_RELATIVE[n]] if n in SPEC_RELATIVE else values[n]
+                    for n in self._names}
+        return np.array([to_action(self.cfg.actions, n, physical[n]) for n in self._names], dtype=np.float32)
 
     def _nominal_action(self, ee_mass: float, ee_stiffness: float, gp: str = "gp2") -> np.ndarray:
         df, fs = PAPER_GAITS[gp]
@@ -318,6 +335,7 @@ class QuadManipEnv(gym.Env):
             import mujoco
 
             if self._renderer is None:
+                _load_triton_before_egl()
                 self._renderer = mujoco.Renderer(self.loop.sim.model, height=480, width=640)
                 self._camera = mujoco.MjvCamera()
                 self._camera.distance, self._camera.azimuth, self._camera.elevation = 3.0, 135.0, -20.0
@@ -342,6 +360,19 @@ class QuadManipEnv(gym.Env):
         if self._logger is not None:
             self._logger.close()
             self._logger = None
+
+
+def _load_triton_before_egl() -> None:
+    """Import triton (if installed) before the first EGL context.
+
+    Mesa's EGL (llvmpipe) and triton, which torch's optimisers import, each carry an LLVM;
+    importing triton after an EGL context exists segfaults the process (measured here:
+    render, then create an SB3 model). In the other order both work.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("triton") is not None:
+        import triton  # noqa: F401
 
 
 class FixedGainPolicy:

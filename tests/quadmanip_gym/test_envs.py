@@ -58,17 +58,18 @@ def test_nan_action_is_rejected_with_its_entry():
     env.reset(seed=0)
     action = np.zeros(6)
     action[4] = np.nan
-    with pytest.raises(ValueError, match=r"QuadManip-Stance-v0: action entry 4 \(ee_stiffness\) is nan"):
+    with pytest.raises(ValueError, match=r"QuadManip-Stance-v0: action entry 4 \(ee_stiffness_ratio\) is nan"):
         env.step(action)
     env.close()
 
 
 def test_out_of_range_action_is_clipped_and_flagged():
     env = make("QuadManip-Stance-v0")
-    env.reset(seed=0)
+    _, reset_info = env.reset(seed=0)
     _, _, _, _, info = env.step(np.full(6, 3.0))
     assert info["action_clipped"]
-    assert info["parameters"]["ee_mass"] == pytest.approx(10.0)  # the top of its range
+    assert info["parameters"]["ee_mass_ratio"] == pytest.approx(2.0)  # the top of its range
+    assert info["parameters"]["ee_mass"] == pytest.approx(2.0 * reset_info["spec"]["ee_mass"])
     _, _, _, _, info = env.step(np.zeros(6))
     assert not info["action_clipped"]
     env.close()
@@ -82,6 +83,17 @@ def test_reward_terms_sum_to_the_reward():
         terms = info["reward_terms"]
         assert set(terms) == {"base_error", "ee_error", "spec_deviation", "fall", "qp_failures", "saturation"}
         assert reward == pytest.approx(sum(terms.values()))
+    env.close()
+
+
+def test_zero_action_is_the_papers_choice():
+    env = make("QuadManip-Trot-v0")
+    _, info = env.reset(seed=2)
+    _, _, _, _, step = env.step(np.zeros(8))
+    p = step["parameters"]
+    assert p["ee_mass"] == pytest.approx(info["spec"]["ee_mass"], rel=1e-9)
+    assert p["base_mass"] == pytest.approx(92.0) and p["base_stiffness"] == pytest.approx(1000.0)
+    assert (p["duty_factor"], p["step_frequency"]) == pytest.approx((0.65, 1.4))
     env.close()
 
 
@@ -152,3 +164,20 @@ def test_trot_with_a_sampled_velocity_command():
     obs, *_ = env.step(FixedGainPolicy(env.unwrapped)(obs))
     np.testing.assert_allclose(obs[36:38], [vx, vy], rtol=1e-6)  # the command is observed
     env.close()
+
+
+def test_render_then_train_does_not_crash():
+    """Regression: triton (pulled in by torch's optimisers) after an EGL context used to segfault."""
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium as gym, quadmanip_gym\n"
+        "env = gym.make('QuadManip-Stance-v0', render_mode='rgb_array', episode_duration=0.5, settle=0.1)\n"
+        "env.reset(seed=0); env.render()\n"
+        "from stable_baselines3 import PPO\n"
+        "PPO('MlpPolicy', env.unwrapped, n_steps=8, batch_size=8, device='cpu')\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-2000:]
