@@ -181,3 +181,12 @@ def test_render_then_train_does_not_crash():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-2000:]
+
+
+def test_force_disturbance_in_trot_mode():
+    env = make("QuadManip-ForceDisturbance-v0", mode="trot")
+    obs, info = env.reset(seed=11)
+    assert env.action_space.shape == (8,) and info["force_profile"]["kind"] in {"step", "impulse", "ramp", "chirp"}
+    _, _, terminated, _, step = env.step(np.zeros(8))
+    assert not terminated and step["parameters"]["duty_factor"] == pytest.approx(0.65)
+    env.close()
