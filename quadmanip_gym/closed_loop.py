@@ -35,6 +35,7 @@ class Events:
     qp_failures: int = 0  # ticks whose primary solve failed
     held_torques: int = 0  # ticks where every solve failed and the previous torques were reused
     torque_limit_hits: int = 0  # ticks with a torque at its limit
+    stance_contact_lost: int = 0  # foot-ticks with a stance foot (for the QP) not touching the ground
     failure_reasons: dict[str, int] = field(default_factory=dict)
 
     def record(self, out: ControlOutput) -> None:
@@ -52,6 +53,7 @@ class Events:
             "qp_failures": self.qp_failures,
             "held_torques": self.held_torques,
             "torque_limit_hits": self.torque_limit_hits,
+            "stance_contact_lost": self.stance_contact_lost,
             "failure_reasons": dict(self.failure_reasons),
         }
 
@@ -123,6 +125,7 @@ class ClosedLoop:
             )
         self.t0 = 0.0
         self.stance = ALL_STANCE
+        self._touching = np.ones(4, dtype=bool)
         self.feet_at_start = np.zeros((4, 3))
         self._slip = np.zeros(12)
         self._masks: dict[tuple[bool, ...], np.ndarray] = {}
@@ -198,7 +201,8 @@ class ClosedLoop:
         if self._moving:
             ctrl.move_reference(self._base_start + command * t, command)
         lean = push_lean(measured, dyn.ee_pos[2] - self._ground_height, ctrl.weight)
-        stance, swing_acc = self.gait.update(t, dyn, v, self.sim.foot_contacts(), command, lean)
+        self._touching = self.sim.foot_contacts()
+        stance, swing_acc = self.gait.update(t, dyn, v, self._touching, command, lean)
         self.stance = stance
         return ctrl.compute(q, v, measured, stance, swing_acc, refresh=False)
 
@@ -210,8 +214,15 @@ class ClosedLoop:
         dyn, ref = self.controller.dyn, self.controller.reference  # dyn holds x_k, the state the QP saw
         # Sliding of the stance feet: the velocity of the sphere's material contact point, integrated
         # (rolling moves the sphere bottom without sliding, so its position alone would overstate slip).
-        stance = self.stance if self.gait is not None else stance
-        self._slip += (dyn.foot_jac @ v) * self._mask_dt(stance)
+        if self.gait is not None:
+            stance, touching = self.stance, self._touching
+        else:
+            touching = self.sim.foot_contacts()
+        # Only feet that are in stance and really touch can slide; a stance foot in the air is counted apart.
+        planted = tuple(s and bool(c) for s, c in zip(stance, touching))
+        if planted != stance:
+            self.events.stance_contact_lost += sum(s and not p for s, p in zip(stance, planted))
+        self._slip += (dyn.foot_jac @ v) * self._mask_dt(planted)
         base = dyn.base_pos - ref.base_pos
         ee = dyn.ee_pos - ref.base_pos - ref.ee_offset
         self.template.step(self.sim.measured_ee_force())
@@ -221,7 +232,7 @@ class ClosedLoop:
 
     @property
     def slip(self) -> np.ndarray:
-        """(4, 3) integrated sliding of each foot while in stance since t = 0 [m, world]."""
+        """(4, 3) integrated sliding of each foot while in stance and touching, since t = 0 [m, world]."""
         return self._slip.reshape(4, 3)
 
     def _mask_dt(self, stance: tuple[bool, ...]) -> np.ndarray:

@@ -330,8 +330,13 @@ def _targets(results: list[RunResult]) -> list[str]:
             checks.append((f"{r.run_id}: steady state within {_pct(worst)} of F/K (<= 3 %)", worst <= 0.03))
     for r in results:
         e, slip = r.events, r.metrics["stance_slip_mm"]
-        ok = not e["fell"] and e["qp_failures"] == 0 and slip < 5.0
-        checks.append((f"{r.run_id}: no fall, {e['qp_failures']} QP failures, slip {slip:.2f} mm < 5 mm", ok))
+        if r.run.gait is None:  # the slip target is the stance one
+            ok = not e["fell"] and e["qp_failures"] == 0 and slip < 5.0
+            checks.append((f"{r.run_id}: no fall, {e['qp_failures']} QP failures, slip {slip:.2f} mm < 5 mm", ok))
+        else:
+            checks.append((f"{r.run_id}: no fall, {e['qp_failures']} QP failures", not e["fell"] and e["qp_failures"] == 0))
+            checks.append((f"{r.run_id}: stance feet slid {slip:.1f} mm; a stance foot was off the ground for "
+                           f"{e.get('stance_contact_lost', 0)} foot-ticks", None))
     mark = {True: "PASS", False: "FAIL", None: "report"}
     return [f"- {mark[ok]}: {text}" for text, ok in checks]
 
