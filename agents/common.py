@@ -51,14 +51,29 @@ def make_env(env_id: str, env_kwargs: dict | None = None) -> gym.Env:
     return Monitor(gym.make(env_id, **(env_kwargs or {})))
 
 
+def _worker_env(env_id: str, env_kwargs: dict | None) -> gym.Env:
+    """An env in a SubprocVecEnv worker, which leaves Ctrl-C to the main process.
+
+    The main process then stops, collects the step in flight and saves, asking the still
+    living workers for their RNG states.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return make_env(env_id, env_kwargs)
+
+
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict | None = None):
     """n_envs Monitor-wrapped envs (subprocesses if more than one), seeded for training."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     if not 0 <= seed < TRAIN_SEED_STRIDE:
         raise ValueError(f"seed must be in [0, {TRAIN_SEED_STRIDE}), got {seed}")
-    fns = [(lambda: make_env(env_id, env_kwargs)) for _ in range(n_envs)]
-    venv = SubprocVecEnv(fns, start_method="spawn") if n_envs > 1 else DummyVecEnv(fns)
+    if n_envs > 1:
+        fns = [(lambda: _worker_env(env_id, env_kwargs)) for _ in range(n_envs)]
+        venv = SubprocVecEnv(fns, start_method="spawn")
+    else:
+        venv = DummyVecEnv([lambda: make_env(env_id, env_kwargs)])
     venv.seed(seed * TRAIN_SEED_STRIDE)
     return venv
 

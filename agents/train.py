@@ -157,6 +157,9 @@ def train(
             model.learn(total_timesteps=remaining, callback=monitor, reset_num_timesteps=not resume)
     except KeyboardInterrupt:
         interrupted = True
+        inner = venv.unwrapped
+        if getattr(inner, "waiting", False):  # a step was in flight: collect it, or the pipes stay out of step
+            inner.step_wait()
     finally:
         monitor.close()
         save(monitor.simulated)

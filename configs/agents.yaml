@@ -13,7 +13,8 @@ common:
     gae_lambda: 0.9
     ent_coef: 0.0
     clip_range: 0.2
-    policy_kwargs: {net_arch: [64, 64], log_std_init: -0.5}
+    # The zero action is the paper's choice (spec gains, GP2): explore close to it (std 0.2 of the range).
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.6}
   sac:
     buffer_size: 50000
     learning_starts: 256
