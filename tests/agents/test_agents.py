@@ -85,3 +85,27 @@ def test_optuna_study_on_a_journal_file(tmp_path):
     second = optimize("QuadManip-Stance-v0", budget_seconds=1.0, storage=storage, episodes_per_trial=1, env_kwargs=TINY)
     assert second["trials"] == 2  # the study continued from the file: two trials in all
     assert (tmp_path / "study.log").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_ctrl_c_saves_a_subprocess_run(tmp_path):
+    """SIGINT mid-training (SubprocVecEnv): the run stops, saves and can be resumed."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    code = (
+        "from agents.train import train\n"
+        "if __name__ == '__main__':\n"
+        f"    train('QuadManip-Trot-v0', timesteps=100000, n_envs=2, seed=2, out={str(tmp_path)!r},\n"
+        f"          env_kwargs={TINY!r}, hyperparameters={SMOKE!r}, progress=False)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.time() + 240
+    while not (tmp_path / "learning_curve.csv").exists() and time.time() < deadline:
+        time.sleep(1)
+    time.sleep(20)  # let it learn for a while
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=120) == 0
+    assert read_meta(tmp_path)["num_timesteps"] > 0
