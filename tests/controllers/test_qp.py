@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from controllers.dynamics import RobotDynamics
 from controllers.qp import VARS, ContactState, FrictionPyramids, JointAccelerationLimits, LeastSquaresCost
 from controllers.qp import Regularization, assemble, problem_for
 from controllers.state import INDEX
