@@ -211,15 +211,13 @@ class QuadManipEnv(gym.Env):
         ticks = max(1, round(duration / self.dt))
         held_before = self.loop.events.held_torques
         failures_before, saturated_before = self.loop.events.qp_failures, self.loop.events.torque_limit_hits
-        base_sq = ee_sq = 0.0
-        forces = np.zeros((ticks, 3))
+        # Per tick only a row copy; the segment's statistics are computed once, below.
+        rows = np.empty((ticks, 15))  # base, base_ref, ee, ee_ref, measured force
         reason, n = "", 0
         try:
             for n in range(1, ticks + 1):
                 rec = self.loop.tick(self.force_profile.force(self.loop.time))
-                forces[n - 1] = rec.ee_force
-                base_sq += float(np.sum((rec.base - rec.base_ref) ** 2))
-                ee_sq += float(np.sum((rec.ee - rec.ee_ref) ** 2))
+                rows[n - 1] = np.concatenate((rec.base, rec.base_ref, rec.ee, rec.ee_ref, rec.ee_force))
                 self._last_record = rec
                 if self._logger is not None:
                     self._logger.log_tick(self.loop, rec)
@@ -232,8 +230,11 @@ class QuadManipEnv(gym.Env):
         held = events.held_torques - held_before
         if not reason and held > self.cfg.max_failures_per_segment:
             reason = f"repeated QP failure: {held} ticks held the previous torques in one segment"
-        forces = forces[:n]
+        rows = rows[:n]
+        forces = rows[:, 12:15]
         self._force_stats = np.r_[forces.mean(axis=0), forces.std(axis=0)] if n else np.zeros(6)
+        base_sq = float(np.sum((rows[:, 0:3] - rows[:, 3:6]) ** 2))
+        ee_sq = float(np.sum((rows[:, 6:9] - rows[:, 9:12]) ** 2))
         self._errors = 1e3 * np.sqrt(np.array([base_sq, ee_sq]) / max(n, 1))  # [mm]
         w = self.cfg.reward
         spec_dev = 0.5 * (abs(math.log(values["ee_mass"] / self.spec_gains[0]))
