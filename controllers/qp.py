@@ -58,6 +58,11 @@ class ContactState:
         self.vars = VariableMap(int(np.count_nonzero(~self.stance)))
         self.slack_columns = -np.eye(12)[:, ~self.stance_rows]  # (12, 3 n_swing): -s_i on swing-foot rows
         self.normal_on = np.repeat(self.stance, 3) & np.tile([False, False, True], 4)  # (12,) f_z of stance feet
+        self.all_stance = bool(self.stance.all())
+
+    def select_forces(self, rows: np.ndarray) -> np.ndarray:
+        """Zero the rows of swing feet in a (12, k) block of foot-force coefficients (as is in full stance)."""
+        return rows if self.all_stance else rows * self.force_mask[:, None]
 
     @classmethod
     def of(cls, stance) -> "ContactState":
@@ -76,6 +81,7 @@ class LeastSquaresCost:
         self.A = np.zeros((rows, VARS.n_core))
         self.b = np.zeros(rows)
         self.w = np.broadcast_to(np.asarray(weights, dtype=float), (rows,)).copy()
+        self.w2 = 2.0 * self.w  # the weights as they enter the 1/2 x'Hx form
 
 
 class BaseWrenchCost(LeastSquaresCost):
@@ -148,7 +154,7 @@ class DynamicsConsistency:
 
     def update(self, dyn: RobotDynamics, contact: ContactState, ee_force: np.ndarray):
         self.A[:, VARS.acc] = dyn.mass_matrix[INDEX.base_v]
-        self.A[:, VARS.force] = -(dyn.foot_jac[:, INDEX.base_v] * contact.force_mask[:, None]).T
+        self.A[:, VARS.force] = -contact.select_forces(dyn.foot_jac[:, INDEX.base_v]).T
         self.b[:] = -dyn.bias[INDEX.base_v] + dyn.ee_jac[:, INDEX.base_v].T @ ee_force
 
 
@@ -241,7 +247,7 @@ class TorqueLimits:
 
     def update(self, dyn: RobotDynamics, contact: ContactState, ee_force: np.ndarray):
         self.G[:, VARS.acc] = dyn.mass_matrix[INDEX.joints_v]
-        self.G[:, VARS.force] = -(dyn.foot_jac[:, INDEX.joints_v] * contact.force_mask[:, None]).T
+        self.G[:, VARS.force] = -contact.select_forces(dyn.foot_jac[:, INDEX.joints_v]).T
         self.offset[:] = dyn.bias[INDEX.joints_v] - dyn.ee_jac[:, INDEX.joints_v].T @ ee_force
         self.lo[:] = -self.tau_max - self.offset
         self.hi[:] = self.tau_max - self.offset
@@ -306,7 +312,7 @@ def assemble(
     np.copyto(h, regularization.hessian)
     out.c[core] = regularization.gradient
     for cost in costs:
-        weighted = cost.A.T * (2.0 * cost.w)
+        weighted = cost.A.T * cost.w2
         h += weighted @ cost.A
         out.c[core] -= weighted @ cost.b
     row = 0
