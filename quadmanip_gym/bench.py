@@ -116,7 +116,8 @@ def trot_real_time_factor(robot, params, impedance, duration: float, progress=No
 def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
     """Env steps per second and real-time factor through `env.step` (Stance, zero actions), Rerun off and saving.
 
-    Alongside, the bare closed loop at the same gains and push, so the env's own overhead shows as a ratio.
+    The bare closed loop is timed interleaved with the env, step by step on the same loop and state
+    (one env step, then as many bare ticks), so that machine noise hits both alike.
     """
     import tempfile
 
@@ -127,32 +128,31 @@ def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
     out = {}
     with tempfile.TemporaryDirectory(dir=tmp_dir) as tmp:
         for name, rerun in (("rerun_off", None), ("rerun_save", f"save:{tmp}/bench.rrd")):
-            env = gym.make("QuadManip-Stance-v0", rerun=rerun, episode_duration=duration + 0.5)
+            env = gym.make("QuadManip-Stance-v0", rerun=rerun, episode_duration=2 * duration + 1.0)
             env.reset(seed=0)
             action = np.zeros(env.action_space.shape)
-            _, _, _, _, info = env.step(action)  # the first step runs Gymnasium's one-off passive checks
-            first = info["simulated_time"]
-            steps, start = 0, time.perf_counter()
-            simulated = 0.0
-            while True:
+            env.step(action)  # the first step runs Gymnasium's one-off passive checks
+            loop, force = env.unwrapped.loop, env.unwrapped.force_profile
+            env_wall = bare_wall = simulated = 0.0
+            steps = 0
+            while simulated < duration - 1e-9:
+                start = time.perf_counter()
                 _, _, terminated, truncated, info = env.step(action)
+                env_wall += time.perf_counter() - start
+                simulated += info["segment_seconds"]
                 steps += 1
-                simulated = info["simulated_time"]
+                ticks = round(info["segment_seconds"] / loop.params.control_period)
+                start = time.perf_counter()
+                for _ in range(ticks):
+                    loop.tick(force.force(loop.time))
+                bare_wall += time.perf_counter() - start
                 if terminated or truncated:
                     break
-            wall = time.perf_counter() - start
-            loop = env.unwrapped.loop
-            force = env.unwrapped.force_profile
             env.close()
-            out[name] = {"env_steps_per_s": steps / wall, "rtf": (simulated - first) / wall}
-        # The bare loop: the same gains and force as the last episode, no env around it.
-        loop.reset()
-        ticks = round(duration / loop.params.control_period)
-        start = time.perf_counter()
-        for _ in range(ticks):
-            loop.tick(force.force(loop.time))
-        out["bare_loop_rtf"] = duration / (time.perf_counter() - start)
-    out["env_overhead"] = out["bare_loop_rtf"] / out["rerun_off"]["rtf"] - 1.0
+            out[name] = {"env_steps_per_s": steps / env_wall, "rtf": simulated / env_wall,
+                         "bare_loop_rtf": simulated / bare_wall}
+    out["bare_loop_rtf"] = out["rerun_off"]["bare_loop_rtf"]
+    out["env_overhead"] = out["rerun_off"]["bare_loop_rtf"] / out["rerun_off"]["rtf"] - 1.0
     out["rerun_save_overhead"] = out["rerun_off"]["rtf"] / out["rerun_save"]["rtf"] - 1.0
     return out
 
