@@ -14,7 +14,7 @@ from pydantic import Field
 
 import quadmanip_gym  # noqa: F401  (registers the env ids)
 from controllers.params import Strict
-from quadmanip_gym.config import read_yaml, validate
+from quadmanip_gym.config import load_section
 
 # Seeds: training env k of run seed s resets from s * 1000 + k; evaluation episodes use 10**6 + i;
 # Optuna trials 2 * 10**6 + trial * 100 + episode. The three never meet.
@@ -36,13 +36,8 @@ class AgentConfig(Strict):
 
 
 def load_agent_config(env_id: str, name_or_path: str | Path = "agents") -> AgentConfig:
-    data = read_yaml(name_or_path)
-    if env_id not in data:
-        raise ValueError(f"no section for env {env_id!r} in {name_or_path}; known: {sorted(k for k in data if k != 'common')}")
-    merged = dict(data.get("common", {}))
-    for key, value in (data[env_id] or {}).items():
-        merged[key] = {**merged.get(key, {}), **value} if isinstance(value, dict) else value
-    return validate(AgentConfig, merged, f"{name_or_path}[{env_id}]")
+    """Training settings of one env id (`configs/agents.yaml`)."""
+    return load_section(AgentConfig, env_id, name_or_path)
 
 
 def make_env(env_id: str, env_kwargs: dict | None = None) -> gym.Env:

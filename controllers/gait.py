@@ -57,8 +57,9 @@ def _pair_stance(t: float, params: "GaitParams") -> tuple[bool, bool]:
 
 
 def scheduled_stance(t: float, params: GaitParams) -> np.ndarray:
-    """(4,) bool: the legs the schedule puts in stance at time t."""
-    return scheduled_phase(t, params.step_frequency) < params.duty_factor
+    """(4,) bool: the legs the schedule puts in stance at time t (legs lf, lh, rf, rh)."""
+    first, second = _pair_stance(t, params)
+    return np.array([first, second, second, first])
 
 
 def push_lean(force: np.ndarray, push_height: float, weight: float) -> np.ndarray:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.dynamics import RobotDynamics, cross
+from controllers.dynamics import RobotDynamics
 from controllers.state import INDEX
 
 INF = np.inf
@@ -94,12 +94,13 @@ class BaseWrenchCost(LeastSquaresCost):
     def __init__(self, linear_weight: float, angular_weight: float):
         super().__init__(6, np.r_[[linear_weight] * 3, [angular_weight] * 3])
 
-    def update(self, dyn: RobotDynamics, v: np.ndarray, mass3, inertia3, force_des, torque_des):
-        """mass3, inertia3: desired base mass [kg] and rotational inertia [kg m^2] per world axis."""
+    def update(self, dyn: RobotDynamics, coriolis: np.ndarray, mass3, inertia3, force_des, torque_des):
+        """mass3, inertia3: desired base mass [kg] and rotational inertia [kg m^2] per world axis;
+        coriolis: w x v_lin of the base in the body frame (the classical-acceleration term)."""
         r = dyn.base_rotation
         self.A[:3, INDEX.base_lin_v] = mass3[:, None] * r
         self.A[3:, INDEX.base_ang_v] = inertia3[:, None] * r
-        self.b[:3] = force_des - mass3 * (r @ cross(v[3:6], v[:3]))
+        self.b[:3] = force_des - mass3 * (r @ coriolis)
         self.b[3:] = torque_des
 
 

@@ -212,7 +212,8 @@ class WholeBodyImpedanceController:
         null = _EYE7 - pinv @ jac_arm
         posture_acc = p.posture_stiffness * (ref.arm_posture - q[INDEX.arm_q]) - p.posture_damping * v[INDEX.arm_v]
 
-        self.base_cost.update(dyn, v, self._mb, self.base_inertia, force_des, torque_des)
+        coriolis = cross(v[3:6], v[:3])  # base w x v_lin (body frame), used twice below
+        self.base_cost.update(dyn, coriolis, self._mb, self.base_inertia, force_des, torque_des)
         self.arm_cost.update(dyn, pinv, ee_acc_des, null @ posture_acc)
         self.dynamics.update(dyn, contact, ee_force)
         self.feet.update(dyn, contact, swing_acc_des)
@@ -242,7 +243,7 @@ class WholeBodyImpedanceController:
         if result.ok:
             torques = self.torque_limits.torques(result.x)
             forces = (result.x[VARS.force] * contact.force_mask).reshape(4, 3)
-            acc_lin = dyn.base_rotation @ (result.x[INDEX.base_lin_v] + cross(v[3:6], v[:3]))
+            acc_lin = dyn.base_rotation @ (result.x[INDEX.base_lin_v] + coriolis)
             applied = self._mb * acc_lin
         else:
             torques, forces, applied = self._last_torques.copy(), np.zeros((4, 3)), np.full(3, np.nan)

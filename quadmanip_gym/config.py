@@ -199,11 +199,17 @@ def _merge(base: dict, update: dict) -> dict:
     return out
 
 
-def load_env_config(env_id: str, name_or_path: str | Path = "envs", **overrides) -> EnvConfig:
-    """The config of one env id: `common` merged with the id's section, then keyword overrides (nested dicts merge)."""
+def load_section(model: type[ModelT], section: str, name_or_path: str | Path, **overrides) -> ModelT:
+    """One section of a sectioned config file: `common` merged with `section`, then keyword overrides
+    (nested dicts merge key by key), validated into `model`."""
     data = read_yaml(name_or_path)
-    if env_id not in data:
-        ids = sorted(k for k in data if k != "common")
-        raise ConfigError(f"no section for env {env_id!r} in {name_or_path}; known: {', '.join(ids)}")
-    merged = _merge(_merge(data.get("common", {}), data[env_id]), overrides)
-    return validate(EnvConfig, merged, f"{name_or_path}[{env_id}]")
+    if section not in data:
+        known = sorted(k for k in data if k != "common")
+        raise ConfigError(f"no section for env {section!r} in {name_or_path}; known: {', '.join(known)}")
+    merged = _merge(_merge(data.get("common", {}), data[section] or {}), overrides)
+    return validate(model, merged, f"{name_or_path}[{section}]")
+
+
+def load_env_config(env_id: str, name_or_path: str | Path = "envs", **overrides) -> EnvConfig:
+    """The config of one env id (`configs/envs.yaml`)."""
+    return load_section(EnvConfig, env_id, name_or_path, **overrides)
