@@ -47,7 +47,7 @@ QuadManip-Trot-v0:
   episode_duration: 5.0
   force:
     kinds: [step]
-    magnitude: [30.0, 60.0]
+    magnitude: [30.0, 50.0]          # the paper's 50 N at most: 60 N against a soft EE drives the arm to its limits
     directions: x
     onset: [0.5, 1.5]
     chirp_frequency: [0.5, 3.0]

@@ -218,17 +218,17 @@ class JointAccelerationLimits:
         self.dt, self.horizon = float(dt), float(horizon)
         self.lo = np.full(INDEX.nv, -INF)
         self.hi = np.full(INDEX.nv, INF)
-        self._active = False
+        self.active = False  # any bound finite
 
     def update(self, q_joints: np.ndarray, v_joints: np.ndarray):
         reach = np.abs(v_joints) * self.horizon + _LIMIT_MARGIN  # [rad] coverable within the horizon
         room_lo, room_hi = q_joints - self.q_min, self.q_max - q_joints  # inf on continuous joints
         near_lo, near_hi = room_lo < reach, room_hi < reach
         if not (near_lo.any() or near_hi.any()):
-            if self._active:
-                self.lo[:], self.hi[:], self._active = -INF, INF, False
+            if self.active:
+                self.lo[:], self.hi[:], self.active = -INF, INF, False
             return
-        self._active = True
+        self.active = True
         step = self.dt * v_joints
         dt2 = self.dt**2
         self.lo[INDEX.joints_v] = np.where(near_lo, (-room_lo - step) / dt2, -INF)

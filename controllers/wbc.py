@@ -4,7 +4,8 @@ Each tick: refresh the dynamics at (q, v); compute the desired base wrench (eqs.
 5-6) and the EE's desired acceleration from the template (eq. 8, with the full
 floating-base EE Jacobian); update the QP ingredients; solve; return the joint
 torques of eq. 26. A failed solve falls back to a second solver with more
-regularisation, then to holding the previous torques; every fallback is reported.
+regularisation, then to the same without the joint position-limit bounds, then to
+holding the previous torques; every fallback is reported.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ class ControlOutput(NamedTuple):
 
     torques: np.ndarray  # [N m], actuated joints in ctrl order
     solve: SolveResult  # the solve whose solution was used (or the last failed one)
-    fallback: str  # "" (primary solver), "regularized", or "held" (previous torques reused)
+    fallback: str  # "" (primary solver), "regularized", "joint_limits_relaxed", or "held" (previous torques reused)
     base_force_desired: np.ndarray  # F_b^d of eq. 5 [N, world]
     base_force_applied: np.ndarray  # M_b^des xdd_b at the QP optimum [N, world]
     ground_forces: np.ndarray  # (4, 3) [N, world], zero on swing feet
@@ -263,13 +264,23 @@ class WholeBodyImpedanceController:
         return self._per_pattern[contact.key]
 
     def _solve(self, problem: QPProblem, solver, fallback_solver) -> tuple[SolveResult, str]:
+        """Primary solve; if it fails, the fallback solver with more regularisation; if that fails too,
+        the same without the joint position-limit bounds (eq. 21 stops a joint within one tick, which
+        the torque limits may not allow once a joint runs fast at its limit: measured in the Trot env
+        with a soft EE pushed 60 N; MuJoCo's joint ranges still stop the joint)."""
         result = solver.solve(problem)
         if result.ok:
             return result, ""
         diagonal = problem.H.reshape(-1)[:: problem.n + 1]  # a view of H's diagonal
         diagonal += self.params.fallback_regularization
-        retry = fallback_solver.solve(problem)
-        diagonal -= self.params.fallback_regularization
-        if retry.ok:
-            return retry, "regularized"
-        return retry, "held"
+        try:
+            retry = fallback_solver.solve(problem)
+            if retry.ok or not self.joint_limits.active:
+                return retry, "regularized" if retry.ok else "held"
+            lo, hi = problem.x_lo[VARS.acc].copy(), problem.x_hi[VARS.acc].copy()
+            problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = -np.inf, np.inf
+            retry = fallback_solver.solve(problem)
+            problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = lo, hi
+            return retry, "joint_limits_relaxed" if retry.ok else "held"
+        finally:
+            diagonal -= self.params.fallback_regularization

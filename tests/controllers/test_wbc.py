@@ -84,3 +84,23 @@ def test_controllers_never_import_the_simulator(tmp_path):
         "import controllers.wbc, controllers.template, controllers.solver, controllers.dynamics\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_joint_running_into_its_limit_relaxes_the_limit_bounds_not_the_torques(robot, controller_params,
+                                                                                 nominal_impedance, stand_state):
+    """Eq. 21 asks a joint at its limit to stop within one tick; with torque limits that can be
+    infeasible (the Trot env's soft EE under 60 N did it). The fallback then drops the position-limit
+    bounds, keeps the torque limits, and says so."""
+    ctrl = WholeBodyImpedanceController(
+        robot.pin_model, robot.foot_radius, controller_params, nominal_impedance, robot.mj_model.actuator_ctrlrange[:, 1]
+    )
+    q, v = stand_state
+    joint = robot.pin_model.joints[robot.pin_model.getJointId("gen3_joint_4")]
+    q, v = q.copy(), v.copy()
+    q[joint.idx_q] = robot.pin_model.lowerPositionLimit[joint.idx_q] + 1e-4
+    ctrl.reset(q, v)
+    v[joint.idx_v] = -5.0  # heading into the limit: stopping it within 1 ms needs 5000 rad/s^2
+    out = ctrl.compute(q, v, np.zeros(3))
+    assert out.fallback == "joint_limits_relaxed"
+    assert out.solve.ok and np.all(np.isfinite(out.torques))
+    assert np.all(np.abs(out.torques) <= ctrl.torque_limits.tau_max * (1 + 1e-6))
