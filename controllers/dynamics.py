@@ -52,6 +52,10 @@ class RobotDynamics:
         self.ee_pos = np.zeros(3)
         self.base_rotation = np.eye(3)  # base to world
         self.base_pos = np.zeros(3)
+        # (3, 6) map from a foot centre's [linear; angular] motion to its contact point's linear motion:
+        # [I, -[d]x] for d = (0, 0, -r), i.e. v_lin + w x d.
+        r = self.foot_radius
+        self._to_contact = np.array([[1.0, 0, 0, 0, -r, 0], [0, 1.0, 0, r, 0, 0], [0, 0, 1.0, 0, 0, 0]])
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Recompute everything at (q, v) in one computeAllTerms pass."""
@@ -63,14 +67,8 @@ class RobotDynamics:
         self.base_rotation, self.base_pos = base.rotation, base.translation
         jac = np.array([pin.getFrameJacobian(model, data, f, world) for f in self.foot_frames])  # (4, 6, nv)
         acc = np.array([pin.getFrameClassicalAcceleration(model, data, f, world).vector for f in self.foot_frames])
-        # J_lin - [d]x J_ang and a_lin + alpha x d, written out for d = (0, 0, -r).
-        r = self.foot_radius
-        jac[:, 0] -= r * jac[:, 4]
-        jac[:, 1] += r * jac[:, 3]
-        self.foot_jac = jac[:, :3].reshape(-1, model.nv)
-        acc[:, 0] -= r * acc[:, 4]
-        acc[:, 1] += r * acc[:, 3]
-        self.foot_drift = acc[:, :3].reshape(-1)
+        self.foot_jac = (self._to_contact @ jac).reshape(-1, model.nv)  # J_lin - [d]x J_ang per foot
+        self.foot_drift = (acc @ self._to_contact.T).reshape(-1)  # a_lin + alpha x d per foot
         self.ee_jac = pin.getFrameJacobian(model, data, self.ee_frame, world)[:3]
         self.ee_drift = pin.getFrameClassicalAcceleration(model, data, self.ee_frame, world).linear
         self.ee_pos = data.oMf[self.ee_frame].translation

@@ -93,14 +93,15 @@ class BaseWrenchCost(LeastSquaresCost):
 
     def __init__(self, linear_weight: float, angular_weight: float):
         super().__init__(6, np.r_[[linear_weight] * 3, [angular_weight] * 3])
+        self._linear, self._angular = self.A[:3, INDEX.base_lin_v], self.A[3:, INDEX.base_ang_v]  # views
 
     def update(self, dyn: RobotDynamics, coriolis: np.ndarray, mass3, inertia3, force_des, torque_des):
-        """mass3, inertia3: desired base mass [kg] and rotational inertia [kg m^2] per world axis;
+        """mass3, inertia3: desired base mass [kg] and rotational inertia [kg m^2] per world axis (as (3, 1));
         coriolis: w x v_lin of the base in the body frame (the classical-acceleration term)."""
         r = dyn.base_rotation
-        self.A[:3, INDEX.base_lin_v] = mass3[:, None] * r
-        self.A[3:, INDEX.base_ang_v] = inertia3[:, None] * r
-        self.b[:3] = force_des - mass3 * (r @ coriolis)
+        np.multiply(mass3, r, out=self._linear)
+        np.multiply(inertia3, r, out=self._angular)
+        self.b[:3] = force_des - self._linear @ coriolis
         self.b[3:] = torque_des
 
 
@@ -216,19 +217,27 @@ class JointAccelerationLimits:
     def __init__(self, q_min: np.ndarray, q_max: np.ndarray, dt: float, horizon: float):
         self.q_min, self.q_max = np.asarray(q_min, float), np.asarray(q_max, float)
         self.dt, self.horizon = float(dt), float(horizon)
+        limited = np.isfinite(self.q_min) & np.isfinite(self.q_max)
+        if np.any(limited != (np.isfinite(self.q_min) | np.isfinite(self.q_max))):
+            raise ValueError("a joint has one finite position limit: give both or neither")
+        lo, hi = np.where(limited, self.q_min, 0.0), np.where(limited, self.q_max, 0.0)
+        self._centre = 0.5 * (lo + hi)
+        self._free = np.where(limited, 0.5 * (hi - lo), INF) - _LIMIT_MARGIN  # half range - margin
         self.lo = np.full(INDEX.nv, -INF)
         self.hi = np.full(INDEX.nv, INF)
         self.active = False  # any bound finite
 
     def update(self, q_joints: np.ndarray, v_joints: np.ndarray):
-        reach = np.abs(v_joints) * self.horizon + _LIMIT_MARGIN  # [rad] coverable within the horizon
-        room_lo, room_hi = q_joints - self.q_min, self.q_max - q_joints  # inf on continuous joints
-        near_lo, near_hi = room_lo < reach, room_hi < reach
-        if not (near_lo.any() or near_hi.any()):
+        travel = np.abs(v_joints) * self.horizon  # [rad] coverable within the horizon
+        # Near a limit iff the distance to the nearer one, half range - |q - centre|, is below travel + margin.
+        if not (np.abs(q_joints - self._centre) + travel > self._free).any():
             if self.active:
                 self.lo[:], self.hi[:], self.active = -INF, INF, False
             return
         self.active = True
+        reach = travel + _LIMIT_MARGIN
+        room_lo, room_hi = q_joints - self.q_min, self.q_max - q_joints  # inf on continuous joints
+        near_lo, near_hi = room_lo < reach, room_hi < reach
         step = self.dt * v_joints
         dt2 = self.dt**2
         self.lo[INDEX.joints_v] = np.where(near_lo, (-room_lo - step) / dt2, -INF)
@@ -245,13 +254,14 @@ class TorqueLimits:
         self.lo = np.zeros(n)
         self.hi = np.zeros(n)
         self.offset = np.zeros(n)  # h_j - J_e,j^T F_e: the torque at xi = 0
+        self._neg_tau_max = -self.tau_max
 
     def update(self, dyn: RobotDynamics, contact: ContactState, ee_force: np.ndarray):
         self.G[:, VARS.acc] = dyn.mass_matrix[INDEX.joints_v]
         self.G[:, VARS.force] = -contact.select_forces(dyn.foot_jac[:, INDEX.joints_v]).T
-        self.offset[:] = dyn.bias[INDEX.joints_v] - dyn.ee_jac[:, INDEX.joints_v].T @ ee_force
-        self.lo[:] = -self.tau_max - self.offset
-        self.hi[:] = self.tau_max - self.offset
+        np.subtract(dyn.bias[INDEX.joints_v], ee_force @ dyn.ee_jac[:, INDEX.joints_v], out=self.offset)
+        np.subtract(self._neg_tau_max, self.offset, out=self.lo)
+        np.subtract(self.tau_max, self.offset, out=self.hi)
 
     def torques(self, xi: np.ndarray) -> np.ndarray:
         """Joint torques of eq. 26 at a solution [N m]."""

@@ -126,7 +126,7 @@ class WholeBodyImpedanceController:
         make_solver(params.solver), make_solver(params.fallback_solver)  # fail now on an unknown solver name
         self.set_impedance(impedance)
         self.reference: ImpedanceReference | None = None
-        self.base_inertia = np.ones(3)
+        self.base_inertia = np.ones((3, 1))  # per world axis (a column, as the base cost takes it)
         self._last_torques = np.zeros(INDEX.nv - 6)
         self._dynamics_us = 0.0
 
@@ -134,6 +134,7 @@ class WholeBodyImpedanceController:
         """Change the rendered template (masses, stiffnesses, dampings)."""
         self.impedance = impedance
         self._mb, self._kb, self._db = (np.asarray(x) for x in (impedance.base_mass, impedance.base_stiffness, impedance.base_damping))
+        self._mb_column = np.broadcast_to(self._mb, (3,)).reshape(3, 1)  # per world axis, as the base cost takes it
         self._me, self._ke, self._de = (np.asarray(x) for x in (impedance.ee_mass, impedance.ee_stiffness, impedance.ee_damping))
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> ImpedanceReference:
@@ -145,7 +146,7 @@ class WholeBodyImpedanceController:
         self.dyn.update(q, v)
         model, data = self.dyn.model, self.dyn.data
         pin.ccrba(model, data, q, v)
-        self.base_inertia = np.diag(data.Ig.inertia).copy()
+        self.base_inertia = np.diag(data.Ig.inertia).reshape(3, 1).copy()
         self.reference = ImpedanceReference(
             base_pos=self.dyn.base_pos.copy(),
             base_vel=np.zeros(3),
@@ -214,7 +215,7 @@ class WholeBodyImpedanceController:
         posture_acc = p.posture_stiffness * (ref.arm_posture - q[INDEX.arm_q]) - p.posture_damping * v[INDEX.arm_v]
 
         coriolis = cross(v[3:6], v[:3])  # base w x v_lin (body frame), used twice below
-        self.base_cost.update(dyn, coriolis, self._mb, self.base_inertia, force_des, torque_des)
+        self.base_cost.update(dyn, coriolis, self._mb_column, self.base_inertia, force_des, torque_des)
         self.arm_cost.update(dyn, pinv, ee_acc_des, null @ posture_acc)
         self.dynamics.update(dyn, contact, ee_force)
         self.feet.update(dyn, contact, swing_acc_des)

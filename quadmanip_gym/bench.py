@@ -117,7 +117,9 @@ def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
     """Env steps per second and real-time factor through `env.step` (Stance, zero actions), Rerun off and saving.
 
     The bare closed loop is timed interleaved with the env, step by step on the same loop and state
-    (one env step, then as many bare ticks), so that machine noise hits both alike.
+    (one env step, then as many bare ticks), so that machine noise hits both alike; the overheads
+    are medians over those pairs of the env's wall time over the bare loop's (one slow moment of
+    the machine then moves one pair, not the figure).
     """
     import tempfile
 
@@ -125,7 +127,7 @@ def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
 
     import quadmanip_gym  # noqa: F401  (registers the ids)
 
-    out = {}
+    out, ratios = {}, {}
     with tempfile.TemporaryDirectory(dir=tmp_dir) as tmp:
         for name, rerun in (("rerun_off", None), ("rerun_save", f"save:{tmp}/bench.rrd")):
             env = gym.make("QuadManip-Stance-v0", rerun=rerun, episode_duration=2 * duration + 1.0)
@@ -133,27 +135,27 @@ def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
             action = np.zeros(env.action_space.shape)
             env.step(action)  # the first step runs Gymnasium's one-off passive checks
             loop, force = env.unwrapped.loop, env.unwrapped.force_profile
-            env_wall = bare_wall = simulated = 0.0
-            steps = 0
+            env_walls, bare_walls = [], []
+            simulated = 0.0
             while simulated < duration - 1e-9:
                 start = time.perf_counter()
                 _, _, terminated, truncated, info = env.step(action)
-                env_wall += time.perf_counter() - start
+                env_walls.append(time.perf_counter() - start)
                 simulated += info["segment_seconds"]
-                steps += 1
                 ticks = round(info["segment_seconds"] / loop.params.control_period)
                 start = time.perf_counter()
                 for _ in range(ticks):
                     loop.tick(force.force(loop.time))
-                bare_wall += time.perf_counter() - start
+                bare_walls.append(time.perf_counter() - start)
                 if terminated or truncated:
                     break
             env.close()
-            out[name] = {"env_steps_per_s": steps / env_wall, "rtf": simulated / env_wall,
-                         "bare_loop_rtf": simulated / bare_wall}
+            ratios[name] = float(np.median(np.array(env_walls) / np.array(bare_walls)))
+            out[name] = {"env_steps_per_s": len(env_walls) / sum(env_walls), "rtf": simulated / sum(env_walls),
+                         "bare_loop_rtf": simulated / sum(bare_walls), "pairs": len(env_walls)}
     out["bare_loop_rtf"] = out["rerun_off"]["bare_loop_rtf"]
-    out["env_overhead"] = out["rerun_off"]["bare_loop_rtf"] / out["rerun_off"]["rtf"] - 1.0
-    out["rerun_save_overhead"] = out["rerun_off"]["rtf"] / out["rerun_save"]["rtf"] - 1.0
+    out["env_overhead"] = ratios["rerun_off"] - 1.0  # median over pairs
+    out["rerun_save_overhead"] = ratios["rerun_save"] / ratios["rerun_off"] - 1.0
     return out
 
 

@@ -95,7 +95,7 @@ def cmd_bench(args) -> int:
     with tqdm(total=ticks, unit="tick", desc="bench") as bar:
         figures = run_stance_benchmark(robot, params, duration=args.duration, progress=bar.update)
     print("timing env.step (Rerun off, then saving) ...")
-    figures["env"] = env_throughput(duration=min(args.duration, 5.0))
+    figures["env"] = env_throughput(duration=args.duration)
     print(report(figures))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -90,3 +90,8 @@ def test_assemble_makes_the_least_squares_hessian():
     assert out.H[0, 0] == 2.0 and out.H[1, 1] == 8.0
     np.testing.assert_allclose(out.c[:2], [-6.0, 16.0])
     np.testing.assert_allclose(np.diag(out.H)[37:], 2.0)  # the one swing foot's three slacks
+
+
+def test_joint_limit_bounds_refuse_a_one_sided_limit():
+    with pytest.raises(ValueError, match="one finite position limit"):
+        JointAccelerationLimits(np.array([-1.0]), np.array([np.inf]), 1e-3, horizon=0.1)
