@@ -11,7 +11,6 @@ import math
 import mujoco
 import numpy as np
 
-from controllers.dynamics import cross
 from controllers.state import INDEX, mujoco_to_pinocchio
 from quadmanip_gym.robot import BASE_BODY, EE_BODY, EE_SITE, FOOT_SITES, FORCE_SENSOR, STAND_KEY, Robot
 
@@ -41,11 +40,13 @@ class Simulation:
         self._force_reading = d.sensordata[sensor.adr[0] : sensor.adr[0] + 3]
         self._ee_site_pos = d.site_xpos[self.ee_site_id]
         self._ee_site_rot = d.site_xmat[self.ee_site_id].reshape(3, 3)
-        self._ee_com = d.xipos[self.ee_body_id]
-        self._ee_wrench = d.xfrc_applied[self.ee_body_id]
+        self._ee_force = d.xfrc_applied[self.ee_body_id, :3]  # (the torque part stays zero)
         self._bad_qacc = d.warning.number[mujoco.mjtWarning.mjWARN_BADQACC : mujoco.mjtWarning.mjWARN_BADQACC + 1]
         self._base_rotation = np.zeros(9)
         self.reset()
+        offset = d.site_xpos[self.ee_site_id] - d.xipos[self.ee_body_id]
+        if np.linalg.norm(offset) > 1e-9:  # set_ee_force relies on it
+            raise ValueError(f"the tool's centre of mass must be the EE point; it is {offset} m away")
 
     @property
     def time(self) -> float:
@@ -78,12 +79,10 @@ class Simulation:
     def set_ee_force(self, force_in_world: np.ndarray) -> None:
         """Push at the EE point with a world-frame force [N], held until changed.
 
-        `xfrc_applied` acts at the body's centre of mass, so the moment of the force
-        about the centre of mass is added: the wrench is that of a force at the EE point.
+        `xfrc_applied` acts at the body's centre of mass; the tool's is the EE point (checked at
+        construction), so the wrench is that of a force at the EE point.
         """
-        force = np.asarray(force_in_world, dtype=float)
-        self._ee_wrench[:3] = force
-        self._ee_wrench[3:] = cross(self._ee_site_pos - self._ee_com, force)
+        self._ee_force[:] = force_in_world
 
     def measured_ee_force(self) -> np.ndarray:
         """External force at the EE [N, world frame] from the wrist F/T sensor.
