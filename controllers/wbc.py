@@ -276,12 +276,15 @@ class WholeBodyImpedanceController:
         diagonal += self.params.fallback_regularization
         try:
             retry = fallback_solver.solve(problem)
-            if retry.ok or not self.joint_limits.active:
-                return retry, "regularized" if retry.ok else "held"
-            lo, hi = problem.x_lo[VARS.acc].copy(), problem.x_hi[VARS.acc].copy()
-            problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = -np.inf, np.inf
-            retry = fallback_solver.solve(problem)
-            problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = lo, hi
-            return retry, "joint_limits_relaxed" if retry.ok else "held"
+            if retry.ok:
+                return retry, "regularized"
+            if self.joint_limits.active:
+                lo, hi = problem.x_lo[VARS.acc].copy(), problem.x_hi[VARS.acc].copy()
+                problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = -np.inf, np.inf
+                retry = fallback_solver.solve(problem)
+                problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = lo, hi
+                if retry.ok:
+                    return retry, "joint_limits_relaxed"
+            return retry, "held"
         finally:
             diagonal -= self.params.fallback_regularization
