@@ -85,6 +85,9 @@ class TrainingMonitor(BaseCallback):
         self._curve.close()
 
 
+_REPLY_TIMEOUT_S = 10.0  # [s] longer than one env step with its reset takes a worker
+
+
 def train(
     env_id: str,
     algo: str = "ppo",
@@ -158,8 +161,14 @@ def train(
     except KeyboardInterrupt:
         interrupted = True
         inner = venv.unwrapped
-        if getattr(inner, "waiting", False):  # a step was in flight: collect it, or the pipes stay out of step
-            inner.step_wait()
+        if getattr(inner, "waiting", False):
+            # A step was in flight: read the replies not read yet, or the pipes stay out of step. Not
+            # step_wait(): the interrupt can land between two workers' replies, and waiting again for
+            # one already read hangs (seen once in the slow Ctrl-C test).
+            for remote in inner.remotes:
+                if remote.poll(_REPLY_TIMEOUT_S):
+                    remote.recv()
+            inner.waiting = False
     finally:
         monitor.close()
         save(monitor.simulated)
