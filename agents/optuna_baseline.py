@@ -150,16 +150,40 @@ def _worker(kwargs: dict) -> None:
     optimize(**kwargs)
 
 
-def optimize_parallel(n_jobs: int, storage: str, **kwargs) -> dict:
-    """`n_jobs` processes share one study through `storage` (a journal file or an RDB URL) and one budget."""
+def _simulated_seconds(storage: str, study_name: str) -> float:
+    """Simulated seconds the trials of a stored study have spent so far (0 before it exists)."""
+    import optuna
+
+    try:
+        study = optuna.load_study(study_name=study_name, storage=storage_from(storage))
+    except KeyError:
+        return 0.0
+    return sum(t.user_attrs.get("simulated_s", 0.0) for t in study.trials)
+
+
+def optimize_parallel(n_jobs: int, storage: str, progress=None, **kwargs) -> dict:
+    """`n_jobs` processes share one study through `storage` (a journal file or an RDB URL) and one budget.
+
+    The workers cannot call `progress` (it stays in this process); this process reads the study's
+    spent simulated seconds from the storage every few seconds and reports their increase.
+    """
     if n_jobs <= 1:
-        return optimize(storage=storage, **kwargs)
+        return optimize(storage=storage, progress=progress, **kwargs)
     if storage is None:
         raise ValueError("n_jobs > 1 needs a shared --storage (e.g. journal:study.log)")
     import multiprocessing as mp
 
     seed = kwargs.pop("seed", 0)
+    name = kwargs.get("study_name") or f"quadmanip-{kwargs['env_id']}"
     jobs = [dict(kwargs, storage=storage, seed=seed + k) for k in range(n_jobs)]
     with mp.get_context("spawn").Pool(n_jobs) as pool:
-        pool.map(_worker, jobs)
+        pending = pool.map_async(_worker, jobs)
+        reported = 0.0
+        while not pending.ready():
+            pending.wait(5.0)
+            if progress is not None:
+                spent = _simulated_seconds(storage, name)
+                progress(spent - reported)
+                reported = spent
+        pending.get()  # re-raises a worker's error here
     return optimize(storage=storage, seed=seed, **kwargs)  # reads the finished study (the budget is spent)

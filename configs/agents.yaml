@@ -25,5 +25,13 @@ common:
     gradient_steps: 1
     policy_kwargs: {net_arch: [64, 64]}
 QuadManip-Stance-v0: {}
-QuadManip-Trot-v0: {}
+QuadManip-Trot-v0:
+  ppo:
+    # The reward is in the base gains and a larger duty factor, at the edge of the action box
+    # (NOTES.md, session 2): explore wider (std 0.37) and step faster so the mean can get there.
+    # A segment's reward depends mostly on that segment's gains: a short horizon (gamma 0.5)
+    # assigns credit to the action that earned it instead of summing the next steps' noise.
+    learning_rate: 5.0e-4
+    gamma: 0.5
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
 QuadManip-ForceDisturbance-v0: {}

@@ -8,7 +8,7 @@ import pytest
 import quadmanip_gym
 from agents.common import check_compatible, read_meta
 from agents.evaluate import TunerPolicy, evaluate
-from agents.optuna_baseline import optimize
+from agents.optuna_baseline import optimize, optimize_parallel
 from agents.train import train
 from quadmanip_gym.envs import QuadManipEnv
 
@@ -85,6 +85,15 @@ def test_optuna_study_on_a_journal_file(tmp_path):
     second = optimize("QuadManip-Stance-v0", budget_seconds=1.0, storage=storage, episodes_per_trial=1, env_kwargs=TINY)
     assert second["trials"] == 2  # the study continued from the file: two trials in all
     assert (tmp_path / "study.log").stat().st_size > 0
+
+
+def test_optuna_processes_share_a_journal_and_report_progress(tmp_path):
+    """Two processes, one study and budget; the progress callback stays in this process (it is not picklable)."""
+    reported = []
+    result = optimize_parallel(2, f"journal:{tmp_path / 'study.log'}", progress=lambda s: reported.append(s),
+                               env_id="QuadManip-Stance-v0", budget_seconds=0.5, episodes_per_trial=1, env_kwargs=TINY)
+    assert result["trials"] >= 2  # each process ran at least its first trial
+    assert sum(reported) == pytest.approx(result["simulated_s"])
 
 
 @pytest.mark.slow
