@@ -9,6 +9,7 @@ layouts, step count, simulated seconds) and `learning_curve.csv`. Loading one un
 from __future__ import annotations
 
 import csv
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +17,8 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from quadmanip_gym.envs import LAYOUT
+from quadmanip_gym.config import ConfigError
+from quadmanip_gym.envs import ACTION_NAMES, LAYOUT
 from agents.common import (
     ALGOS,
     check_compatible,
@@ -85,6 +87,23 @@ class TrainingMonitor(BaseCallback):
         self._curve.close()
 
 
+def _set_initial_std(model, algo: str, stds: dict[str, float], n_actions: int) -> None:
+    """Per-entry initial exploration std of a PPO policy (its state-independent log std)."""
+    if not stds:
+        return
+    if algo != "ppo":
+        raise ConfigError(f"initial_action_std is for ppo (a state-independent std), not {algo}")
+    names = ACTION_NAMES[:n_actions]
+    unknown = sorted(set(stds) - set(names))
+    if unknown:
+        raise ConfigError(f"initial_action_std: unknown action entries {unknown}; this env's are {list(names)}")
+    import torch
+
+    with torch.no_grad():
+        for name, std in stds.items():
+            model.policy.log_std[names.index(name)] = math.log(std)
+
+
 _REPLY_TIMEOUT_S = 10.0  # [s] longer than one env step with its reset takes a worker
 
 
@@ -138,6 +157,7 @@ def train(
                                 gamma=getattr(cfg, algo).get("gamma", 0.99))
         kwargs = {**getattr(cfg, algo), **(hyperparameters or {})}
         model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **kwargs)
+        _set_initial_std(model, algo, cfg.initial_action_std, venv.action_space.shape[0])
         simulated = 0.0
 
     def save(simulated_seconds: float) -> None:

@@ -34,4 +34,7 @@ QuadManip-Trot-v0:
     learning_rate: 5.0e-4
     gamma: 0.5
     policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
+  # The EE ratios' best value is the spec's (1): exploring them at std 0.37 costs ~5 reward per
+  # step in spec deviation and drowns the gait's and base gains' signal (NOTES.md, session 2).
+  initial_action_std: {ee_mass_ratio: 0.05, ee_stiffness_ratio: 0.05}
 QuadManip-ForceDisturbance-v0: {}

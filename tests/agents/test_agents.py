@@ -118,3 +118,19 @@ def test_ctrl_c_saves_a_subprocess_run(tmp_path):
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=120) == 0
     assert read_meta(tmp_path)["num_timesteps"] > 0
+
+
+def test_initial_action_std_per_entry(tmp_path):
+    """The config's per-entry std lands in PPO's log std; an unknown entry name is refused."""
+    from agents.train import _set_initial_std
+    from quadmanip_gym.config import ConfigError
+
+    run = train("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=0, out=tmp_path, env_kwargs=TINY,
+                hyperparameters=SMOKE, progress=False)
+    from stable_baselines3 import PPO
+
+    model = PPO.load(run.folder / "model.zip", device="cpu")
+    _set_initial_std(model, "ppo", {"ee_mass_ratio": 0.05}, 6)
+    assert float(model.policy.log_std[3].exp()) == pytest.approx(0.05)
+    with pytest.raises(ConfigError, match="duty_factor"):
+        _set_initial_std(model, "ppo", {"duty_factor": 0.1}, 6)  # a trot-only entry on a stance env
