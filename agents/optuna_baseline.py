@@ -118,9 +118,6 @@ def optimize(
             start |= {"duty_factor": 0.65, "step_frequency": 1.4}
         study.enqueue_trial(start)
 
-    def used() -> float:
-        return sum(t.user_attrs.get("simulated_s", 0.0) for t in study.trials)
-
     def objective(trial):
         policy = SpecRelativePolicy(env, _suggest(trial, env))
         results = [run_episode(env, policy, OPTUNA_SEED_BASE + 100 * trial.number + k) for k in range(episodes_per_trial)]
@@ -131,10 +128,10 @@ def optimize(
         return float(np.mean([r["reward"] for r in results]))
 
     def stop_at_budget(study, trial):
-        if used() >= budget_seconds:
+        if _spent(study) >= budget_seconds:
             study.stop()
 
-    if used() < budget_seconds:
+    if _spent(study) < budget_seconds:
         study.optimize(objective, callbacks=[stop_at_budget])
     env.close()
     history, total = [], 0.0
@@ -150,6 +147,11 @@ def _worker(kwargs: dict) -> None:
     optimize(**kwargs)
 
 
+def _spent(study) -> float:
+    """Simulated seconds a study's trials have spent (each trial records its own)."""
+    return sum(t.user_attrs.get("simulated_s", 0.0) for t in study.trials)
+
+
 def _simulated_seconds(storage: str, study_name: str) -> float:
     """Simulated seconds the trials of a stored study have spent so far (0 before it exists)."""
     import optuna
@@ -158,7 +160,7 @@ def _simulated_seconds(storage: str, study_name: str) -> float:
         study = optuna.load_study(study_name=study_name, storage=storage_from(storage))
     except KeyError:
         return 0.0
-    return sum(t.user_attrs.get("simulated_s", 0.0) for t in study.trials)
+    return _spent(study)
 
 
 def optimize_parallel(n_jobs: int, storage: str, progress=None, **kwargs) -> dict:
