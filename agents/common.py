@@ -33,7 +33,7 @@ class AgentConfig(Strict):
     checkpoint_every: Annotated[int, Field(ge=1)]
     ppo: dict[str, Any]
     sac: dict[str, Any]
-    # PPO: initial exploration std per action entry (by name, in action units), overriding
+    # PPO only (SAC ignores it): initial exploration std per action entry (by name, in action units), overriding
     # `log_std_init` there; e.g. small on the EE ratios, whose best value is the spec's.
     initial_action_std: dict[str, Annotated[float, Field(gt=0.0, le=2.0)]] = {}
 

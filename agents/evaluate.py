@@ -49,12 +49,63 @@ class TunerPolicy:
 
 
 class RandomPolicy:
+    """Uniform actions; seeded per episode, so an episode's draws do not depend on which process runs it."""
+
     def __init__(self, env: QuadManipEnv, seed: int = 0):
         self.space = env.action_space
         self.space.seed(seed)
 
     def __call__(self, observation):
         return self.space.sample()
+
+
+_worker_env: QuadManipEnv | None = None
+_worker_policies: dict[str, object] = {}
+
+
+def _init_worker(env_id: str, env_kwargs: dict | None) -> None:
+    """One env per process, and its policies built once (a tuner loads its model once)."""
+    global _worker_env
+    import torch
+
+    torch.set_num_threads(1)
+    _worker_env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    _worker_policies.clear()
+
+
+def _episode(job: tuple[str, object, int]) -> dict:
+    """One held-out episode of one policy (name, what builds it, seed) in this process's env."""
+    name, spec, seed = job
+    env = _worker_env
+    if name == "random":
+        policy = RandomPolicy(env, seed=seed)
+    elif name not in _worker_policies:
+        if name == "tuner":
+            policy = TunerPolicy(spec, env)
+        elif name == "optuna":
+            policy = SpecRelativePolicy(env, spec)
+        else:
+            policy = FixedGainPolicy(env, name)
+        _worker_policies[name] = policy
+    else:
+        policy = _worker_policies[name]
+    return run_episode(env, policy, seed)
+
+
+def _run_episodes(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int):
+    """Results of the episodes, in the jobs' order, from `n_jobs` processes (episodes are independent:
+    each is seeded, so the results do not depend on n_jobs)."""
+    if n_jobs <= 1:
+        _init_worker(env_id, env_kwargs)
+        try:
+            yield from map(_episode, jobs)
+        finally:
+            _worker_env.close()
+        return
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(n_jobs, initializer=_init_worker, initargs=(env_id, env_kwargs)) as pool:
+        yield from pool.imap(_episode, jobs)
 
 
 def summarize(results: list[dict]) -> dict:
@@ -85,32 +136,30 @@ def evaluate(
     out.mkdir(parents=True, exist_ok=True)
     env = QuadManipEnv(env_id, **(env_kwargs or {}))
     folder = Path(model) if model is not None else SHIPPED / env_id
-    policies = {}
     meta = None
+    specs: dict[str, object] = {}  # policy name -> what builds it (picklable, for worker processes)
     if (folder / "meta.json").exists():
-        policies["tuner"] = TunerPolicy(folder, env)
-        meta = policies["tuner"].meta
+        meta = TunerPolicy(folder, env).meta  # also refuses a checkpoint of another env or layout
+        specs["tuner"] = str(folder)
     elif model is not None:
         raise FileNotFoundError(f"no tuner checkpoint at {folder}")
-    for gp in PAPER_GAITS:
-        policies[gp] = FixedGainPolicy(env, gp)
-    policies["random"] = RandomPolicy(env, seed=EVAL_SEED_BASE)
+    env.close()
+    specs |= {gp: None for gp in PAPER_GAITS}
+    specs["random"] = None
     budget = optuna_budget if optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
     study = optimize_parallel(
         n_jobs, storage, env_id=env_id, budget_seconds=budget, env_kwargs=env_kwargs,
         progress=None if progress is None else (lambda s: progress("optuna", s)),
     )
-    policies["optuna"] = SpecRelativePolicy(env, study["best_params"])
+    specs["optuna"] = study["best_params"]
 
-    table = {}
-    for name, policy in policies.items():
-        results = []
-        for i in range(episodes):
-            results.append(run_episode(env, policy, EVAL_SEED_BASE + i))
-            if progress is not None:
-                progress(name, results[-1]["simulated_s"])
-        table[name] = summarize(results)
-    env.close()
+    jobs = [(name, spec, EVAL_SEED_BASE + i) for name, spec in specs.items() for i in range(episodes)]
+    results: dict[str, list[dict]] = {name: [] for name in specs}
+    for (name, _, _), result in zip(jobs, _run_episodes(env_id, env_kwargs, jobs, n_jobs)):
+        results[name].append(result)
+        if progress is not None:
+            progress(name, result["simulated_s"])
+    table = {name: summarize(r) for name, r in results.items()}
     doc = {"policies": table, "episodes": episodes, "env": env_id,
            "optuna": {"budget_simulated_s": budget, "trials": study["trials"], "best_params": study["best_params"]},
            "tuner": meta}
@@ -119,7 +168,7 @@ def evaluate(
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         Path(json_path).write_text(json.dumps(doc, indent=2))
     (out / "evaluation.md").write_text(markdown(doc))
-    _plots(doc, study, folder if meta else None, out)
+    _plots(doc, study, folder if meta else None, meta["algo"].upper() if meta else "", out)
     return doc
 
 
@@ -139,7 +188,7 @@ def markdown(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _plots(doc: dict, study: dict, tuner_folder: Path | None, out: Path) -> None:
+def _plots(doc: dict, study: dict, tuner_folder: Path | None, algo: str, out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -165,7 +214,7 @@ def _plots(doc: dict, study: dict, tuner_folder: Path | None, out: Path) -> None
         ax.plot(x, y, ".", color="tab:green", alpha=0.3, ms=3)
         if len(y) >= 20:
             k = 20
-            ax.plot(x[k - 1:], np.convolve(y, np.ones(k) / k, mode="valid"), color="tab:green", label="tuner (PPO)")
+            ax.plot(x[k - 1:], np.convolve(y, np.ones(k) / k, mode="valid"), color="tab:green", label=f"tuner ({algo})")
     hx = [h["simulated_s"] for h in study["history"]]
     hy = np.maximum.accumulate([h["value"] for h in study["history"]]) if study["history"] else []
     ax.plot(hx, hy, color="tab:blue", label="Optuna best so far")

@@ -88,11 +88,12 @@ class TrainingMonitor(BaseCallback):
 
 
 def _set_initial_std(model, algo: str, stds: dict[str, float], n_actions: int) -> None:
-    """Per-entry initial exploration std of a PPO policy (its state-independent log std)."""
-    if not stds:
+    """Per-entry initial exploration std of a PPO policy (its state-independent log std).
+
+    SAC's std is an output of its network, set by the entropy weight: the entry does not apply there.
+    """
+    if not stds or algo != "ppo":
         return
-    if algo != "ppo":
-        raise ConfigError(f"initial_action_std is for ppo (a state-independent std), not {algo}")
     names = ACTION_NAMES[:n_actions]
     unknown = sorted(set(stds) - set(names))
     if unknown:

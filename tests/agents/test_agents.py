@@ -7,7 +7,7 @@ import pytest
 
 import quadmanip_gym
 from agents.common import check_compatible, read_meta
-from agents.evaluate import TunerPolicy, evaluate
+from agents.evaluate import TunerPolicy, _run_episodes, evaluate
 from agents.optuna_baseline import optimize, optimize_parallel
 from agents.train import train
 from quadmanip_gym.envs import QuadManipEnv
@@ -76,6 +76,14 @@ def test_evaluate_writes_every_policy(trained, tmp_path):
                 "qp_failures"} <= set(stats)
     assert saved["episodes"] == 2 and saved["env"] == "QuadManip-Stance-v0" and doc["episodes"] == 2
     assert (tmp_path / "rewards.png").exists() and (tmp_path / "learning_curves.png").exists()
+
+
+def test_evaluation_episodes_do_not_depend_on_the_number_of_processes(trained):
+    jobs = [(name, spec, 10**6 + i) for name, spec in (("tuner", str(trained)), ("gp2", None), ("random", None))
+            for i in range(2)]
+    serial = list(_run_episodes("QuadManip-Stance-v0", TINY, jobs, n_jobs=1))
+    parallel = list(_run_episodes("QuadManip-Stance-v0", TINY, jobs, n_jobs=2))
+    assert serial == parallel
 
 
 def test_optuna_study_on_a_journal_file(tmp_path):
