@@ -2,7 +2,8 @@
 
 A checkpoint folder holds `model.zip` (SB3), `vecnormalize.pkl` (observation/reward
 statistics), `rng.pkl` (Python, NumPy, torch and per-env RNG streams), `meta.json` (env id,
-layouts, step count, simulated seconds) and `learning_curve.csv`. Loading one unpickles
+layouts, step count, simulated seconds), `learning_curve.csv` and, for SAC, `replay_buffer.pkl`
+(without it a resumed SAC run starts from an empty buffer). Loading one unpickles
 (SB3 and these files): checkpoints are trusted input only.
 """
 
@@ -105,6 +106,7 @@ def _set_initial_std(model, algo: str, stds: dict[str, float], n_actions: int) -
             model.policy.log_std[names.index(name)] = math.log(std)
 
 
+REPLAY_BUFFER = "replay_buffer.pkl"  # SAC's transitions, so a resumed run learns from them (tens of MB: not shipped)
 _REPLY_TIMEOUT_S = 10.0  # [s] longer than one env step with its reset takes a worker
 
 
@@ -150,6 +152,8 @@ def train(
         if (folder / "vecnormalize.pkl").exists():
             venv = VecNormalize.load(str(folder / "vecnormalize.pkl"), venv)
         model = cls.load(folder / "model.zip", env=venv, device="cpu")
+        if (folder / REPLAY_BUFFER).exists():
+            model.load_replay_buffer(folder / REPLAY_BUFFER)
         restore_rng(folder, venv)
         simulated = float(meta["simulated_seconds"])
     else:
@@ -163,6 +167,8 @@ def train(
 
     def save(simulated_seconds: float) -> None:
         model.save(folder / "model.zip")
+        if algo == "sac":
+            model.save_replay_buffer(folder / REPLAY_BUFFER)
         if isinstance(venv, VecNormalize):
             venv.save(str(folder / "vecnormalize.pkl"))
         save_rng(folder, venv)

@@ -54,6 +54,18 @@ def test_resume_continues_the_step_count(trained, tmp_path):
     assert read_meta(folder)["simulated_seconds"] > read_meta(trained)["simulated_seconds"]
 
 
+def test_sac_resume_keeps_its_replay_buffer(tmp_path):
+    from stable_baselines3 import SAC
+
+    train("QuadManip-Stance-v0", algo="sac", timesteps=40, n_envs=1, seed=2, out=tmp_path, env_kwargs=TINY,
+          hyperparameters={"learning_starts": 16, "batch_size": 16}, progress=False)
+    assert SAC.load(tmp_path / "model.zip").num_timesteps == 40
+    train("QuadManip-Stance-v0", timesteps=56, out=tmp_path, resume=True, progress=False)
+    model = SAC.load(tmp_path / "model.zip")
+    model.load_replay_buffer(tmp_path / "replay_buffer.pkl")
+    assert model.num_timesteps == 56 and model.replay_buffer.size() == 56  # the first 40 transitions kept
+
+
 def test_wrong_env_checkpoint_is_refused(trained):
     meta = read_meta(trained)
     with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0, not QuadManip-Trot-v0"):
