@@ -218,8 +218,9 @@ def _plots(doc: dict, study: dict, tuner_folder: Path | None, algo: str, out: Pa
     hx = [h["simulated_s"] for h in study["history"]]
     hy = np.maximum.accumulate([h["value"] for h in study["history"]]) if study["history"] else []
     ax.plot(hx, hy, color="tab:blue", label="Optuna best so far")
+    ax.set_yscale("symlog", linthresh=10.0)  # early exploration costs thousands; the end is tens
     ax.set_xlabel("simulated seconds of training")
-    ax.set_ylabel("episode reward")
+    ax.set_ylabel("episode reward (symlog)")
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "learning_curves.png", dpi=110)

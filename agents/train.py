@@ -154,6 +154,8 @@ def train(
         model = cls.load(folder / "model.zip", env=venv, device="cpu")
         if (folder / REPLAY_BUFFER).exists():
             model.load_replay_buffer(folder / REPLAY_BUFFER)
+        elif algo == "sac":  # e.g. a shipped tuner: refill the buffer before updating (random actions, as at the start)
+            model.learning_starts += model.num_timesteps
         restore_rng(folder, venv)
         simulated = float(meta["simulated_seconds"])
     else:

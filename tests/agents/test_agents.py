@@ -64,6 +64,9 @@ def test_sac_resume_keeps_its_replay_buffer(tmp_path):
     model = SAC.load(tmp_path / "model.zip")
     model.load_replay_buffer(tmp_path / "replay_buffer.pkl")
     assert model.num_timesteps == 56 and model.replay_buffer.size() == 56  # the first 40 transitions kept
+    (tmp_path / "replay_buffer.pkl").unlink()  # e.g. a shipped tuner: no buffer to resume from
+    train("QuadManip-Stance-v0", timesteps=64, out=tmp_path, resume=True, progress=False)
+    assert SAC.load(tmp_path / "model.zip").learning_starts == 16 + 56  # refills before updating again
 
 
 def test_wrong_env_checkpoint_is_refused(trained):
