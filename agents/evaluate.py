@@ -78,18 +78,11 @@ def _episode(job: tuple[str, object, int]) -> dict:
     name, spec, seed = job
     env = _worker_env
     if name == "random":
-        policy = RandomPolicy(env, seed=seed)
-    elif name not in _worker_policies:
-        if name == "tuner":
-            policy = TunerPolicy(spec, env)
-        elif name == "optuna":
-            policy = SpecRelativePolicy(env, spec)
-        else:
-            policy = FixedGainPolicy(env, name)
-        _worker_policies[name] = policy
-    else:
-        policy = _worker_policies[name]
-    return run_episode(env, policy, seed)
+        return run_episode(env, RandomPolicy(env, seed=seed), seed)
+    if name not in _worker_policies:
+        build = {"tuner": lambda: TunerPolicy(spec, env), "optuna": lambda: SpecRelativePolicy(env, spec)}
+        _worker_policies[name] = build.get(name, lambda: FixedGainPolicy(env, name))()
+    return run_episode(env, _worker_policies[name], seed)
 
 
 def _run_episodes(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int):
@@ -139,7 +132,8 @@ def evaluate(
     meta = None
     specs: dict[str, object] = {}  # policy name -> what builds it (picklable, for worker processes)
     if (folder / "meta.json").exists():
-        meta = TunerPolicy(folder, env).meta  # also refuses a checkpoint of another env or layout
+        meta = read_meta(folder)
+        check_compatible(meta, env_id, env.observation_space.shape, env.action_space.shape)
         specs["tuner"] = str(folder)
     elif model is not None:
         raise FileNotFoundError(f"no tuner checkpoint at {folder}")

@@ -3,7 +3,7 @@
 A checkpoint folder holds `model.zip` (SB3), `vecnormalize.pkl` (observation/reward
 statistics), `rng.pkl` (Python, NumPy, torch and per-env RNG streams), `meta.json` (env id,
 layouts, step count, simulated seconds), `learning_curve.csv` and, for SAC, `replay_buffer.pkl`
-(without it a resumed SAC run starts from an empty buffer). Loading one unpickles
+(without it, a resumed SAC run refills its buffer with random actions before updating). Loading one unpickles
 (SB3 and these files): checkpoints are trusted input only.
 """
 
