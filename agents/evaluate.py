@@ -59,24 +59,24 @@ class RandomPolicy:
         return self.space.sample()
 
 
-_worker_env: QuadManipEnv | None = None
+_process_env: QuadManipEnv | None = None
 _worker_policies: dict[str, object] = {}
 
 
 def _init_worker(env_id: str, env_kwargs: dict | None) -> None:
     """One env per process, and its policies built once (a tuner loads its model once)."""
-    global _worker_env
+    global _process_env
     import torch
 
     torch.set_num_threads(1)
-    _worker_env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    _process_env = QuadManipEnv(env_id, **(env_kwargs or {}))
     _worker_policies.clear()
 
 
 def _episode(job: tuple[str, object, int]) -> dict:
     """One held-out episode of one policy (name, what builds it, seed) in this process's env."""
     name, spec, seed = job
-    env = _worker_env
+    env = _process_env
     if name == "random":
         return run_episode(env, RandomPolicy(env, seed=seed), seed)
     if name not in _worker_policies:
@@ -93,7 +93,7 @@ def _run_episodes(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int)
         try:
             yield from map(_episode, jobs)
         finally:
-            _worker_env.close()
+            _process_env.close()
         return
     import multiprocessing as mp
 
