@@ -95,17 +95,16 @@ def swing_reference(
     Horizontal and vertical travel follow the quintic blend; the apex `height` above the
     straight line is added by the bump, so all three are smooth and at rest at both ends.
     """
-    s = min(max(s, 0.0), 1.0)
+    s = min(max(float(s), 0.0), 1.0)  # Python floats: numpy scalars and 3-vectors cost more than the math
     b, db, ddb = _blend(s)
     h, dh, ddh = _bump(s)
-    delta = end - start
     rate = 1.0 / duration
-    pos = start + delta * b
-    pos[2] += height * h
-    vel = delta * (db * rate)
-    vel[2] += height * dh * rate
-    acc = delta * (ddb * rate * rate)
-    acc[2] += height * ddh * rate * rate
+    (x0, y0, z0), (x1, y1, z1) = start.tolist(), end.tolist()
+    dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
+    vel_scale, acc_scale = db * rate, ddb * rate * rate
+    pos = np.array([x0 + dx * b, y0 + dy * b, z0 + dz * b + height * h])
+    vel = np.array([dx * vel_scale, dy * vel_scale, dz * vel_scale + height * dh * rate])
+    acc = np.array([dx * acc_scale, dy * acc_scale, dz * acc_scale + height * ddh * rate * rate])
     return pos, vel, acc
 
 
@@ -185,7 +184,7 @@ class TrotGait:
                 if not (previous[leg] and not planned[leg]):  # lift off on the schedule's stance -> swing edge
                     continue
                 self._lift_off(leg, t, dyn, v, command_vel, lean)
-            elapsed = t - self.swing_start[leg]
+            elapsed = t - float(self.swing_start[leg])  # a Python float: cheaper scalar math below
             s = elapsed / p.swing_duration
             if (touching[leg] and s > 0.5) or (s > 1.0 and elapsed - p.swing_duration > fp.max_touchdown_delay):
                 self.in_stance[leg] = True  # touched down (early or on time), or late and out of time

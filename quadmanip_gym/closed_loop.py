@@ -219,7 +219,7 @@ class ClosedLoop:
         else:
             touching = self.sim.foot_contacts()
         # Only feet that are in stance and really touch can slide; a stance foot in the air is counted apart.
-        planted = tuple(s and bool(c) for s, c in zip(stance, touching))
+        planted = tuple(s and c for s, c in zip(stance, touching.tolist()))
         if planted != stance:
             self.events.stance_contact_lost += sum(s and not p for s, p in zip(stance, planted))
         self._slip += (dyn.foot_jac @ v) * self._mask_dt(planted)
