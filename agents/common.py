@@ -89,8 +89,12 @@ def read_meta(folder: Path) -> dict:
     return json.loads(path.read_text())
 
 
-def check_compatible(meta: dict, env_id: str, observation_shape, action_shape) -> None:
-    """Refuse a checkpoint made for another env id or another observation / action layout."""
+def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, ranges: dict) -> None:
+    """Refuse a checkpoint made for another env id, observation / action layout or action ranges.
+
+    `ranges`: the env's `quadmanip_gym.envs.action_ranges`; an action of the same shape means
+    other gains under other ranges, so a policy trained on one set would act wrongly on another.
+    """
     from quadmanip_gym.envs import LAYOUT
 
     if meta["env_id"] != env_id:
@@ -102,6 +106,11 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape) -
             f"checkpoint layout obs {tuple(meta['observation_shape'])}, action {tuple(meta['action_shape'])} does not "
             f"match {env_id}'s obs {tuple(observation_shape)}, action {tuple(action_shape)}"
         )
+    trained = meta.get("action_ranges")
+    if trained != ranges:
+        what = "records no action ranges (made before they were recorded)" if trained is None else (
+            f"was trained with action ranges {trained}")
+        raise ValueError(f"checkpoint {what}; this env's are {ranges} (configs/envs.yaml): retrain, or use the same ranges")
 
 
 def save_rng(folder: Path, venv) -> None:

@@ -16,7 +16,7 @@ import numpy as np
 from agents.common import EVAL_SEED_BASE, check_compatible, read_meta
 from agents.optuna_baseline import SpecRelativePolicy, optimize_parallel, run_episode
 from controllers.gait import PAPER_GAITS
-from quadmanip_gym.envs import FixedGainPolicy, QuadManipEnv
+from quadmanip_gym.envs import FixedGainPolicy, QuadManipEnv, action_ranges
 
 SHIPPED = Path(__file__).parent / "tuners"
 
@@ -31,7 +31,8 @@ class TunerPolicy:
 
         folder = Path(folder)
         self.meta = read_meta(folder)
-        check_compatible(self.meta, env.env_id, env.observation_space.shape, env.action_space.shape)
+        check_compatible(self.meta, env.env_id, env.observation_space.shape, env.action_space.shape,
+                         action_ranges(env.cfg))
         self.model = {"ppo": PPO, "sac": SAC}[self.meta["algo"]].load(folder / "model.zip", device="cpu")
         self.obs_rms, self.clip, self.epsilon = None, 10.0, 1e-8
         if (folder / "vecnormalize.pkl").exists():
@@ -133,7 +134,7 @@ def evaluate(
     specs: dict[str, object] = {}  # policy name -> what builds it (picklable, for worker processes)
     if (folder / "meta.json").exists():
         meta = read_meta(folder)
-        check_compatible(meta, env_id, env.observation_space.shape, env.action_space.shape)
+        check_compatible(meta, env_id, env.observation_space.shape, env.action_space.shape, action_ranges(env.cfg))
         specs["tuner"] = str(folder)
     elif model is not None:
         raise FileNotFoundError(f"no tuner checkpoint at {folder}")

@@ -77,14 +77,15 @@ def run_episode(env: QuadManipEnv, policy, seed: int) -> dict:
 
 
 def _suggest(trial, env: QuadManipEnv) -> dict[str, float]:
+    """One trial's vector, each entry over the env's own action range (the EE ratios as their logarithms)."""
     r = env.cfg.actions
     params = {
         "base_mass": trial.suggest_float("base_mass", *r.base_mass, log=True),
         "base_stiffness": trial.suggest_float("base_stiffness", *r.base_stiffness, log=True),
         "base_damping_ratio": trial.suggest_float("base_damping_ratio", *r.base_damping_ratio),
         "ee_damping_ratio": trial.suggest_float("ee_damping_ratio", *r.ee_damping_ratio),
-        "d_log_ee_mass": trial.suggest_float("d_log_ee_mass", -1.0, 1.0),
-        "d_log_ee_stiffness": trial.suggest_float("d_log_ee_stiffness", -1.0, 1.0),
+        "d_log_ee_mass": trial.suggest_float("d_log_ee_mass", *map(math.log, r.ee_mass_ratio)),
+        "d_log_ee_stiffness": trial.suggest_float("d_log_ee_stiffness", *map(math.log, r.ee_stiffness_ratio)),
     }
     if env.trot:
         params["duty_factor"] = trial.suggest_float("duty_factor", *r.duty_factor)

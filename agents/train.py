@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from quadmanip_gym.config import ConfigError
-from quadmanip_gym.envs import ACTION_NAMES, LAYOUT
+from quadmanip_gym.config import ConfigError, load_env_config
+from quadmanip_gym.envs import ACTION_NAMES, LAYOUT, action_ranges
 from agents.common import (
     ALGOS,
     check_compatible,
@@ -146,9 +146,10 @@ def train(
     torch.set_num_threads(1)
     folder.mkdir(parents=True, exist_ok=True)
     venv = make_vec_env(env_id, n_envs, seed, env_kwargs)
+    ranges = action_ranges(load_env_config(env_id, **(env_kwargs or {})))
     cls = {"ppo": PPO, "sac": SAC}[algo]
     if resume:
-        check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape)
+        check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape, ranges)
         if (folder / "vecnormalize.pkl").exists():
             venv = VecNormalize.load(str(folder / "vecnormalize.pkl"), venv)
         model = cls.load(folder / "model.zip", env=venv, device="cpu")
@@ -178,7 +179,7 @@ def train(
             "env_id": env_id, "algo": algo, "seed": seed, "num_timesteps": int(model.num_timesteps),
             "simulated_seconds": simulated_seconds, "observation_shape": list(venv.observation_space.shape),
             "action_shape": list(venv.action_space.shape), "n_envs": n_envs, "env_kwargs": env_kwargs or {},
-            "layout": LAYOUT,
+            "layout": LAYOUT, "action_ranges": ranges,
         })
 
     remaining = timesteps - int(model.num_timesteps)

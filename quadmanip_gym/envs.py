@@ -56,6 +56,12 @@ OBS_SIZE = 38
 NOMINAL = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0, "ee_damping_ratio": 1.0}
 
 
+def action_ranges(cfg: EnvConfig) -> dict[str, list[float]]:
+    """The physical range of each action entry of an env config, as checkpoints record it."""
+    names = ACTION_NAMES if cfg.mode == "trot" else ACTION_NAMES[:6]
+    return {name: [float(x) for x in getattr(cfg.actions, name)] for name in names}
+
+
 def to_physical(ranges, name: str, value: float) -> float:
     """An action value in [-1, 1] -> its physical value."""
     low, high = getattr(ranges, name)

@@ -10,7 +10,8 @@ from agents.common import check_compatible, read_meta
 from agents.evaluate import TunerPolicy, _run_episodes, evaluate
 from agents.optuna_baseline import optimize, optimize_parallel
 from agents.train import train
-from quadmanip_gym.envs import QuadManipEnv
+from quadmanip_gym.config import load_env_config
+from quadmanip_gym.envs import QuadManipEnv, action_ranges
 
 TINY = {"episode_duration": 0.6, "settle": 0.1, "trot_warmup": 0.1, "segment_duration": 0.2}
 SMOKE = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
@@ -71,10 +72,15 @@ def test_sac_resume_keeps_its_replay_buffer(tmp_path):
 
 def test_wrong_env_checkpoint_is_refused(trained):
     meta = read_meta(trained)
+    ranges = action_ranges(load_env_config("QuadManip-Stance-v0"))
+    check_compatible(meta, "QuadManip-Stance-v0", (38,), (6,), ranges)  # its own env: accepted
     with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0, not QuadManip-Trot-v0"):
-        check_compatible(meta, "QuadManip-Trot-v0", (38,), (8,))
+        check_compatible(meta, "QuadManip-Trot-v0", (38,), (8,), ranges)
     with pytest.raises(ValueError, match="layout"):
-        check_compatible(meta, "QuadManip-Stance-v0", (40,), (6,))
+        check_compatible(meta, "QuadManip-Stance-v0", (40,), (6,), ranges)
+    other = action_ranges(load_env_config("QuadManip-Stance-v0", actions={**ranges, "ee_mass_ratio": [0.5, 2.0]}))
+    with pytest.raises(ValueError, match=r"action ranges .*'ee_mass_ratio': \[0.5, 2.0\]"):
+        check_compatible(meta, "QuadManip-Stance-v0", (38,), (6,), other)  # same shapes, other gains
     env = QuadManipEnv("QuadManip-Trot-v0", **TINY)
     with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0"):
         TunerPolicy(trained, env)  # the evaluation path refuses it too
