@@ -1,14 +1,16 @@
 """Training, checkpoints, evaluation and the Optuna baseline, on CI-sized episodes."""
 
 import json
+import math
 
 import numpy as np
+import optuna
 import pytest
 
 import quadmanip_gym
 from agents.common import check_compatible, read_meta
 from agents.evaluate import TunerPolicy, _run_episodes, evaluate
-from agents.optuna_baseline import optimize, optimize_parallel
+from agents.optuna_baseline import optimize, optimize_parallel, storage_from
 from agents.train import train
 from quadmanip_gym.config import load_env_config
 from quadmanip_gym.envs import QuadManipEnv, action_ranges
@@ -114,6 +116,10 @@ def test_optuna_study_on_a_journal_file(tmp_path):
     second = optimize("QuadManip-Stance-v0", budget_seconds=1.0, storage=storage, episodes_per_trial=1, env_kwargs=TINY)
     assert second["trials"] == 2  # the study continued from the file: two trials in all
     assert (tmp_path / "study.log").stat().st_size > 0
+    sampled = optuna.load_study(study_name="quadmanip-QuadManip-Stance-v0", storage=storage_from(storage)).trials[-1]
+    low, high = load_env_config("QuadManip-Stance-v0").actions.ee_mass_ratio
+    bounds = sampled.distributions["d_log_ee_mass"]
+    assert (bounds.low, bounds.high) == pytest.approx((math.log(low), math.log(high)))  # the env's own range
 
 
 def test_optuna_processes_share_a_journal_and_report_progress(tmp_path):
