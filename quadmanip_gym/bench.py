@@ -49,6 +49,7 @@ def run_stance_benchmark(
     robot: Robot, params: ControllerParams, duration: float = 10.0, sample_every: int = 10, progress=None
 ) -> dict:
     """The figures of `quadmanip bench` as a dict (see the module docstring)."""
+    load_before = os.getloadavg()[0]  # other work on the machine moves every figure here
     impedance = ImpedanceParams.paper_nominal()
     loop = ClosedLoop(robot, params, impedance)
     loop.reset()
@@ -93,7 +94,8 @@ def run_stance_benchmark(
         "qp_size": {"variables": int(loop.controller.problem.c.size), "equalities": int(loop.controller.problem.b.size),
                     "inequalities": int(loop.controller.problem.g_lo.size)},
         "events": loop.events.as_dict(),
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.machine()},
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.machine(),
+                    "load_average_1min": load_before},
         "duration_s": duration,
     }
 
@@ -180,4 +182,7 @@ def report(figures: dict) -> str:
         lines.append(f"  with Rerun saving: RTF {env['rerun_save']['rtf']:.2f} -> {100 * env['rerun_save_overhead']:+.1f} %"
                      f" (target < 25 %)")
     lines.append(f"solver {figures['solver']}, QP {figures['qp_size']}, events {figures['events']}")
+    m = figures["machine"]
+    lines.append(f"machine: {m['cpus']} CPUs, 1-min load average {m['load_average_1min']:.2f} before the run "
+                 "(timings are comparable only on a quiet machine, load well below the CPU count)")
     return "\n".join(lines)

@@ -76,4 +76,6 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
     figures = json.loads(out.read_text())
     assert {"tick_us", "breakdown_us", "naive_tick_us", "speedup_vs_naive", "rtf"} <= set(figures)
     assert set(figures["rtf"]) == {"stance", "trot"} and figures["tick_us"]["median"] > 0
-    assert "speedup" in capsys.readouterr().out
+    assert figures["machine"]["load_average_1min"] >= 0
+    printed = capsys.readouterr().out
+    assert "speedup" in printed and "load average" in printed
