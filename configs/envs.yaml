@@ -16,11 +16,8 @@ common:
     base_mass: [46.0, 184.0]         # M_b [kg] (geometric centre 92)
     base_stiffness: [500.0, 2000.0]  # K_b [N/m] (centre 1000)
     base_damping_ratio: [0.5, 1.5]   # D_b = 2 zeta sqrt(M_b K_b)
-    # The EE gains may stray from the user's spec by 25 % at most. The best is the spec itself
-    # (Optuna's vector sits within 1 % of it); over [0.5, 2] a policy's state-dependent spread of
-    # +-0.045 in action units cost 0.02 of spec deviation, 3x more than over this range (NOTES.md, session 4).
-    ee_mass_ratio: [0.8, 1.25]       # M_e / M_e^spec (centre 1)
-    ee_stiffness_ratio: [0.8, 1.25]  # K_e / K_e^spec (centre 1)
+    ee_mass_ratio: [0.5, 2.0]        # M_e / M_e^spec (centre 1)
+    ee_stiffness_ratio: [0.5, 2.0]   # K_e / K_e^spec (centre 1)
     ee_damping_ratio: [0.5, 1.5]     # D_e = 2 zeta sqrt(M_e K_e)
     duty_factor: [0.5, 0.8]          # trot only (centre 0.65)
     step_frequency: [1.0, 1.8]       # trot only [Hz] (centre 1.4)

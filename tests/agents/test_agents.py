@@ -80,8 +80,8 @@ def test_wrong_env_checkpoint_is_refused(trained):
         check_compatible(meta, "QuadManip-Trot-v0", (38,), (8,), ranges)
     with pytest.raises(ValueError, match="layout"):
         check_compatible(meta, "QuadManip-Stance-v0", (40,), (6,), ranges)
-    other = action_ranges(load_env_config("QuadManip-Stance-v0", actions={**ranges, "ee_mass_ratio": [0.5, 2.0]}))
-    with pytest.raises(ValueError, match=r"action ranges .*'ee_mass_ratio': \[0.5, 2.0\]"):
+    other = action_ranges(load_env_config("QuadManip-Stance-v0", actions={**ranges, "ee_mass_ratio": [0.8, 1.25]}))
+    with pytest.raises(ValueError, match=r"action ranges .*'ee_mass_ratio': \[0.8, 1.25\]"):
         check_compatible(meta, "QuadManip-Stance-v0", (38,), (6,), other)  # same shapes, other gains
     env = QuadManipEnv("QuadManip-Trot-v0", **TINY)
     with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0"):
