@@ -56,10 +56,14 @@ OBS_SIZE = 38
 NOMINAL = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0, "ee_damping_ratio": 1.0}
 
 
+def action_names(cfg: EnvConfig) -> tuple[str, ...]:
+    """The action entries of an env config, in order (the gait's two only in trot)."""
+    return ACTION_NAMES if cfg.mode == "trot" else ACTION_NAMES[:6]
+
+
 def action_ranges(cfg: EnvConfig) -> dict[str, list[float]]:
     """The physical range of each action entry of an env config, as checkpoints record it."""
-    names = ACTION_NAMES if cfg.mode == "trot" else ACTION_NAMES[:6]
-    return {name: [float(x) for x in getattr(cfg.actions, name)] for name in names}
+    return {name: [float(x) for x in getattr(cfg.actions, name)] for name in action_names(cfg)}
 
 
 def to_physical(ranges, name: str, value: float) -> float:
@@ -107,7 +111,7 @@ class QuadManipEnv(gym.Env):
         robot = build_robot(load_robot_config(robot_config))
         self.params = load(ControllerParams, controller_config)
         self.dt = self.params.control_period
-        self._names = ACTION_NAMES if self.trot else ACTION_NAMES[:6]
+        self._names = action_names(self.cfg)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self._names),), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,), dtype=np.float32)
         gait = GaitParams(duty_factor=PAPER_GAITS["gp2"][0], step_frequency=PAPER_GAITS["gp2"][1])
