@@ -127,7 +127,9 @@ def test_optuna_processes_share_a_journal_and_report_progress(tmp_path):
     reported = []
     result = optimize_parallel(2, f"journal:{tmp_path / 'study.log'}", progress=lambda s: reported.append(s),
                                env_id="QuadManip-Stance-v0", budget_seconds=0.5, episodes_per_trial=1, env_kwargs=TINY)
-    assert result["trials"] >= 2  # each process ran at least its first trial
+    # One trial (0.6 s) spends the 0.5 s budget; the other process may start before it ends (2 trials)
+    # or after (it then sees the budget spent and runs none): which one is a race, so both are right.
+    assert 1 <= result["trials"] <= 2 and result["simulated_s"] >= 0.5
     assert sum(reported) == pytest.approx(result["simulated_s"])
 
 
