@@ -106,6 +106,7 @@ def optimize(
     """Run (or continue) a TPE study until its trials have simulated `budget_seconds`; returns best params and history."""
     import optuna
 
+    _check_budget(budget_seconds)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     env = QuadManipEnv(env_id, **(env_kwargs or {}))
     study = optuna.create_study(
@@ -144,6 +145,11 @@ def optimize(
             "trials": len(study.trials), "simulated_s": total}
 
 
+def _check_budget(budget_seconds: float) -> None:
+    if not (isinstance(budget_seconds, (int, float)) and math.isfinite(budget_seconds) and budget_seconds > 0):
+        raise ValueError(f"the Optuna budget must be a finite number of simulated seconds > 0, got {budget_seconds!r}")
+
+
 def _worker(kwargs: dict) -> None:
     optimize(**kwargs)
 
@@ -170,6 +176,7 @@ def optimize_parallel(n_jobs: int, storage: str, progress=None, **kwargs) -> dic
     The workers cannot call `progress` (it stays in this process); this process reads the study's
     spent simulated seconds from the storage every few seconds and reports their increase.
     """
+    _check_budget(kwargs["budget_seconds"])  # before any process starts
     if n_jobs <= 1:
         return optimize(storage=storage, progress=progress, **kwargs)
     if storage is None:

@@ -122,6 +122,12 @@ def test_optuna_study_on_a_journal_file(tmp_path):
     assert (bounds.low, bounds.high) == pytest.approx((math.log(low), math.log(high)))  # the env's own range
 
 
+@pytest.mark.parametrize("budget", [0.0, -1.0, float("nan")])
+def test_a_bad_optuna_budget_is_a_clear_error(budget):
+    with pytest.raises(ValueError, match="Optuna budget must be .* > 0"):
+        optimize_parallel(2, None, env_id="QuadManip-Stance-v0", budget_seconds=budget)
+
+
 def test_optuna_processes_share_a_journal_and_report_progress(tmp_path):
     """Two processes, one study and budget; the progress callback stays in this process (it is not picklable)."""
     reported = []
