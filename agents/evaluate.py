@@ -21,6 +21,11 @@ from quadmanip_gym.envs import FixedGainPolicy, QuadManipEnv, action_ranges
 SHIPPED = Path(__file__).parent / "tuners"
 
 
+def check_for_env(meta: dict, env: QuadManipEnv) -> None:
+    """Refuse a checkpoint that was not trained for this env (id, layout, action ranges)."""
+    check_compatible(meta, env.env_id, env.observation_space.shape, env.action_space.shape, action_ranges(env.cfg))
+
+
 class TunerPolicy:
     """A trained model with its observation normalisation, acting deterministically."""
 
@@ -31,8 +36,7 @@ class TunerPolicy:
 
         folder = Path(folder)
         self.meta = read_meta(folder)
-        check_compatible(self.meta, env.env_id, env.observation_space.shape, env.action_space.shape,
-                         action_ranges(env.cfg))
+        check_for_env(self.meta, env)
         self.model = {"ppo": PPO, "sac": SAC}[self.meta["algo"]].load(folder / "model.zip", device="cpu")
         self.obs_rms, self.clip, self.epsilon = None, 10.0, 1e-8
         if (folder / "vecnormalize.pkl").exists():
@@ -134,7 +138,7 @@ def evaluate(
     specs: dict[str, object] = {}  # policy name -> what builds it (picklable, for worker processes)
     if (folder / "meta.json").exists():
         meta = read_meta(folder)
-        check_compatible(meta, env_id, env.observation_space.shape, env.action_space.shape, action_ranges(env.cfg))
+        check_for_env(meta, env)
         specs["tuner"] = str(folder)
     elif model is not None:
         raise FileNotFoundError(f"no tuner checkpoint at {folder}")

@@ -176,9 +176,9 @@ def optimize_parallel(n_jobs: int, storage: str, progress=None, **kwargs) -> dic
     The workers cannot call `progress` (it stays in this process); this process reads the study's
     spent simulated seconds from the storage every few seconds and reports their increase.
     """
-    _check_budget(kwargs["budget_seconds"])  # before any process starts
     if n_jobs <= 1:
         return optimize(storage=storage, progress=progress, **kwargs)
+    _check_budget(kwargs["budget_seconds"])  # here, not only in the workers: before any process starts
     if storage is None:
         raise ValueError("n_jobs > 1 needs a shared --storage (e.g. journal:study.log)")
     import multiprocessing as mp
