@@ -14,9 +14,12 @@ posture_damping: 20.0          # D_p [1/s]
 friction_coefficient: 0.7      # mu of the pyramids: a margin below the floor's 0.8
 min_normal_force: 5.0          # f_min [N]
 max_normal_force: 1500.0       # f_max [N]
+arm_pseudo_inverse: kinematic  # kinematic | dynamically_consistent (the paper's; drives the light wrist too fast)
 pinv_damping: 0.05             # largest damping of the arm pseudo-inverse
 manipulability_threshold: 0.02 # below it the damping ramps up
 joint_limit_horizon: 0.1       # [s] eq. 21 bounds only where a limit is this close
+joint_speed_limits: true       # keep every joint within its hardware speed limit (HyQ 12 rad/s; Gen3 1.40 / 1.22 rad/s)
+speed_limit_margin: 0.95       # the QP aims at this fraction of each limit (what its model does not predict)
 swing_stiffness: 400.0         # Cartesian PD of the swing task [1/s^2]
 swing_damping: 40.0            # [1/s]
 solver: daqp                   # daqp | piqp | any qpsolvers name

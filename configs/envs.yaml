@@ -39,6 +39,7 @@ common:
     fall: 100.0              # once, when the robot falls
     qp_failure: 1.0          # per tick whose primary QP solve failed
     saturation: 5.0          # per fraction of the segment's ticks with a torque at its limit
+    energy: 0.0              # per joule of mechanical work, sum |tau qd| dt (chosen below, per env)
   max_failures_per_segment: 50   # more held-torque ticks than this in a segment ends the episode
 QuadManip-Stance-v0:
   mode: stance

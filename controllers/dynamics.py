@@ -45,7 +45,8 @@ class RobotDynamics:
         nv, nf = model.nv, len(FOOT_FRAMES)
         # Views into pinocchio's data, refreshed in place by computeAllTerms.
         self.mass_matrix = self.data.M  # M(q), full symmetric
-        self.bias = self.data.nle  # h(q, u): Coriolis, centrifugal, gravity [N, N m]
+        self.bias = self.data.nle  # h(q, u): Coriolis, centrifugal, gravity and joint damping [N, N m]
+        self._damping = model.damping.copy() if np.any(model.damping) else None  # viscous [N m s/rad]
         self.foot_jac = np.zeros((3 * nf, nv))  # contact points, world-aligned
         self.foot_drift = np.zeros(3 * nf)
         self.ee_jac = np.zeros((3, nv))
@@ -62,6 +63,8 @@ class RobotDynamics:
         """Recompute everything at (q, v) in one computeAllTerms pass."""
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)  # also leaves data.a at zero u_dot (the drifts)
+        if self._damping is not None:  # nle leaves out the joints' viscous damping, which MuJoCo applies
+            self.bias += self._damping * v
         pin.updateFramePlacements(model, data)
         world = pin.LOCAL_WORLD_ALIGNED
         base = data.oMi[1]

@@ -6,7 +6,7 @@ config file fails with the field's name and its valid range.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
@@ -111,9 +111,15 @@ class ControllerParams(Strict):
     friction_coefficient: Annotated[float, Field(gt=0, le=2.0)]  # mu of the pyramids (<= the floor's)
     min_normal_force: NonNegativeFloat  # f_min [N] on stance feet
     max_normal_force: PositiveFloat  # f_max [N]
+    # The metric of the arm's pseudo-inverse and null space (eq. 8): "kinematic" (identity: the smallest joint
+    # motion that moves the EE) or "dynamically_consistent" (the paper's M_a: the least kinetic energy, which
+    # without rotor inertias in the model drives the light wrist fastest and lets it drift).
+    arm_pseudo_inverse: Literal["kinematic", "dynamically_consistent"]
     pinv_damping: NonNegativeFloat  # largest damping lambda of the arm pseudo-inverse
     manipulability_threshold: PositiveFloat  # below it the damping ramps up to pinv_damping
     joint_limit_horizon: PositiveFloat  # add eq. 21 bounds only when a limit is reachable within this time [s]
+    joint_speed_limits: bool  # bound qdd so that every joint stays within its speed limit (the model's)
+    speed_limit_margin: Annotated[float, Field(gt=0.0, le=1.0)]  # the QP's speed bound, as a fraction of the limit
     swing_stiffness: PositiveFloat  # Cartesian PD of the swing task [1/s^2]
     swing_damping: PositiveFloat  # [1/s]
     foot_placement: FootPlacement

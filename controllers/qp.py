@@ -203,45 +203,81 @@ class FrictionPyramids:
         self.force_hi[:] = np.where(contact.normal_on, self.f_max, INF)
 
 
-class JointAccelerationLimits:
-    """qdd bounds that stop each joint at its position limit within one period (eq. 21), only where reachable.
+class JointLimits:
+    """Bounds on qdd that keep each joint within its speed limit and stop it at its position limits.
 
-    Eq. 21, qdd_max = 2/dt^2 (q_max - q - dt qd), assumes q' = q + dt qd + dt^2 qdd / 2.
-    MuJoCo integrates semi-implicitly, q' = q + dt (qd + dt qdd), for which the same
-    condition q' <= q_max gives the factor 1/dt^2 (with 2 the joint overshoots by up to
-    the remaining distance); we use the integrator's form. The bounds are ~1e6 and cost
-    solver iterations while inactive, so one is kept only when the joint could reach its
-    limit within `horizon` seconds at its current speed, or is within a small margin of it.
+    Speed: MuJoCo integrates semi-implicitly, qd' = qd + dt qdd, so |qd'| <= qd_max is
+    (-qd_max - qd) / dt <= qdd <= (qd_max - qd) / dt, every tick on every joint with a limit.
+    `qd_max` is the hardware limit times a margin below 1, for what the QP's model does not
+    predict (contact impulses, the one-tick-old force reading).
+
+    Position (eq. 21): qdd_max = 2/dt^2 (q_max - q - dt qd) assumes q' = q + dt qd + dt^2 qdd / 2;
+    for MuJoCo's q' = q + dt (qd + dt qdd) the same condition q' <= q_max gives the factor 1/dt^2
+    (with 2 the joint overshoots by up to the remaining distance); we use the integrator's form.
+    These bounds are ~1e6 and cost solver iterations while inactive, so one is kept only when the
+    joint could reach its limit within `horizon` seconds at its current speed, or is within a
+    small margin of it. Where the two disagree (a joint beyond its position limit by more than a
+    tick at full speed) the speed limit wins: the joint returns at the speed the hardware allows.
     """
 
-    def __init__(self, q_min: np.ndarray, q_max: np.ndarray, dt: float, horizon: float):
+    def __init__(self, q_min: np.ndarray, q_max: np.ndarray, qd_max: np.ndarray | None, dt: float, horizon: float):
         self.q_min, self.q_max = np.asarray(q_min, float), np.asarray(q_max, float)
         self.dt, self.horizon = float(dt), float(horizon)
         limited = np.isfinite(self.q_min) & np.isfinite(self.q_max)
         if np.any(limited != (np.isfinite(self.q_min) | np.isfinite(self.q_max))):
             raise ValueError("a joint has one finite position limit: give both or neither")
+        self.qd_max = None if qd_max is None else np.asarray(qd_max, float)
+        if self.qd_max is not None and (self.qd_max.shape != self.q_min.shape or np.any(self.qd_max <= 0)):
+            raise ValueError(f"speed limits must be {self.q_min.size} values > 0 [rad/s] (inf: none), got {self.qd_max}")
         lo, hi = np.where(limited, self.q_min, 0.0), np.where(limited, self.q_max, 0.0)
         self._centre = 0.5 * (lo + hi)
         self._free = np.where(limited, 0.5 * (hi - lo), INF) - _LIMIT_MARGIN  # half range - margin
         self.lo = np.full(INDEX.nv, -INF)
         self.hi = np.full(INDEX.nv, INF)
-        self.active = False  # any bound finite
+        self._joint_lo, self._joint_hi = self.lo[INDEX.joints_v], self.hi[INDEX.joints_v]  # views
+        self._speed_limited = self.qd_max is not None and bool(np.isfinite(self.qd_max).any())
+        self.position_active = False  # some position bound is finite this tick
 
     def update(self, q_joints: np.ndarray, v_joints: np.ndarray):
+        lo, hi, inv_dt = self._joint_lo, self._joint_hi, 1.0 / self.dt
+        self._v = v_joints
+        if self.qd_max is not None:
+            np.subtract(-self.qd_max, v_joints, out=lo)
+            lo *= inv_dt
+            np.subtract(self.qd_max, v_joints, out=hi)
+            hi *= inv_dt
         travel = np.abs(v_joints) * self.horizon  # [rad] coverable within the horizon
         # Near a limit iff the distance to the nearer one, half range - |q - centre|, is below travel + margin.
-        if not (np.abs(q_joints - self._centre) + travel > self._free).any():
-            if self.active:
-                self.lo[:], self.hi[:], self.active = -INF, INF, False
+        self.position_active = bool((np.abs(q_joints - self._centre) + travel > self._free).any())
+        if not self.position_active:
+            if self.qd_max is None:
+                lo[:], hi[:] = -INF, INF
             return
-        self.active = True
         reach = travel + _LIMIT_MARGIN
         room_lo, room_hi = q_joints - self.q_min, self.q_max - q_joints  # inf on continuous joints
-        near_lo, near_hi = room_lo < reach, room_hi < reach
         step = self.dt * v_joints
         dt2 = self.dt**2
-        self.lo[INDEX.joints_v] = np.where(near_lo, (-room_lo - step) / dt2, -INF)
-        self.hi[INDEX.joints_v] = np.where(near_hi, (room_hi - step) / dt2, INF)
+        position_lo = np.where(room_lo < reach, (-room_lo - step) / dt2, -INF)
+        position_hi = np.where(room_hi < reach, (room_hi - step) / dt2, INF)
+        if self.qd_max is None:
+            lo[:], hi[:] = position_lo, position_hi
+        else:
+            np.maximum(lo, position_lo, out=lo)
+            np.minimum(hi, position_hi, out=hi)
+            np.minimum(lo, (self.qd_max - v_joints) * inv_dt, out=lo)  # the speed limit wins
+            np.maximum(hi, (-self.qd_max - v_joints) * inv_dt, out=hi)
+
+    def speed_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) over u_dot of the speed bounds alone at the last update (the fallback without position bounds)."""
+        lo, hi = np.full(INDEX.nv, -INF), np.full(INDEX.nv, INF)
+        lo[INDEX.joints_v] = (-self.qd_max - self._v) / self.dt
+        hi[INDEX.joints_v] = (self.qd_max - self._v) / self.dt
+        return lo, hi
+
+    @property
+    def active(self) -> bool:
+        """Any bound finite this tick."""
+        return self._speed_limited or self.position_active
 
 
 class TorqueLimits:

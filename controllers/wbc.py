@@ -4,8 +4,9 @@ Each tick: refresh the dynamics at (q, v); compute the desired base wrench (eqs.
 5-6) and the EE's desired acceleration from the template (eq. 8, with the full
 floating-base EE Jacobian); update the QP ingredients; solve; return the joint
 torques of eq. 26. A failed solve falls back to a second solver with more
-regularisation, then to the same without the joint position-limit bounds, then to
-holding the previous torques; every fallback is reported.
+regularisation, then to the same without the joint position-limit bounds (speed bounds
+kept), then without any joint bounds, then to holding the previous torques; every
+fallback is reported.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from controllers.qp import (
     DynamicsConsistency,
     FootTasks,
     FrictionPyramids,
-    JointAccelerationLimits,
+    JointLimits,
     QPProblem,
     Regularization,
     TorqueLimits,
@@ -62,7 +63,8 @@ class ControlOutput(NamedTuple):
 
     torques: np.ndarray  # [N m], actuated joints in ctrl order
     solve: SolveResult  # the solve whose solution was used (or the last failed one)
-    fallback: str  # "" (primary solver), "regularized", "joint_limits_relaxed", or "held" (previous torques reused)
+    fallback: str  # "" (primary solver), "regularized", "position_limits_relaxed" (speed bounds kept),
+    # "joint_limits_relaxed" (position and speed bounds dropped), or "held" (previous torques reused)
     base_force_desired: np.ndarray  # F_b^d of eq. 5 [N, world]
     base_force_applied: np.ndarray  # M_b^des xdd_b at the QP optimum [N, world]
     ground_forces: np.ndarray  # (4, 3) [N, world], zero on swing feet
@@ -113,13 +115,15 @@ class WholeBodyImpedanceController:
         q_lo = model.lowerPositionLimit[INDEX.joints_q]
         q_hi = model.upperPositionLimit[INDEX.joints_q]
         unlimited = (q_lo <= -1e10) | (q_hi >= 1e10) | (q_lo >= q_hi)
-        self.joint_limits = JointAccelerationLimits(
-            np.where(unlimited, -np.inf, q_lo), np.where(unlimited, np.inf, q_hi),
+        speed = params.speed_limit_margin * model.velocityLimit[INDEX.joints_v] if params.joint_speed_limits else None
+        self.joint_limits = JointLimits(
+            np.where(unlimited, -np.inf, q_lo), np.where(unlimited, np.inf, q_hi), speed,
             params.control_period, params.joint_limit_horizon,
         )
         self.torque_limits = TorqueLimits(torque_limits)
         self._saturation = 0.999 * self.torque_limits.tau_max  # a torque this close to its limit counts as a hit
         self._kr, self._dr = np.asarray(params.orientation_stiffness), np.asarray(params.orientation_damping)
+        self._kinematic_pinv = params.arm_pseudo_inverse == "kinematic"
         # One problem and one pair of solvers per contact pattern, made on first use (PIQP is set up once each).
         self._per_pattern: dict[tuple, tuple[QPProblem, object, object]] = {}
         self.problem: QPProblem | None = None  # the problem of the last tick
@@ -204,13 +208,10 @@ class WholeBodyImpedanceController:
         torque_des = self._kr * rot_err - self._dr * base_omega
         ee_acc_des = (ee_force - spring_e) / self._me
 
-        # Dynamically consistent, damped pseudo-inverse of the arm's EE Jacobian (world frame).
+        # Damped pseudo-inverse of the arm's EE Jacobian (world frame) in the configured joint metric W:
+        # J# = W^-1 J^T (J W^-1 J^T + l^2 I)^-1, and the posture's null-space projector N = I - J# J.
         jac_arm = dyn.ee_jac[:, INDEX.arm_v]
-        minv_jt = dposv(dyn.mass_matrix[INDEX.arm_v, INDEX.arm_v], jac_arm.T)[1]  # M_a^-1 J^T
-        manipulability = np.sqrt(max(det3(jac_arm @ jac_arm.T), 0.0))
-        ratio = min(manipulability / p.manipulability_threshold, 1.0)
-        damping2 = (p.pinv_damping * (1.0 - ratio)) ** 2
-        pinv = dposv(jac_arm @ minv_jt + damping2 * _EYE3, minv_jt.T)[1].T  # M^-1 J^T (J M^-1 J^T + l^2 I)^-1
+        pinv = self._arm_pseudo_inverse(jac_arm)
         null = _EYE7 - pinv @ jac_arm
         posture_acc = p.posture_stiffness * (ref.arm_posture - q[INDEX.arm_q]) - p.posture_damping * v[INDEX.arm_v]
 
@@ -258,6 +259,24 @@ class WholeBodyImpedanceController:
         timing = TickTiming(self._dynamics_us, 1e6 * (t2 - t1), 1e6 * (t3 - t2), 1e6 * (t4 - t3))
         return ControlOutput(torques, result, fallback, force_des, applied, forces, saturated, timing)
 
+    def _arm_pseudo_inverse(self, jac_arm: np.ndarray) -> np.ndarray:
+        """J# of the arm's EE Jacobian in the configured metric, damped near singularities (7 x 3)."""
+        p = self.params
+        manipulability = np.sqrt(max(det3(jac_arm @ jac_arm.T), 0.0))
+        ratio = min(manipulability / p.manipulability_threshold, 1.0)
+        damping2 = (p.pinv_damping * (1.0 - ratio)) ** 2
+        if self._kinematic_pinv:  # W = I
+            return dposv(jac_arm @ jac_arm.T + damping2 * _EYE3, jac_arm)[1].T
+        minv_jt = dposv(self.dyn.mass_matrix[INDEX.arm_v, INDEX.arm_v], jac_arm.T)[1]  # W = M_a: M_a^-1 J^T
+        return dposv(jac_arm @ minv_jt + damping2 * _EYE3, minv_jt.T)[1].T
+
+    def posture_error(self, q: np.ndarray) -> np.ndarray:
+        """N (q_a^d - q_a) [rad] at the last refresh: the part of the arm's posture error that the EE task leaves
+        to the posture task. It is zero where the posture task has put the arm (at rest: its equilibrium)."""
+        jac_arm = self.dyn.ee_jac[:, INDEX.arm_v]
+        null = _EYE7 - self._arm_pseudo_inverse(jac_arm) @ jac_arm
+        return null @ (self.reference.arm_posture - q[INDEX.arm_q])
+
     def _pattern(self, contact: ContactState) -> tuple[QPProblem, object, object]:
         if contact.key not in self._per_pattern:
             problem = problem_for(contact, self.regularization, 6 + 12, self.friction.lo.size + self.torque_limits.lo.size)
@@ -266,25 +285,31 @@ class WholeBodyImpedanceController:
 
     def _solve(self, problem: QPProblem, solver, fallback_solver) -> tuple[SolveResult, str]:
         """Primary solve; if it fails, the fallback solver with more regularisation; if that fails too,
-        the same without the joint position-limit bounds (eq. 21 stops a joint within one tick, which
-        the torque limits may not allow once a joint runs fast at its limit: measured in the Trot env
-        with a soft EE pushed 60 N; MuJoCo's joint ranges still stop the joint)."""
+        the same with only the speed bounds (eq. 21 stops a joint within one tick, which the torque
+        limits may not allow once a joint runs fast at its position limit: measured in the Trot env
+        with a soft EE pushed 60 N; MuJoCo's joint ranges still stop the joint), then with no joint
+        bounds at all; the fallback says which."""
         result = solver.solve(problem)
         if result.ok:
             return result, ""
         diagonal = problem.H.reshape(-1)[:: problem.n + 1]  # a view of H's diagonal
         diagonal += self.params.fallback_regularization
+        lo, hi = problem.x_lo[VARS.acc].copy(), problem.x_hi[VARS.acc].copy()
         try:
             retry = fallback_solver.solve(problem)
             if retry.ok:
                 return retry, "regularized"
+            relaxations = []
+            if self.joint_limits.position_active and self.joint_limits.qd_max is not None:
+                relaxations.append(("position_limits_relaxed", self.joint_limits.speed_bounds()))
             if self.joint_limits.active:
-                lo, hi = problem.x_lo[VARS.acc].copy(), problem.x_hi[VARS.acc].copy()
-                problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = -np.inf, np.inf
+                relaxations.append(("joint_limits_relaxed", (-np.inf, np.inf)))
+            for name, (relaxed_lo, relaxed_hi) in relaxations:
+                problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = relaxed_lo, relaxed_hi
                 retry = fallback_solver.solve(problem)
-                problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = lo, hi
                 if retry.ok:
-                    return retry, "joint_limits_relaxed"
+                    return retry, name
             return retry, "held"
         finally:
             diagonal -= self.params.fallback_regularization
+            problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = lo, hi

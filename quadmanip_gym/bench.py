@@ -78,7 +78,7 @@ def run_stance_benchmark(
         if x is not None and x_ours is not None:
             delta = problem.G[torque_rows] @ (x - x_ours)
             disagreement = max(disagreement, float(np.max(np.abs(delta))))
-    rtf_trot = trot_real_time_factor(robot, params, impedance, duration, progress)
+    rtf_trot, trot_events = trot_real_time_factor(robot, params, impedance, duration, progress)
     tick = timings.sum(axis=1)
     non_solve = np.median(timings[:, [0, 1, 3]].sum(axis=1))
     naive_tick = float(non_solve + np.median(naive_times))
@@ -94,14 +94,16 @@ def run_stance_benchmark(
         "qp_size": {"variables": int(loop.controller.problem.c.size), "equalities": int(loop.controller.problem.b.size),
                     "inequalities": int(loop.controller.problem.g_lo.size)},
         "events": loop.events.as_dict(),
+        "trot_events": trot_events,
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.machine(),
                     "load_average_1min": load_before},
         "duration_s": duration,
     }
 
 
-def trot_real_time_factor(robot, params, impedance, duration: float, progress=None) -> float:
-    """Simulated / wall time of the closed loop trotting in place (GP2) with a 50 N step after 1 s."""
+def trot_real_time_factor(robot, params, impedance, duration: float, progress=None) -> tuple[float, dict]:
+    """Simulated / wall time of the closed loop trotting in place (GP2) with a 50 N step after 1 s, and
+    the run's events (speed-limit ticks and energy among them)."""
     df, fs = PAPER_GAITS["gp2"]
     loop = ClosedLoop(robot, params, impedance, gait=GaitParams(duty_factor=df, step_frequency=fs))
     loop.reset()
@@ -112,7 +114,7 @@ def trot_real_time_factor(robot, params, impedance, duration: float, progress=No
         loop.tick(step.force(loop.time))
         if progress is not None and k % 100 == 99:
             progress(100)
-    return duration / (time.perf_counter() - start)
+    return duration / (time.perf_counter() - start), loop.events.as_dict()
 
 
 def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
@@ -181,7 +183,12 @@ def report(figures: dict) -> str:
         )
         lines.append(f"  with Rerun saving: RTF {env['rerun_save']['rtf']:.2f} -> {100 * env['rerun_save_overhead']:+.1f} %"
                      f" (target < 25 %)")
-    lines.append(f"solver {figures['solver']}, QP {figures['qp_size']}, events {figures['events']}")
+    lines.append(f"solver {figures['solver']}, QP {figures['qp_size']}")
+    for name in ("events", "trot_events"):
+        e = figures[name]
+        lines.append(f"{name.replace('_', ' ')}: falls {int(e['fell'])}, QP failures {e['qp_failures']}, ticks over a "
+                     f"speed limit {e['velocity_limit_hits']}, peak qd/qd_max legs {e['peak_speed_ratio']['legs']:.2f} "
+                     f"arm {max(e['peak_speed_ratio']['arm']):.2f}, energy {e['energy_J']['total']:.0f} J")
     m = figures["machine"]
     lines.append(f"machine: {m['cpus']} CPUs, 1-min load average {m['load_average_1min']:.2f} before the run "
                  "(timings are comparable only on a quiet machine, load well below the CPU count)")

@@ -20,7 +20,10 @@ def _controller_params(args):
     from controllers.params import ControllerParams
     from quadmanip_gym.config import load
 
-    return load(ControllerParams, args.controller_config)
+    params = load(ControllerParams, args.controller_config)
+    if args.no_speed_limits:
+        params = params.model_copy(update={"joint_speed_limits": False})
+    return params
 
 
 def cmd_reproduce(args) -> int:
@@ -117,7 +120,7 @@ def cmd_robustness(args) -> int:
     per_seed = round((args.in_place + args.walking) / params.control_period)
     with tqdm(total=len(PAPER_GAITS) * args.seeds * per_seed, unit="tick", desc="robustness") as bar:
         doc = robustness(robot, params, seeds=args.seeds, in_place=args.in_place, walking=args.walking,
-                         walk_speed=args.speed, progress=bar.update)
+                         walk_speed=args.speed, progress=bar.update, n_jobs=args.n_jobs)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "robustness.json").write_text(json.dumps(doc, indent=2))
@@ -125,6 +128,31 @@ def cmd_robustness(args) -> int:
     (out / "robustness.md").write_text(text + "\n")
     print(text)
     return 0 if doc["falls"] == 0 else 1
+
+
+def cmd_gaits(args) -> int:
+    """Which (duty factor, step frequency) keep the legs within their speed limits; writes gaits.json/.md/.png."""
+    import json
+
+    from tqdm import tqdm
+
+    from quadmanip_gym.feasibility import CONDITIONS, feasibility_summary, gait_feasibility, grid
+    from quadmanip_gym.plots import gait_feasibility_figure
+
+    robot, params = _robot(args), _controller_params(args)
+    dfs, fss = grid(args.df), grid(args.fs)
+    with tqdm(total=len(dfs) * len(fss) * len(CONDITIONS), unit="run", desc="gaits") as bar:
+        doc = gait_feasibility(robot, params, dfs, fss, duration=args.duration, n_jobs=args.n_jobs,
+                               progress=bar.update)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "gaits.json").write_text(json.dumps(doc, indent=2))
+    text = feasibility_summary(doc)
+    (out / "gaits.md").write_text(text + "\n")
+    gait_feasibility_figure(doc, out / "gaits.png")
+    print(text)
+    print(f"wrote {out}/gaits.json, gaits.md, gaits.png")
+    return 0
 
 
 def cmd_demo(args) -> int:
@@ -226,6 +254,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--controller-config", default="controller", help="controller config: a YAML path or a shipped name"
     )
+    parser.add_argument(
+        "--no-speed-limits", action="store_true",
+        help="let joints exceed their hardware speed limits (the controller config's joint_speed_limits: false)",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     rep = sub.add_parser("reproduce", help="run the paper's experiments (figures, CSVs, metrics, summary)")
@@ -271,8 +303,17 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--in-place", type=float, default=60.0, help="seconds of trot in place (default 60)")
     rob.add_argument("--walking", type=float, default=20.0, help="seconds of walking forward (default 20)")
     rob.add_argument("--speed", type=float, default=0.3, help="forward command [m/s] (default 0.3)")
+    rob.add_argument("--n-jobs", type=int, default=1, help="processes (default 1; the same rows either way)")
     rob.add_argument("--out", default="out/robustness")
     rob.set_defaults(func=cmd_robustness)
+
+    gaits = sub.add_parser("gaits", help="which trot gaits stay within the joint speed limits (a grid)")
+    gaits.add_argument("--df", default="0.5:0.8:0.05", help="duty factors, start:stop:step or a,b,c")
+    gaits.add_argument("--fs", default="1.0:2.6:0.2", help="step frequencies [Hz], start:stop:step or a,b,c")
+    gaits.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run (default 4)")
+    gaits.add_argument("--n-jobs", type=int, default=1, help="processes (default 1)")
+    gaits.add_argument("--out", default="out/gaits")
+    gaits.set_defaults(func=cmd_gaits)
 
     bench = sub.add_parser("bench", help="controller and closed-loop speed, against a naive baseline")
     bench.add_argument("--json", help="also write the figures to this JSON file")

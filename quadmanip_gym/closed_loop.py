@@ -19,6 +19,7 @@ from controllers.gait import GaitParams, TrotGait, push_lean
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.template import ImpedanceTemplate
 from controllers.wbc import ALL_STANCE, ControlOutput, WholeBodyImpedanceController
+from quadmanip_gym import metrics
 from quadmanip_gym.robot import Robot
 from quadmanip_gym.sim import Simulation
 
@@ -26,9 +27,12 @@ FALL_HEIGHT = 0.30  # [m] base height below which the robot has fallen
 FALL_TILT = 0.6  # [rad] base tilt beyond which the robot has fallen
 
 
+N_LEG_JOINTS = 12
+
+
 @dataclass
 class Events:
-    """What went wrong during a run, counted."""
+    """What went wrong during a run, counted, and what the actuators did (speeds, mechanical work)."""
 
     fell: bool = False
     fall_reason: str = ""
@@ -36,7 +40,11 @@ class Events:
     held_torques: int = 0  # ticks where every solve failed and the previous torques were reused
     torque_limit_hits: int = 0  # ticks with a torque at its limit
     stance_contact_lost: int = 0  # foot-ticks with a stance foot (for the QP) not touching the ground
+    velocity_limit_hits: int = 0  # ticks with any joint over its speed limit in the simulator
     failure_reasons: dict[str, int] = field(default_factory=dict)
+    peak_speed_ratio: np.ndarray = field(default_factory=lambda: np.zeros(19))  # max |qd| / qd_max per joint
+    energy_legs: float = 0.0  # [J] sum over ticks of sum_i |tau_i qd_i| dt, leg joints
+    energy_arm: float = 0.0  # [J] the same, arm joints
 
     def record(self, out: ControlOutput) -> None:
         if out.fallback:
@@ -46,6 +54,20 @@ class Events:
             self.failure_reasons[key] = self.failure_reasons.get(key, 0) + 1
         self.torque_limit_hits += out.torque_saturated
 
+    def record_actuators(self, torques: np.ndarray, joint_speed: np.ndarray, inverse_limits: np.ndarray,
+                         dt: float) -> None:
+        """One tick's joint torques [N m] and the joint speeds [rad/s] they drove (after the step).
+
+        Mechanical power counts every joint's |tau qd| (no joint gives energy back): |tau| . |qd|.
+        """
+        speed = np.abs(joint_speed)
+        ratio = speed * inverse_limits
+        np.maximum(self.peak_speed_ratio, ratio, out=self.peak_speed_ratio)
+        self.velocity_limit_hits += bool(ratio.max() > 1.0)
+        effort = np.abs(torques)
+        self.energy_legs += float(effort[:N_LEG_JOINTS] @ speed[:N_LEG_JOINTS]) * dt
+        self.energy_arm += float(effort[N_LEG_JOINTS:] @ speed[N_LEG_JOINTS:]) * dt
+
     def as_dict(self) -> dict:
         return {
             "fell": self.fell,
@@ -54,6 +76,10 @@ class Events:
             "held_torques": self.held_torques,
             "torque_limit_hits": self.torque_limit_hits,
             "stance_contact_lost": self.stance_contact_lost,
+            "velocity_limit_hits": self.velocity_limit_hits,
+            "peak_speed_ratio": {"legs": float(self.peak_speed_ratio[:N_LEG_JOINTS].max()),
+                                 "arm": [round(float(r), 4) for r in self.peak_speed_ratio[N_LEG_JOINTS:]]},
+            "energy_J": {"legs": self.energy_legs, "arm": self.energy_arm, "total": self.energy_legs + self.energy_arm},
             "failure_reasons": dict(self.failure_reasons),
         }
 
@@ -117,6 +143,7 @@ class ClosedLoop:
         )
         self.template = ImpedanceTemplate(impedance, params.control_period)
         self.events = Events()
+        self._inverse_speed_limits = 1.0 / robot.velocity_limits
         self._substeps = round(params.control_period / robot.mj_model.opt.timestep)
         if self._substeps < 1 or abs(self._substeps * robot.mj_model.opt.timestep - params.control_period) > 1e-12:
             raise ValueError(
@@ -166,6 +193,7 @@ class ClosedLoop:
             self.feet_at_start = self.controller.dyn.foot_pos.copy()
             self.t0 = self.sim.time
         self._slip = np.zeros(12)  # integrated sliding of each stance foot since t = 0 [m, world]
+        self.start_position = self.sim.base_position()  # [m, world] at t = 0
         self.template.reset()
         self.events = Events()
 
@@ -191,6 +219,8 @@ class ClosedLoop:
         self.sim.set_ee_force(force)
         for _ in range(self._substeps):
             self.sim.step(out.torques)
+            self.events.record_actuators(out.torques, self.sim.joint_velocity, self._inverse_speed_limits,
+                                         self.sim.model.opt.timestep)
         return out, measured, v
 
     def _gait_tick(self, q: np.ndarray, v: np.ndarray, measured: np.ndarray) -> ControlOutput:
@@ -229,6 +259,13 @@ class ClosedLoop:
         self.events.record(out)
         self._check_fall()
         return TickRecord(t, measured, base, base_ref, ee, ee_ref, out)
+
+    def energy(self) -> dict:
+        """The actuators' mechanical work since t = 0 (metrics.energy_figures), split into legs and arm."""
+        e = self.events
+        travel = float(np.linalg.norm((self.sim.base_position() - self.start_position)[:2]))
+        out = metrics.energy_figures(e.energy_legs + e.energy_arm, self.time, self.controller.weight, travel)
+        return out | {"legs_J": e.energy_legs, "arm_J": e.energy_arm}
 
     @property
     def slip(self) -> np.ndarray:

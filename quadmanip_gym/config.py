@@ -166,6 +166,7 @@ class RewardWeights(Strict):
     fall: Annotated[float, Field(ge=0)]
     qp_failure: Annotated[float, Field(ge=0)]
     saturation: Annotated[float, Field(ge=0)]
+    energy: Annotated[float, Field(ge=0, description="per joule of the actuators' mechanical work")]
 
 
 class EnvConfig(Strict):

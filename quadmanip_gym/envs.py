@@ -28,8 +28,11 @@ Reward = -(w_base base_err + w_ee ee_err + w_spec spec_dev) T - penalties, where
 segment's RMS distance between robot and template [mm] (the template renders the chosen gains,
 driven by the measured force), spec_dev the mean |log| ratio of the chosen M_e, K_e to the spec's,
 T the segment's duration [s] (so an episode's reward is a time integral, whatever the step
-frequency), and the penalties count a fall, failed QP solves and torque saturation. Each term
-is in `info["reward_terms"]`, and they sum to the reward.
+frequency), and the penalties count a fall, failed QP solves, torque saturation and the
+actuators' mechanical work over the segment (w_energy per joule of sum |tau qd| dt: the cost of a
+stiff, fast gait). Each term is in `info["reward_terms"]`, and they sum to the reward.
+`info` also reports the segment's ticks over a joint speed limit, energy [J], mean mechanical
+power [W] and cost of transport (None when the base moved less than 5 cm).
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ import numpy as np
 
 from controllers.gait import PAPER_GAITS, GaitParams
 from controllers.params import ControllerParams, ImpedanceParams
+from quadmanip_gym import metrics
 from quadmanip_gym.closed_loop import ClosedLoop
 from quadmanip_gym.config import ConfigError, EnvConfig, load, load_env_config, load_robot_config
 from quadmanip_gym.robot import build_robot
@@ -219,8 +223,10 @@ class QuadManipEnv(gym.Env):
         else:
             duration = self.cfg.segment_duration
         ticks = max(1, round(duration / self.dt))
-        held_before = self.loop.events.held_torques
-        failures_before, saturated_before = self.loop.events.qp_failures, self.loop.events.torque_limit_hits
+        events = self.loop.events
+        held_before, failures_before, saturated_before = events.held_torques, events.qp_failures, events.torque_limit_hits
+        speed_hits_before, energy_before = events.velocity_limit_hits, events.energy_legs + events.energy_arm
+        position_before = self.loop.sim.base_position()
         # Per tick only a row copy; the segment's statistics are computed once, below.
         rows = np.empty((ticks, 15))  # base, base_ref, ee, ee_ref, measured force
         reason, n = "", 0
@@ -236,7 +242,6 @@ class QuadManipEnv(gym.Env):
                     break
         except SimulationDiverged as err:
             reason = f"simulator divergence: {err}"
-        events = self.loop.events
         held = events.held_torques - held_before
         if not reason and held > self.cfg.max_failures_per_segment:
             reason = f"repeated QP failure: {held} ticks held the previous torques in one segment"
@@ -252,6 +257,9 @@ class QuadManipEnv(gym.Env):
         qp_failures = events.qp_failures - failures_before
         saturation = (events.torque_limit_hits - saturated_before) / max(n, 1)
         seconds = n * self.dt  # rates x duration: an episode's reward does not depend on how many steps it took
+        travel = float(np.linalg.norm((self.loop.sim.base_position() - position_before)[:2]))
+        energy = metrics.energy_figures(events.energy_legs + events.energy_arm - energy_before, seconds,
+                                        self.loop.controller.weight, travel)
         terms = {
             "base_error": -w.base * float(self._errors[0]) * seconds,
             "ee_error": -w.ee * float(self._errors[1]) * seconds,
@@ -259,6 +267,7 @@ class QuadManipEnv(gym.Env):
             "fall": -w.fall * float(events.fell and reason.startswith("fall")),
             "qp_failures": -w.qp_failure * qp_failures,
             "saturation": -w.saturation * saturation,
+            "energy": -w.energy * energy["energy_J"],
         }
         if reason.startswith("simulator"):
             terms["fall"] = -w.fall  # a diverged simulation is as bad as a fall
@@ -275,6 +284,10 @@ class QuadManipEnv(gym.Env):
             "action_clipped": was_clipped,
             "qp_failures": qp_failures,
             "torque_saturation": saturation,
+            "velocity_limit_hits": events.velocity_limit_hits - speed_hits_before,
+            "energy_J": energy["energy_J"],
+            "mechanical_power_W": energy["mean_power_W"],
+            "cost_of_transport": energy["cost_of_transport"],
             "fell": events.fell,
             "termination_reason": reason,
             "simulated_time": self.loop.time,

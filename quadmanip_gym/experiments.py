@@ -18,6 +18,7 @@ from pydantic import Field
 from controllers.gait import PAPER_GAITS, GaitParams
 from controllers.params import ControllerParams, ImpedanceParams, Strict
 from quadmanip_gym import metrics
+from quadmanip_gym.campaign import run_jobs
 from quadmanip_gym.closed_loop import ClosedLoop
 from quadmanip_gym.robot import Robot
 from quadmanip_gym.scenarios import ChirpForce, ForceProfile, StepForce
@@ -142,6 +143,7 @@ def evaluate(
         "stance_slip_mm": float(1e3 * np.max(np.linalg.norm(loop.slip[:, :2], axis=1))),
         "foot_travel_mm": float(1e3 * np.max(np.linalg.norm((loop.controller.dyn.foot_pos - loop.feet_at_start)[:, :2], axis=1))),
         "controller_tick_us": {"median": float(np.median(timings.sum(1))), "p99": float(np.percentile(timings.sum(1), 99))},
+        "energy": loop.energy(),
     }
     if twin is not None:
         n = min(len(table), len(twin))
@@ -219,6 +221,17 @@ def summary(results: list[RunResult], figures: list[Path]) -> str:
         "| slip [mm] | falls | QP failures | torque-limit ticks |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    actuators = [
+        "",
+        "## Actuators: speed limits and energy",
+        "",
+        "Peak |qd| / qd_max over the run (HyQ 12 rad/s; Gen3 1.40 rad/s joints 1-4, 1.22 rad/s joints 5-7); "
+        "speed-limit ticks: ticks with any joint over its limit in the simulator. Energy: sum of |tau qd| dt "
+        "over all joints (no joint gives energy back).",
+        "",
+        "| run | speed-limit ticks | peak legs | peak arm joints 1-7 | energy legs / arm [J] | mean power [W] |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in results:
         axis = _force_axis(r.run)
         m, e = r.metrics, r.events
@@ -233,6 +246,12 @@ def summary(results: list[RunResult], figures: list[Path]) -> str:
             f"| {_pct(ss_b)} | {_pct(ss_e)} | {m['stance_slip_mm']:.2f} | {int(e['fell'])} | {e['qp_failures']} "
             f"| {e['torque_limit_hits']} |"
         )
+        peak, energy = e["peak_speed_ratio"], m["energy"]
+        actuators.append(
+            f"| {r.run_id} | {e['velocity_limit_hits']} | {peak['legs']:.2f} | {' '.join(f'{x:.2f}' for x in peak['arm'])} "
+            f"| {energy['legs_J']:.0f} / {energy['arm_J']:.0f} | {energy['mean_power_W']:.1f} |"
+        )
+    lines += actuators
     trots = [r for r in results if r.run.gait is not None]
     if trots:
         lines += ["", "## Trot: rendering error while trotting in place", ""] + _trot_table(trots)
@@ -329,6 +348,9 @@ def _targets(results: list[RunResult]) -> list[str]:
             worst = max(abs(ss["base"]["x"]["rel_error"]), abs(ss["ee"]["x"]["rel_error"]))
             checks.append((f"{r.run_id}: steady state within {_pct(worst)} of F/K (<= 3 %)", worst <= 0.03))
     for r in results:
+        hits = r.events["velocity_limit_hits"]
+        checks.append((f"{r.run_id}: {hits} ticks over a joint speed limit (0)", hits == 0))
+    for r in results:
         e, slip = r.events, r.metrics["stance_slip_mm"]
         if r.run.gait is None:  # the slip target is the stance one
             ok = not e["fell"] and e["qp_failures"] == 0 and slip < 5.0
@@ -353,50 +375,64 @@ def robustness(
     perturbation: float = 0.1,
     settle: float = 0.5,
     progress=None,
+    n_jobs: int = 1,
 ) -> dict:
     """The trot robustness campaign: every GP and seed, trot in place and walk forward; did it fall?
 
     Each run starts from the settled stance with a random velocity kick (base linear and angular
     velocity and joint velocities, uniform in +-`perturbation` m/s or rad/s) drawn from its seed.
+    Runs are independent: `n_jobs` processes give the same rows; `progress(ticks)` after each run.
     """
-    impedance = ImpedanceParams.paper_nominal()
-    rows = []
-    for gp, (df, fs) in PAPER_GAITS.items():
-        for seed in range(seeds):
-            for mode, duration, speed in (("in_place", in_place, 0.0), ("walk", walking, walk_speed)):
-                loop = ClosedLoop(robot, params, impedance, settle=settle,
-                                  gait=GaitParams(duty_factor=df, step_frequency=fs), command_velocity=(speed, 0.0))
-                loop.reset()
-                rng = np.random.default_rng(seed)
-                loop.sim.kick(rng.uniform(-perturbation, perturbation, robot.mj_model.nv))
-                start = loop.sim.base_position()
-                ticks = round(duration / params.control_period)
-                for k in range(ticks):
-                    loop.tick(np.zeros(3))
-                    if loop.events.fell:
-                        break
-                    if progress is not None and k % 100 == 99:
-                        progress(100)
-                travelled = float(loop.sim.base_position()[0] - start[0])
-                rows.append({
-                    "gp": gp, "df": df, "fs": fs, "seed": seed, "mode": mode, "duration_s": duration,
-                    "simulated_s": loop.time, "fell": loop.events.fell, "fall_reason": loop.events.fall_reason,
-                    "qp_failures": loop.events.qp_failures, "travelled_x_m": travelled,
-                    "expected_x_m": speed * loop.time,
-                })
-    return {"runs": rows, "falls": sum(r["fell"] for r in rows), "qp_failures": sum(r["qp_failures"] for r in rows)}
+    jobs = [(robot, params, gp, seed, mode, duration, speed, perturbation, settle)
+            for gp in PAPER_GAITS for seed in range(seeds)
+            for mode, duration, speed in (("in_place", in_place, 0.0), ("walk", walking, walk_speed))]
+    rows = run_jobs(_robustness_run, jobs, n_jobs, progress, weight=lambda job: round(job[5] / params.control_period))
+    return {"runs": rows, "falls": sum(r["fell"] for r in rows), "qp_failures": sum(r["qp_failures"] for r in rows),
+            "velocity_limit_hits": sum(r["velocity_limit_hits"] for r in rows)}
+
+
+def _robustness_run(job) -> dict:
+    robot, params, gp, seed, mode, duration, speed, perturbation, settle = job
+    df, fs = PAPER_GAITS[gp]
+    loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(), settle=settle,
+                      gait=GaitParams(duty_factor=df, step_frequency=fs), command_velocity=(speed, 0.0))
+    loop.reset()
+    rng = np.random.default_rng(seed)
+    loop.sim.kick(rng.uniform(-perturbation, perturbation, robot.mj_model.nv))
+    start = loop.sim.base_position()
+    for _ in range(round(duration / params.control_period)):
+        loop.tick(np.zeros(3))
+        if loop.events.fell:
+            break
+    travelled = float(loop.sim.base_position()[0] - start[0])
+    events = loop.events.as_dict()
+    return {
+        "gp": gp, "df": df, "fs": fs, "seed": seed, "mode": mode, "duration_s": duration,
+        "simulated_s": loop.time, "fell": events["fell"], "fall_reason": events["fall_reason"],
+        "qp_failures": events["qp_failures"], "travelled_x_m": travelled, "expected_x_m": speed * loop.time,
+        "velocity_limit_hits": events["velocity_limit_hits"], "peak_speed_ratio": events["peak_speed_ratio"],
+        "energy": loop.energy(),
+    }
 
 
 def robustness_summary(doc: dict) -> str:
-    lines = ["| GP | mode | seeds | falls | QP failures | travelled x [m] (expected) |", "|---|---|---|---|---|---|"]
+    lines = ["| GP | mode | seeds | falls | QP failures | speed-limit ticks | peak legs / arm qd/qd_max | mean power [W] "
+             "| cost of transport | travelled x [m] (expected) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for gp in PAPER_GAITS:
         for mode in ("in_place", "walk"):
             rows = [r for r in doc["runs"] if r["gp"] == gp and r["mode"] == mode]
             if rows:
+                cot = [r["energy"]["cost_of_transport"] for r in rows]
+                cot_text = "in place" if None in cot else f"{np.mean(cot):.2f}"
+                peak_legs = max(r["peak_speed_ratio"]["legs"] for r in rows)
+                peak_arm = max(max(r["peak_speed_ratio"]["arm"]) for r in rows)
                 lines.append(
                     f"| {gp} | {mode} | {len(rows)} | {sum(r['fell'] for r in rows)} | "
-                    f"{sum(r['qp_failures'] for r in rows)} | {np.mean([r['travelled_x_m'] for r in rows]):.2f} "
+                    f"{sum(r['qp_failures'] for r in rows)} | {sum(r['velocity_limit_hits'] for r in rows)} "
+                    f"| {peak_legs:.2f} / {peak_arm:.2f} | {np.mean([r['energy']['mean_power_W'] for r in rows]):.1f} "
+                    f"| {cot_text} | {np.mean([r['travelled_x_m'] for r in rows]):.2f} "
                     f"({np.mean([r['expected_x_m'] for r in rows]):.2f}) |"
                 )
-    lines.append(f"\nTotal: {doc['falls']} falls, {doc['qp_failures']} QP failures in {len(doc['runs'])} runs.")
+    lines.append(f"\nTotal: {doc['falls']} falls, {doc['qp_failures']} QP failures, {doc['velocity_limit_hits']} ticks over "
+                 f"a joint speed limit in {len(doc['runs'])} runs.")
     return "\n".join(lines)

@@ -78,3 +78,16 @@ def template_response(a: np.ndarray, b: np.ndarray, output: int, freqs: np.ndarr
     """The template's analytic compliance C (jw I - A)^-1 B for one axis; output 0 base, 1 EE."""
     eye = np.eye(a.shape[0])
     return np.array([np.linalg.solve(2j * np.pi * f * eye - a, b[:, 0])[output] for f in freqs])
+
+
+MIN_TRAVEL_FOR_COT = 0.05  # [m] below this a run is "in place" and has no cost of transport
+
+
+def energy_figures(energy_J: float, duration_s: float, weight_N: float, travel_m: float) -> dict:
+    """Mechanical work of the actuators (sum of |tau qd| dt) as energy [J], mean power [W] and cost of
+    transport E / (m g d) [-]; the cost of transport is None for a run that travelled less than 5 cm."""
+    return {
+        "energy_J": float(energy_J),
+        "mean_power_W": float(energy_J / duration_s) if duration_s > 0 else 0.0,
+        "cost_of_transport": float(energy_J / (weight_N * travel_m)) if travel_m >= MIN_TRAVEL_FOR_COT else None,
+    }

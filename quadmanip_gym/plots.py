@@ -187,3 +187,37 @@ def demo_figure(t: np.ndarray, blocks: dict, path: Path) -> Path:
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Demo: trot in place (df 0.65, fs 1.4 Hz), 50 N step along x at the EE, nominal gains")
     return _save(fig, path)
+
+
+def gait_feasibility_figure(doc: dict, path: Path) -> Path:
+    """Heat maps over (step frequency, duty factor): the legs' peak speed demand and the mean power, with
+    the feasible gaits outlined."""
+    dfs = sorted({r["duty_factor"] for r in doc["runs"]})
+    fss = sorted({r["step_frequency"] for r in doc["runs"]})
+    demand = np.full((len(dfs), len(fss)), np.nan)
+    power = np.full_like(demand, np.nan)
+    feasible = np.ones_like(demand, dtype=bool)
+    for r in doc["runs"]:
+        i, j = dfs.index(r["duty_factor"]), fss.index(r["step_frequency"])
+        demand[i, j] = np.nanmax([demand[i, j], r["unlimited"]["peak_leg_speed_ratio"]])
+        power[i, j] = np.nanmax([power[i, j], r["limited"]["mean_power_W"]])
+        feasible[i, j] &= r["feasible"]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, values, title, cmap in ((axes[0], demand, "legs' peak |qd| / qd_max (bounds off, worst condition)",
+                                     "RdYlGn_r"), (axes[1], power, "mean mechanical power [W] (bounds on, worst)",
+                                                   "viridis")):
+        image = ax.imshow(values, origin="lower", aspect="auto", cmap=cmap)
+        fig.colorbar(image, ax=ax)
+        for i in range(len(dfs)):
+            for j in range(len(fss)):
+                ax.text(j, i, f"{values[i, j]:.2g}", ha="center", va="center", fontsize=7,
+                        fontweight="bold" if feasible[i, j] else "normal")
+                if feasible[i, j]:
+                    ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2, ec="white"))
+        ax.set_xticks(range(len(fss)), [f"{f:g}" for f in fss])
+        ax.set_yticks(range(len(dfs)), [f"{d:g}" for d in dfs])
+        ax.set_xlabel("step frequency [Hz]")
+        ax.set_ylabel("duty factor")
+        ax.set_title(title, fontsize=9)
+    fig.suptitle("Trot gaits within the actuators' speed limits (outlined: feasible in every condition)")
+    return _save(fig, path)

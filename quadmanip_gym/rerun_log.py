@@ -13,6 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from controllers.state import ARM_DOF, INDEX
 from quadmanip_gym.robot import FOOT_SITES, Robot
 
 AXES = "xyz"
@@ -50,24 +51,26 @@ class RerunLogger:
         else:
             raise ValueError(f"rerun mode {mode!r}: use 'spawn', 'connect', 'connect:URL' or 'save:PATH.rrd'")
         self.model = robot.mj_model
+        arm_joints = range(INDEX.arm_v.start - 6, INDEX.arm_v.stop - 6)  # in ctrl order
+        self._arm_speed_limits = robot.velocity_limits[list(arm_joints)]
         self._bodies = list(range(1, self.model.nbody))
         self._paths = {b: f"/world/robot/{self.model.body(b).name}" for b in self._bodies}
-        self.rec.send_blueprint(
-            rrb.Blueprint(
-                rrb.Horizontal(
-                    rrb.Spatial3DView(origin="/world", name="robot"),
-                    rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/base/{a}", name=f"base {a} [m]") for a in AXES]),
-                    rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/ee/{a}", name=f"EE {a} [m]") for a in AXES]),
-                    rrb.Vertical(
-                        rrb.TimeSeriesView(origin="/plots/force", name="EE force [N]"),
-                        rrb.TimeSeriesView(origin="/plots/contacts", name="stance"),
-                        rrb.TimeSeriesView(origin="/plots/qp", name="QP solve [us]"),
-                    ),
-                    column_shares=[3, 2, 2, 2],
-                ),
-                collapse_panels=True,
-            )
+        overview = rrb.Horizontal(
+            rrb.Spatial3DView(origin="/world", name="robot"),
+            rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/base/{a}", name=f"base {a} [m]") for a in AXES]),
+            rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/ee/{a}", name=f"EE {a} [m]") for a in AXES]),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/plots/force", name="EE force [N]"),
+                rrb.TimeSeriesView(origin="/plots/contacts", name="stance"),
+                rrb.TimeSeriesView(origin="/plots/qp", name="QP solve [us]"),
+            ),
+            column_shares=[3, 2, 2, 2],
+            name="rendering",
         )
+        joints = rrb.Grid(*[rrb.TimeSeriesView(origin=f"/plots/arm/joint_{k + 1}",
+                                               name=f"Gen3 joint {k + 1}: q [rad], qd [rad/s], speed limits")
+                            for k in range(ARM_DOF)], name="arm joints")
+        self.rec.send_blueprint(rrb.Blueprint(rrb.Tabs(overview, joints), collapse_panels=True))
         self._log_static()
         self._tick = 0
         self.flush_every = 50  # logged ticks per batch of columns
@@ -76,6 +79,7 @@ class RerunLogger:
             [f"/plots/{part}/{a}/{kind}" for part, kind in
              (("base", "actual"), ("base", "reference"), ("ee", "actual"), ("ee", "reference")) for a in AXES]
             + [f"/plots/force/{a}" for a in AXES] + [f"/plots/contacts/{s}" for s in FOOT_SITES] + ["/plots/qp/solve_us"]
+            + [f"/plots/arm/joint_{k + 1}/{kind}" for kind in ("q", "qd") for k in range(ARM_DOF)]
         )
 
     def _log_static(self) -> None:
@@ -107,6 +111,12 @@ class RerunLogger:
             else:
                 continue
             rec.log(path, shape, static=True)
+        for k in range(ARM_DOF):
+            path = f"/plots/arm/joint_{k + 1}"
+            rec.log(f"{path}/q", rr.SeriesLines(colors=[[30, 90, 200]], names=["q [rad]"]), static=True)
+            rec.log(f"{path}/qd", rr.SeriesLines(colors=[[30, 30, 30]], names=["qd [rad/s]"]), static=True)
+            for name, label in (("qd_max", "+qd_max"), ("qd_min", "-qd_max")):
+                rec.log(f"{path}/{name}", rr.SeriesLines(colors=[[220, 60, 60]], names=[label]), static=True)
         for name, color in (("actual", [30, 30, 30]), ("reference", [220, 60, 60])):
             for part in ("base", "ee"):
                 for a in AXES:
@@ -129,6 +139,7 @@ class RerunLogger:
         buf["scalars"].append(np.concatenate([
             record.base, record.base_ref, record.ee, record.ee_ref, record.ee_force,
             np.asarray(loop.stance, dtype=float) + 1.5 * np.arange(4), [record.control.solve.solve_time_us],
+            d.qpos[INDEX.arm_q], d.qvel[INDEX.arm_v],
         ]))
         if len(buf["t"]) % 5 == 1:  # arrows at a fifth of the rate: they are drawn, not plotted
             rr = self._rr
@@ -159,6 +170,11 @@ class RerunLogger:
         scalars = np.array(buf["scalars"])
         for j, path in enumerate(self._scalar_paths):
             rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=scalars[:, j]))
+        n = len(buf["t"])
+        for k, limit in enumerate(self._arm_speed_limits):  # the limits drawn as lines beside the speeds
+            for sign, name in ((1, "qd_max"), (-1, "qd_min")):
+                rec.send_columns(f"/plots/arm/joint_{k + 1}/{name}", indexes=times,
+                                 columns=rr.Scalars.columns(scalars=np.full(n, sign * limit)))
         for key in buf:
             buf[key].clear()
 

@@ -32,6 +32,7 @@ BASE_BODY = "trunk"
 FORCE_SENSOR = "ee_force"
 TORQUE_SENSOR = "ee_torque"
 STAND_KEY = "stand"
+VELOCITY_LIMITS = "joint_velocity_limits"  # MJCF custom numeric: |qd| limit [rad/s] per actuated joint, ctrl order
 
 _TRUNK_HALF_SIZE = (0.42, 0.16, 0.08)  # [m] box around the HyQ trunk
 _LEG_RADIUS = 0.02  # [m] capsule radius of the leg links (the URDF's cylinders)
@@ -89,8 +90,9 @@ def _motor(spec, joint_name: str, effort: float) -> None:
     ).set_to_motor()
 
 
-def _add_hyq(spec, trunk, cfg: RobotConfig) -> float:
-    """Legs from the HyQ URDF below `trunk`; returns the foot sphere radius [m]."""
+def _add_hyq(spec, trunk, cfg: RobotConfig, velocity_limits: list[float]) -> float:
+    """Legs from the HyQ URDF below `trunk` (their speed limits appended to `velocity_limits`);
+    returns the foot sphere radius [m]."""
     urdf = hyq_urdf_model()
     inertia = urdf.inertias[1]
     _set_inertial(trunk, inertia.mass, inertia.lever, inertia.inertia)
@@ -114,9 +116,13 @@ def _add_hyq(spec, trunk, cfg: RobotConfig) -> float:
         bodies[j] = body
         name = urdf.names[j]
         lo, hi = urdf.lowerPositionLimit[urdf.idx_qs[j]], urdf.upperPositionLimit[urdf.idx_qs[j]]
-        body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], range=[lo, hi])
+        iv = urdf.idx_vs[j]
+        # The URDF's viscous damping (0.1 N m s/rad); it gives no rotor inertia, so no armature.
+        body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], range=[lo, hi],
+                       damping=float(urdf.damping[iv]))
         _set_inertial(body, urdf.inertias[j].mass, urdf.inertias[j].lever, urdf.inertias[j].inertia)
-        _motor(spec, name, float(urdf.effortLimit[urdf.idx_vs[j]]))
+        _motor(spec, name, float(urdf.effortLimit[iv]))
+        velocity_limits.append(float(urdf.velocityLimit[iv]))
         children = [k for k in range(j + 1, urdf.njoints) if urdf.parents[k] == j]
         if children:
             _capsule(body, [0, 0, 0], urdf.jointPlacements[children[0]].translation, _LEG_RADIUS, _LEG_RGBA)
@@ -139,8 +145,12 @@ def _add_hyq(spec, trunk, cfg: RobotConfig) -> float:
     return foot_radius
 
 
-def _add_gen3(spec, trunk, cfg: RobotConfig) -> None:
-    """The Gen3 chain on the trunk at the configured mount, ending in a massless tool with the F/T sensor."""
+def _add_gen3(spec, trunk, cfg: RobotConfig, velocity_limits: list[float]) -> None:
+    """The Gen3 chain on the trunk at the configured mount, ending in a massless tool with the F/T sensor.
+
+    The table gives no rotor inertia or joint damping (neither does the manufacturer's URDF), so
+    the joints have no armature and no damping.
+    """
     table = gen3_table()
     mount_quat = list(Rotation.from_euler("xyz", cfg.mount.rpy).as_quat(scalar_first=True))
     parent = trunk
@@ -159,6 +169,7 @@ def _add_gen3(spec, trunk, cfg: RobotConfig) -> None:
             name = f"gen3_{joint['name']}"
             body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], **kwargs)
             _motor(spec, name, joint["effort"])
+            velocity_limits.append(float(joint["velocity"]))
         child_pos = links[i + 1]["pos"] if i + 1 < len(links) else table["end_effector"]["pos"]
         _capsule(body, [0, 0, 0], child_pos, _ARM_RADIUS, _ARM_RGBA)
         parent = body
@@ -193,8 +204,10 @@ def build_spec(cfg: RobotConfig) -> mujoco.MjSpec:
     spec.worldbody.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     trunk = spec.worldbody.add_body(name=BASE_BODY)
     trunk.add_freejoint(name="root")
-    foot_radius = _add_hyq(spec, trunk, cfg)
-    _add_gen3(spec, trunk, cfg)
+    velocity_limits: list[float] = []
+    foot_radius = _add_hyq(spec, trunk, cfg, velocity_limits)
+    _add_gen3(spec, trunk, cfg, velocity_limits)
+    spec.add_numeric(name=VELOCITY_LIMITS, data=velocity_limits)
     _check_posture(spec, cfg)
 
     # Standing keyframe: nominal posture with the feet just touching the floor.
@@ -231,11 +244,20 @@ class Robot:
         return mujoco.MjModel.from_xml_string(self.xml)
 
     @cached_property
+    def velocity_limits(self) -> np.ndarray:
+        """|qd| limit [rad/s] per actuated joint, ctrl order (the MJCF's custom numeric)."""
+        return self.mj_model.numeric(VELOCITY_LIMITS).data.copy()
+
+    @cached_property
     def pin_model(self) -> pin.Model:
+        """Pinocchio's parse of the MJCF (joint damping included), with the joint speed limits, which
+        MJCF has no attribute for."""
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "hyq_gen3.xml"
             path.write_text(self.xml)
-            return pin.buildModelFromMJCF(str(path))
+            model = pin.buildModelFromMJCF(str(path))
+        model.velocityLimit[INDEX.joints_v] = self.velocity_limits
+        return model
 
     def stand_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(qpos, qvel) of the standing keyframe."""

@@ -43,6 +43,7 @@ class Simulation:
         self._ee_force = d.xfrc_applied[self.ee_body_id, :3]  # (the torque part stays zero)
         self._bad_qacc = d.warning.number[mujoco.mjtWarning.mjWARN_BADQACC : mujoco.mjtWarning.mjWARN_BADQACC + 1]
         self._base_rotation = np.zeros(9)
+        self.joint_velocity = d.qvel[INDEX.joints_v]  # [rad/s] a view, ctrl order
         self.reset()
         offset = d.site_xpos[self.ee_site_id] - d.xipos[self.ee_body_id]
         if np.linalg.norm(offset) > 1e-9:  # set_ee_force relies on it

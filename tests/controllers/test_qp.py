@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from controllers.qp import VARS, ContactState, FrictionPyramids, JointAccelerationLimits, LeastSquaresCost
+from controllers.qp import VARS, ContactState, FrictionPyramids, JointLimits, LeastSquaresCost
 from controllers.qp import Regularization, assemble, problem_for
 from controllers.state import INDEX
 from controllers.wbc import WholeBodyImpedanceController
@@ -61,13 +61,13 @@ def test_friction_pyramid_rows_on_known_forces():
 
 def test_joint_limit_bounds_stop_the_joint_at_its_limit():
     dt = 1e-3
-    q_max, q = np.array([1.0]), np.array([0.5])
-    limits = JointAccelerationLimits(np.array([-1.0]), q_max, dt, horizon=0.1)
-    qd = np.array([3.0])  # heading for the upper limit at 3 rad/s
+    q_max, q = np.full(19, 1.0), np.full(19, 0.5)
+    limits = JointLimits(-q_max, q_max, None, dt, horizon=0.1)
+    qd = np.full(19, 3.0)  # heading for the upper limit at 3 rad/s
     history = []
     for _ in range(2000):
         limits.update(q, qd)
-        qdd = min(limits.hi[INDEX.joints_v][0], 1e3)  # push as hard as allowed
+        qdd = np.minimum(limits.hi[INDEX.joints_v], 1e3)  # push as hard as allowed
         qd = qd + qdd * dt  # semi-implicit Euler, as MuJoCo integrates
         q = q + qd * dt
         history.append(q[0])
@@ -75,10 +75,38 @@ def test_joint_limit_bounds_stop_the_joint_at_its_limit():
     assert history[-1] > q_max[0] - 1e-3  # it gets there and stays
 
 
+def test_speed_bounds_stop_a_joint_driven_towards_its_speed_limit():
+    """A joint pushed as hard as the bounds allow, either way, never exceeds its speed limit (semi-implicit Euler)."""
+    dt, qd_max = 1e-3, np.r_[np.full(12, 12.0), np.full(7, 1.2)]
+    limits = JointLimits(np.full(19, -np.inf), np.full(19, np.inf), qd_max, dt, horizon=0.1)
+    qd = np.zeros(19)
+    peak = np.zeros(19)
+    for k in range(400):
+        limits.update(np.zeros(19), qd)
+        push = 5e3 if k < 200 else -5e3  # [rad/s^2] far beyond what the limit allows in a tick
+        qdd = np.clip(push, limits.lo[INDEX.joints_v], limits.hi[INDEX.joints_v])
+        qd = qd + qdd * dt
+        peak = np.maximum(peak, np.abs(qd))
+    np.testing.assert_allclose(peak, qd_max)  # reached, never exceeded
+    assert np.all(qd <= -qd_max + 1e-12)  # and held at the other limit after the reversal
+
+
+def test_speed_limit_wins_over_a_position_bound_that_asks_for_more():
+    """A joint far beyond its position limit returns at the speed the hardware allows, not faster."""
+    dt = 1e-3
+    limits = JointLimits(np.full(19, -1.0), np.full(19, 1.0), np.full(19, 1.0), dt, horizon=0.1)
+    limits.update(np.full(19, 1.5), np.zeros(19))  # 0.5 rad past the upper limit, at rest
+    hi = limits.hi[INDEX.joints_v]
+    lo = limits.lo[INDEX.joints_v]
+    assert np.all(lo <= hi)
+    np.testing.assert_allclose(lo, -1.0 / dt)  # the fastest return: -qd_max in one tick
+    assert np.all(hi >= lo)
+
+
 def test_joint_limit_bounds_absent_far_from_limits():
-    limits = JointAccelerationLimits(np.full(19, -1.0), np.full(19, 1.0), 1e-3, horizon=0.1)
+    limits = JointLimits(np.full(19, -1.0), np.full(19, 1.0), None, 1e-3, horizon=0.1)
     limits.update(np.zeros(19), np.zeros(19))
-    assert np.all(np.isinf(limits.lo)) and np.all(np.isinf(limits.hi))
+    assert np.all(np.isinf(limits.lo)) and np.all(np.isinf(limits.hi)) and not limits.active
 
 
 def test_assemble_makes_the_least_squares_hessian():
@@ -94,4 +122,4 @@ def test_assemble_makes_the_least_squares_hessian():
 
 def test_joint_limit_bounds_refuse_a_one_sided_limit():
     with pytest.raises(ValueError, match="one finite position limit"):
-        JointAccelerationLimits(np.array([-1.0]), np.array([np.inf]), 1e-3, horizon=0.1)
+        JointLimits(np.array([-1.0]), np.array([np.inf]), None, 1e-3, horizon=0.1)

@@ -81,8 +81,11 @@ def test_reward_terms_sum_to_the_reward():
     for _ in range(2):
         _, reward, _, _, info = env.step(env.action_space.sample())
         terms = info["reward_terms"]
-        assert set(terms) == {"base_error", "ee_error", "spec_deviation", "fall", "qp_failures", "saturation"}
+        assert set(terms) == {"base_error", "ee_error", "spec_deviation", "fall", "qp_failures", "saturation", "energy"}
         assert reward == pytest.approx(sum(terms.values()))
+        assert info["energy_J"] > 0 and terms["energy"] == pytest.approx(-env.unwrapped.cfg.reward.energy * info["energy_J"])
+        assert info["mechanical_power_W"] == pytest.approx(info["energy_J"] / info["segment_seconds"])
+        assert info["velocity_limit_hits"] == 0 and info["cost_of_transport"] is None  # trotting in place
     env.close()
 
 
@@ -146,6 +149,8 @@ def test_rerun_recording_round_trip(tmp_path):
     paths = {str(c.entity_path) for c in rerun.chunk.RrdReader(str(path)).stream().to_chunks()}
     assert "/plots/base/x/actual" in paths and "/plots/ee/x/reference" in paths
     assert "/world/robot/trunk" in paths and any(p.startswith("/world/robot/gen3_") for p in paths)
+    # a panel per arm joint: angle, speed and the speed limits drawn beside it
+    assert {f"/plots/arm/joint_{k}/{s}" for k in range(1, 8) for s in ("q", "qd", "qd_max", "qd_min")} <= paths
 
 
 def test_async_vector_env():
