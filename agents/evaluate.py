@@ -142,6 +142,8 @@ def evaluate(
         specs["tuner"] = str(folder)
     elif model is not None:
         raise FileNotFoundError(f"no tuner checkpoint at {folder}")
+    else:
+        print(f"no tuner ships for {env_id}: evaluating the baselines only (pass --model DIR for a trained one)")
     env.close()
     specs |= {gp: None for gp in PAPER_GAITS}
     specs["random"] = None

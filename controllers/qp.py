@@ -237,6 +237,7 @@ class JointLimits:
         self._joint_lo, self._joint_hi = self.lo[INDEX.joints_v], self.hi[INDEX.joints_v]  # views
         self._speed_limited = self.qd_max is not None and bool(np.isfinite(self.qd_max).any())
         self.position_active = False  # some position bound is finite this tick
+        self._v = np.zeros(self.q_min.size)  # joint speeds of the last update [rad/s]
 
     def update(self, q_joints: np.ndarray, v_joints: np.ndarray):
         lo, hi, inv_dt = self._joint_lo, self._joint_hi, 1.0 / self.dt

@@ -195,7 +195,12 @@ def cmd_demo(args) -> int:
         for axis, e in errors.items():
             nrmse = "n/a" if not np.isfinite(e["nrmse"]) else f"{100 * e['nrmse']:.2f} %"
             print(f"{part:6s} {axis:4s} {1e3 * e['rmse']:10.2f} {1e3 * e['peak_error']:10.2f} {nrmse:>8s}")
-    print(f"events: {loop.events.as_dict()}")
+    events, energy = loop.events.as_dict(), loop.energy()
+    print(f"actuators: {events['velocity_limit_hits']} ticks over a joint speed limit; peak |qd| / qd_max legs "
+          f"{events['peak_speed_ratio']['legs']:.2f}, arm {max(events['peak_speed_ratio']['arm']):.2f}; mechanical "
+          f"work {energy['energy_J']:.0f} J (legs {energy['legs_J']:.0f}, arm {energy['arm_J']:.0f}), mean power "
+          f"{energy['mean_power_W']:.1f} W")
+    print(f"events: {events}")
     where = args.rerun or f"save:{out / 'demo.rrd'}"
     print(f"wrote {figure}; Rerun: {where}" + ("  (open it with: rerun " + where[5:] + ")" if where.startswith("save:") else ""))
     return 1 if loop.events.fell else 0

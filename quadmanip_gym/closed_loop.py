@@ -17,6 +17,7 @@ import numpy as np
 
 from controllers.gait import GaitParams, TrotGait, push_lean
 from controllers.params import ControllerParams, ImpedanceParams
+from controllers.state import INDEX
 from controllers.template import ImpedanceTemplate
 from controllers.wbc import ALL_STANCE, ControlOutput, WholeBodyImpedanceController
 from quadmanip_gym import metrics
@@ -25,9 +26,7 @@ from quadmanip_gym.sim import Simulation
 
 FALL_HEIGHT = 0.30  # [m] base height below which the robot has fallen
 FALL_TILT = 0.6  # [rad] base tilt beyond which the robot has fallen
-
-
-N_LEG_JOINTS = 12
+N_LEG_JOINTS = INDEX.legs_v.stop - INDEX.legs_v.start  # the first actuated joints, in ctrl order
 
 
 @dataclass
@@ -42,7 +41,7 @@ class Events:
     stance_contact_lost: int = 0  # foot-ticks with a stance foot (for the QP) not touching the ground
     velocity_limit_hits: int = 0  # ticks with any joint over its speed limit in the simulator
     failure_reasons: dict[str, int] = field(default_factory=dict)
-    peak_speed_ratio: np.ndarray = field(default_factory=lambda: np.zeros(19))  # max |qd| / qd_max per joint
+    peak_speed_ratio: np.ndarray = field(default_factory=lambda: np.zeros(INDEX.nv - 6))  # max |qd| / qd_max per joint
     energy_legs: float = 0.0  # [J] sum over ticks of sum_i |tau_i qd_i| dt, leg joints
     energy_arm: float = 0.0  # [J] the same, arm joints
 
@@ -144,7 +143,8 @@ class ClosedLoop:
         self.template = ImpedanceTemplate(impedance, params.control_period)
         self.events = Events()
         self._inverse_speed_limits = 1.0 / robot.velocity_limits
-        self._substeps = round(params.control_period / robot.mj_model.opt.timestep)
+        self._timestep = robot.mj_model.opt.timestep  # [s]
+        self._substeps = round(params.control_period / self._timestep)
         if self._substeps < 1 or abs(self._substeps * robot.mj_model.opt.timestep - params.control_period) > 1e-12:
             raise ValueError(
                 f"control_period {params.control_period} s must be a whole multiple of the timestep "
@@ -219,8 +219,7 @@ class ClosedLoop:
         self.sim.set_ee_force(force)
         for _ in range(self._substeps):
             self.sim.step(out.torques)
-            self.events.record_actuators(out.torques, self.sim.joint_velocity, self._inverse_speed_limits,
-                                         self.sim.model.opt.timestep)
+            self.events.record_actuators(out.torques, self.sim.joint_velocity, self._inverse_speed_limits, self._timestep)
         return out, measured, v
 
     def _gait_tick(self, q: np.ndarray, v: np.ndarray, measured: np.ndarray) -> ControlOutput:

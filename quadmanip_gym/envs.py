@@ -7,8 +7,10 @@ Action (Box [-1, 1]^n, mapped onto the ranges of `configs/envs.yaml`, log-unifor
 masses, stiffnesses and ratios):
     0 M_b, 1 K_b, 2 zeta_b, 3 M_e / M_e^spec, 4 K_e / K_e^spec, 5 zeta_e  (D = 2 zeta sqrt(M K)),
     trot only: 6 df, 7 fs.
-The shipped ranges are centred so that the zero action is the paper's choice: the spec's EE
-gains, the nominal base (92 kg, 1000 N/m), critical damping and GP2 (df 0.65, fs 1.4).
+The shipped ranges are centred so that the zero action is the spec's EE gains, the nominal base
+(92 kg, 1000 N/m), critical damping and the centre of the gait box (df 0.6, fs 2.0 Hz); the gait
+box is the region where the robot trots within its joint speed limits (configs/envs.yaml). Each
+episode starts trotting at the paper's GP2 (df 0.65, fs 1.4), which lies inside it.
 
 Observation (Box, 38 entries, the same layout in every env; unused entries are 0):
     0:2   spec: log10 M_e^spec [kg], log10 K_e^spec [N/m]

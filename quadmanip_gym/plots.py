@@ -190,34 +190,35 @@ def demo_figure(t: np.ndarray, blocks: dict, path: Path) -> Path:
 
 
 def gait_feasibility_figure(doc: dict, path: Path) -> Path:
-    """Heat maps over (step frequency, duty factor): the legs' peak speed demand and the mean power, with
-    the feasible gaits outlined."""
+    """Heat maps over (step frequency, duty factor): the legs' peak speed demand (worst condition) and the
+    mean power trotting in place without a push, with the feasible gaits outlined."""
     dfs = sorted({r["duty_factor"] for r in doc["runs"]})
     fss = sorted({r["step_frequency"] for r in doc["runs"]})
-    demand = np.full((len(dfs), len(fss)), np.nan)
+    demand = np.zeros((len(dfs), len(fss)))
     power = np.full_like(demand, np.nan)
     feasible = np.ones_like(demand, dtype=bool)
     for r in doc["runs"]:
         i, j = dfs.index(r["duty_factor"]), fss.index(r["step_frequency"])
-        demand[i, j] = np.nanmax([demand[i, j], r["unlimited"]["peak_leg_speed_ratio"]])
-        power[i, j] = np.nanmax([power[i, j], r["limited"]["mean_power_W"]])
+        demand[i, j] = max(demand[i, j], r["unlimited"]["peak_leg_speed_ratio"])
+        if r["condition"] == "in_place":
+            power[i, j] = r["limited"]["mean_power_W"]
         feasible[i, j] &= r["feasible"]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for ax, values, title, cmap in ((axes[0], demand, "legs' peak |qd| / qd_max (bounds off, worst condition)",
-                                     "RdYlGn_r"), (axes[1], power, "mean mechanical power [W] (bounds on, worst)",
-                                                   "viridis")):
-        image = ax.imshow(values, origin="lower", aspect="auto", cmap=cmap)
+    panels = ((axes[0], demand, "legs' peak |qd| / qd_max, speed bounds off (worst condition)", "RdYlGn_r", 0, 2, "{:.2f}"),
+              (axes[1], power, "mean mechanical power [W], bounds on, in place, no push", "viridis", None, None, "{:.0f}"))
+    for ax, values, title, cmap, vmin, vmax, fmt in panels:
+        image = ax.imshow(values, origin="lower", aspect="auto", cmap=cmap, vmin=vmin,
+                          vmax=vmax if vmax is not None else np.nanpercentile(values, 90))
         fig.colorbar(image, ax=ax)
         for i in range(len(dfs)):
             for j in range(len(fss)):
-                ax.text(j, i, f"{values[i, j]:.2g}", ha="center", va="center", fontsize=7,
-                        fontweight="bold" if feasible[i, j] else "normal")
+                ax.text(j, i, fmt.format(values[i, j]), ha="center", va="center", fontsize=8)
                 if feasible[i, j]:
-                    ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2, ec="white"))
+                    ax.add_patch(plt.Rectangle((j - 0.48, i - 0.48), 0.96, 0.96, fill=False, lw=2, ec="black"))
         ax.set_xticks(range(len(fss)), [f"{f:g}" for f in fss])
         ax.set_yticks(range(len(dfs)), [f"{d:g}" for d in dfs])
         ax.set_xlabel("step frequency [Hz]")
         ax.set_ylabel("duty factor")
         ax.set_title(title, fontsize=9)
-    fig.suptitle("Trot gaits within the actuators' speed limits (outlined: feasible in every condition)")
+    fig.suptitle("Trot gaits within the joint speed limits (outlined: feasible in every condition)")
     return _save(fig, path)

@@ -177,13 +177,3 @@ def test_initial_action_std_per_entry(tmp_path):
     assert float(model.policy.log_std[3].exp()) == pytest.approx(0.05)
     with pytest.raises(ConfigError, match="duty_factor"):
         _set_initial_std(model, "ppo", {"duty_factor": 0.1}, 6)  # a trot-only entry on a stance env
-
-
-def test_the_shipped_trot_tuner_loads_and_acts_in_the_action_box():
-    from agents.evaluate import SHIPPED
-
-    env = QuadManipEnv("QuadManip-Trot-v0", **TINY)
-    obs, _ = env.reset(seed=0)
-    action = TunerPolicy(SHIPPED / "QuadManip-Trot-v0", env)(obs)  # refuses a layout it was not trained on
-    assert action.shape == env.action_space.shape and env.action_space.contains(action.astype(np.float32))
-    env.close()

@@ -66,10 +66,11 @@ def test_the_qp_keeps_a_soft_ee_within_the_gen3_speed_limits(robot, controller_p
     assert result.metrics["energy"]["energy_J"] == pytest.approx(e["energy_J"]["total"])
 
 
-def arm_drift(env, seed: int, hold: float = 2.0) -> tuple[float, float]:
+def arm_drift(env, seed: int, hold: float = 2.0) -> tuple[float, float, bool]:
     """Run an episode at the zero action, then hold the push at its last value for `hold` seconds so the
-    template comes to rest; returns (largest arm joint motion over the last second [rad], largest
-    posture error left to the posture task at the end, |N (q^d - q)| [rad])."""
+    template comes to rest. Returns the largest arm joint motion over the last second [rad], the largest
+    posture error left to the posture task at the end, |N (q^d - q)| [rad], and whether an arm joint rests
+    at a position limit (then the posture task's equilibrium lies beyond it and N (q^d - q) stays)."""
     env.reset(seed=seed)
     done = False
     while not done:
@@ -84,23 +85,30 @@ def arm_drift(env, seed: int, hold: float = 2.0) -> tuple[float, float]:
         if k >= round((hold - 1.0) / env.dt):
             last_second.append(loop.sim.data.qpos[INDEX.arm_q].copy())
     motion = np.ptp(np.array(last_second), axis=0).max()
-    q, _ = loop.sim.pinocchio_state()
-    loop.controller.refresh(q, loop.sim.pinocchio_state()[1])
-    return float(motion), float(np.abs(loop.controller.posture_error(q)).max())
+    q, v = loop.sim.pinocchio_state()
+    loop.controller.refresh(q, v)
+    model = loop.controller.dyn.model
+    arm = q[INDEX.arm_q]
+    at_limit = bool(np.any(np.minimum(arm - model.lowerPositionLimit[INDEX.arm_q],
+                                      model.upperPositionLimit[INDEX.arm_q] - arm) < 0.01))
+    return float(motion), float(np.abs(loop.controller.posture_error(q)).max()), at_limit
 
 
 def test_the_wrist_that_drifted_is_held():
     """Seed 901 of the Stance env (a 54 N step against a 4.5 kg / 927 N/m spec) let joint 7 drift by 3 rad."""
     env = gym.make("QuadManip-Stance-v0").unwrapped
-    motion, posture = arm_drift(env, 901)
+    motion, posture, at_limit = arm_drift(env, 901)
     env.close()
-    assert motion <= 0.05 and posture <= 0.05
+    assert motion <= 0.05 and posture <= 0.05 and not at_limit
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("env_id", ["QuadManip-Stance-v0", "QuadManip-ForceDisturbance-v0"])
 def test_arm_joints_are_held_in_twenty_episodes(env_id):
+    """No arm joint moves once the template is at rest, and each is where the posture task puts it, unless a
+    joint rests at its position limit (a push towards the robot folds the elbow, joint 4, onto its limit)."""
     env = gym.make(env_id).unwrapped
-    worst = max(max(arm_drift(env, 900 + i)) for i in range(20))
+    checks = [arm_drift(env, 900 + i) for i in range(20)]
     env.close()
-    assert worst <= 0.05
+    assert max(motion for motion, _, _ in checks) <= 0.05
+    assert max(posture for _, posture, at_limit in checks if not at_limit) <= 0.05

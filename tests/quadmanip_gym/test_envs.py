@@ -89,14 +89,14 @@ def test_reward_terms_sum_to_the_reward():
     env.close()
 
 
-def test_zero_action_is_the_papers_choice():
+def test_zero_action_is_the_spec_with_the_nominal_base_and_the_gait_box_centre():
     env = make("QuadManip-Trot-v0")
     _, info = env.reset(seed=2)
     _, _, _, _, step = env.step(np.zeros(8))
     p = step["parameters"]
     assert p["ee_mass"] == pytest.approx(info["spec"]["ee_mass"], rel=1e-9)
     assert p["base_mass"] == pytest.approx(92.0) and p["base_stiffness"] == pytest.approx(1000.0)
-    assert (p["duty_factor"], p["step_frequency"]) == pytest.approx((0.65, 1.4))
+    assert (p["duty_factor"], p["step_frequency"]) == pytest.approx((0.6, 2.0))
     env.close()
 
 
@@ -193,5 +193,5 @@ def test_force_disturbance_in_trot_mode():
     obs, info = env.reset(seed=11)
     assert env.action_space.shape == (8,) and info["force_profile"]["kind"] in {"step", "impulse", "ramp", "chirp"}
     _, _, terminated, _, step = env.step(np.zeros(8))
-    assert not terminated and step["parameters"]["duty_factor"] == pytest.approx(0.65)
+    assert not terminated and step["parameters"]["duty_factor"] == pytest.approx(0.6)  # the gait box centre
     env.close()
