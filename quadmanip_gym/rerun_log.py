@@ -51,8 +51,17 @@ class RerunLogger:
         else:
             raise ValueError(f"rerun mode {mode!r}: use 'spawn', 'connect', 'connect:URL' or 'save:PATH.rrd'")
         self.model = robot.mj_model
-        arm_joints = range(INDEX.arm_v.start - 6, INDEX.arm_v.stop - 6)  # in ctrl order
-        self._arm_speed_limits = robot.velocity_limits[list(arm_joints)]
+        # Constant lines drawn in each arm joint's panel: +-qd_max, and q_min / q_max where the joint has a range.
+        speed_limits = robot.velocity_limits[INDEX.arm_v.start - 6 : INDEX.arm_v.stop - 6]  # ctrl order
+        self._limit_lines = []  # (path, value, label, colour)
+        for k in range(ARM_DOF):
+            path, joint = f"/plots/arm/joint_{k + 1}", self.model.dof_jntid[INDEX.arm_v.start + k]
+            self._limit_lines += [(f"{path}/qd_max", speed_limits[k], "+qd_max", [220, 60, 60]),
+                                  (f"{path}/qd_min", -speed_limits[k], "-qd_max", [220, 60, 60])]
+            if self.model.jnt_limited[joint]:
+                lo, hi = self.model.jnt_range[joint]
+                self._limit_lines += [(f"{path}/q_min", lo, "q_min", [120, 160, 230]),
+                                      (f"{path}/q_max", hi, "q_max", [120, 160, 230])]
         self._bodies = list(range(1, self.model.nbody))
         self._paths = {b: f"/world/robot/{self.model.body(b).name}" for b in self._bodies}
         overview = rrb.Horizontal(
@@ -68,7 +77,7 @@ class RerunLogger:
             name="rendering",
         )
         joints = rrb.Grid(*[rrb.TimeSeriesView(origin=f"/plots/arm/joint_{k + 1}",
-                                               name=f"Gen3 joint {k + 1}: q [rad], qd [rad/s], speed limits")
+                                               name=f"Gen3 joint {k + 1}: q [rad], qd [rad/s], limits")
                             for k in range(ARM_DOF)], name="arm joints")
         self.rec.send_blueprint(rrb.Blueprint(rrb.Tabs(overview, joints), collapse_panels=True))
         self._log_static()
@@ -115,8 +124,8 @@ class RerunLogger:
             path = f"/plots/arm/joint_{k + 1}"
             rec.log(f"{path}/q", rr.SeriesLines(colors=[[30, 90, 200]], names=["q [rad]"]), static=True)
             rec.log(f"{path}/qd", rr.SeriesLines(colors=[[30, 30, 30]], names=["qd [rad/s]"]), static=True)
-            for name, label in (("qd_max", "+qd_max"), ("qd_min", "-qd_max")):
-                rec.log(f"{path}/{name}", rr.SeriesLines(colors=[[220, 60, 60]], names=[label]), static=True)
+        for path, _, label, color in self._limit_lines:
+            rec.log(path, rr.SeriesLines(colors=[color], names=[label], widths=[0.5]), static=True)
         for name, color in (("actual", [30, 30, 30]), ("reference", [220, 60, 60])):
             for part in ("base", "ee"):
                 for a in AXES:
@@ -171,10 +180,8 @@ class RerunLogger:
         for j, path in enumerate(self._scalar_paths):
             rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=scalars[:, j]))
         n = len(buf["t"])
-        for k, limit in enumerate(self._arm_speed_limits):  # the limits drawn as lines beside the speeds
-            for sign, name in ((1, "qd_max"), (-1, "qd_min")):
-                rec.send_columns(f"/plots/arm/joint_{k + 1}/{name}", indexes=times,
-                                 columns=rr.Scalars.columns(scalars=np.full(n, sign * limit)))
+        for path, value, _, _ in self._limit_lines:
+            rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=np.full(n, value)))
         for key in buf:
             buf[key].clear()
 

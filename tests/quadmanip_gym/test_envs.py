@@ -151,6 +151,8 @@ def test_rerun_recording_round_trip(tmp_path):
     assert "/world/robot/trunk" in paths and any(p.startswith("/world/robot/gen3_") for p in paths)
     # a panel per arm joint: angle, speed and the speed limits drawn beside it
     assert {f"/plots/arm/joint_{k}/{s}" for k in range(1, 8) for s in ("q", "qd", "qd_max", "qd_min")} <= paths
+    assert {f"/plots/arm/joint_{k}/{s}" for k in (2, 4, 6) for s in ("q_min", "q_max")} <= paths  # joints with a range
+    assert "/plots/arm/joint_1/q_min" not in paths  # joint 1 turns freely
 
 
 def test_async_vector_env():

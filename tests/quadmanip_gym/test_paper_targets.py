@@ -18,6 +18,7 @@ def test_stance_targets(robot, controller_params, paper):
     for r in run_experiments(robot, controller_params, paper, ids):
         m, e = r.metrics, r.events
         assert not e["fell"] and e["qp_failures"] == 0, r.run_id
+        assert e["velocity_limit_hits"] == 0, r.run_id  # no joint over its hardware speed limit
         assert m["stance_slip_mm"] < 5.0, r.run_id
         if r.run.figure == "fig5":
             assert m["ee"]["x"]["nrmse"] <= 0.03, r.run_id
@@ -30,5 +31,6 @@ def test_stance_targets(robot, controller_params, paper):
 def test_trot_targets(robot, controller_params, paper):
     for r in run_experiments(robot, controller_params, paper, ["fig6-gp1", "fig6-gp2", "fig6-gp3", "fig6-gp4"]):
         assert not r.events["fell"] and r.events["qp_failures"] == 0, r.run_id
+        assert r.events["velocity_limit_hits"] == 0, r.run_id
         assert r.table[-1, 0] - r.run.force.onset >= 10.0 - 2e-3, r.run_id  # 10 s of trot after the step
         assert r.metrics["ee"]["x"]["nrmse"] <= 0.15, r.run_id
