@@ -189,9 +189,10 @@ def cmd_demo(args) -> int:
     blocks = {name: np.array([getattr(r, name) for r in records]) for name in ("base", "base_ref", "ee", "ee_ref")}
     figure = demo_figure(t, blocks, out / "demo.png")
     print("rendering error (robot vs template), trot in place GP2, 50 N step along x at t = 1 s:")
+    print("(NRMSE: RMSE / the peak of the template's displacement magnitude, the same scale for every axis)")
     print(f"{'':6s} {'axis':4s} {'RMSE [mm]':>10s} {'peak [mm]':>10s} {'NRMSE':>8s}")
     for part in ("base", "ee"):
-        errors = metrics.axis_errors(blocks[part], blocks[f"{part}_ref"])
+        errors = metrics.rendering_errors(blocks[part], blocks[f"{part}_ref"])
         for axis, e in errors.items():
             nrmse = "n/a" if not np.isfinite(e["nrmse"]) else f"{100 * e['nrmse']:.2f} %"
             print(f"{part:6s} {axis:4s} {1e3 * e['rmse']:10.2f} {1e3 * e['peak_error']:10.2f} {nrmse:>8s}")

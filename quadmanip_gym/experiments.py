@@ -18,6 +18,7 @@ from pydantic import Field
 from controllers.gait import PAPER_GAITS, GaitParams
 from controllers.params import ControllerParams, ImpedanceParams, Strict
 from quadmanip_gym import metrics
+from quadmanip_gym.metrics import AXES
 from quadmanip_gym.campaign import run_jobs
 from quadmanip_gym.closed_loop import ClosedLoop
 from quadmanip_gym.robot import Robot
@@ -139,6 +140,9 @@ def evaluate(
     m = {
         "base": metrics.axis_errors(result.block("base"), result.block("base_ref")),
         "ee": metrics.axis_errors(result.block("ee"), result.block("ee_ref")),
+        # every axis and the 3D error, normalised by the template's peak displacement magnitude
+        "rendering": {part: metrics.rendering_errors(result.block(part), result.block(f"{part}_ref"))
+                      for part in ("base", "ee")},
         "base_force": metrics.force_tracking(result.block("fb_des"), result.block("fb_app")),
         "stance_slip_mm": float(1e3 * np.max(np.linalg.norm(loop.slip[:, :2], axis=1))),
         "foot_travel_mm": float(1e3 * np.max(np.linalg.norm((loop.controller.dyn.foot_pos - loop.feet_at_start)[:, :2], axis=1))),
@@ -252,6 +256,23 @@ def summary(results: list[RunResult], figures: list[Path]) -> str:
             f"| {energy['legs_J']:.0f} / {energy['arm_J']:.0f} | {energy['mean_power_W']:.1f} |"
         )
     lines += actuators
+    lines += [
+        "",
+        "## Every axis: robot vs template",
+        "",
+        "RMSE / peak error [mm] per axis and of the 3D error vector; NRMSE = RMSE / the peak of the template's "
+        "displacement magnitude (one scale for all axes).",
+        "",
+        "| run | base x | base y | base z | base 3D | base 3D NRMSE | EE x | EE y | EE z | EE 3D | EE 3D NRMSE |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        cells = []
+        for part in ("base", "ee"):
+            errors = r.metrics["rendering"][part]
+            cells += [f"{1e3 * errors[a]['rmse']:.1f} / {1e3 * errors[a]['peak_error']:.1f}" for a in (*AXES, "3d")]
+            cells.append(_pct(errors["3d"]["nrmse"]))
+        lines.append(f"| {r.run_id} | " + " | ".join(cells) + " |")
     trots = [r for r in results if r.run.gait is not None]
     if trots:
         lines += ["", "## Trot: rendering error while trotting in place", ""] + _trot_table(trots)

@@ -25,6 +25,21 @@ def axis_errors(actual: np.ndarray, reference: np.ndarray) -> dict[str, dict[str
     }
 
 
+def rendering_errors(actual: np.ndarray, reference: np.ndarray) -> dict[str, dict[str, float]]:
+    """RMSE [m], peak |error| [m] and NRMSE [-] of (N, 3) trajectories per axis and of the 3D error vector,
+    all normalised by one scale, the peak of the template's displacement magnitude max_t |reference(t)|
+    (so an axis nobody pushed along is judged against the motion that was asked for, not against ~0)."""
+    error = actual - reference
+    scale = float(np.max(np.linalg.norm(reference, axis=1)))
+    columns = {a: error[:, i] for i, a in enumerate(AXES)}
+    out = {}
+    for name, e in (*columns.items(), ("3d", np.linalg.norm(error, axis=1))):
+        rmse = float(np.sqrt(np.mean(e**2)))
+        out[name] = {"rmse": rmse, "peak_error": float(np.max(np.abs(e))),
+                     "nrmse": rmse / scale if scale > 1e-6 else float("nan"), "ref_peak": scale}
+    return out
+
+
 def steady_state(
     t: np.ndarray, actual: np.ndarray, expected: np.ndarray, window: float = 0.5
 ) -> dict[str, dict[str, float]]:

@@ -60,3 +60,18 @@ def test_frequency_response_recovers_the_template():
     a, b = template_state_matrices(params)
     ref = metrics.template_response(a[0], b[0], 0, f)
     np.testing.assert_allclose(np.abs(h), np.abs(ref), rtol=0.1)
+
+
+def test_rendering_errors_per_axis_and_in_3d_against_a_hand_computed_case():
+    from quadmanip_gym.metrics import rendering_errors
+
+    reference = np.array([[0.0, 0.0, 0.0], [0.03, 0.0, 0.04], [0.06, 0.0, 0.08]])  # peak |ref| = 0.1 m
+    actual = reference + np.array([[0.0, 0.0, 0.0], [0.0, 0.003, 0.004], [0.0, -0.003, 0.004]])
+    e = rendering_errors(actual, reference)
+    assert e["x"]["rmse"] == 0.0 and e["x"]["peak_error"] == 0.0
+    assert e["y"]["rmse"] == pytest.approx(np.sqrt(2 * 0.003**2 / 3)) and e["y"]["peak_error"] == pytest.approx(0.003)
+    assert e["3d"]["peak_error"] == pytest.approx(0.005)  # |(0, 0.003, 0.004)|
+    assert e["3d"]["rmse"] == pytest.approx(np.sqrt(2 * 0.005**2 / 3))
+    assert e["3d"]["nrmse"] == pytest.approx(e["3d"]["rmse"] / 0.1)  # one scale: the peak displacement magnitude
+    assert e["y"]["nrmse"] == pytest.approx(e["y"]["rmse"] / 0.1)  # an axis with no reference motion is still judged
+    assert np.isnan(rendering_errors(actual, np.zeros_like(actual))["3d"]["nrmse"])  # no motion asked: undefined
