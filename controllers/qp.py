@@ -237,11 +237,11 @@ class JointLimits:
         self._joint_lo, self._joint_hi = self.lo[INDEX.joints_v], self.hi[INDEX.joints_v]  # views
         self._speed_limited = self.qd_max is not None and bool(np.isfinite(self.qd_max).any())
         self.position_active = False  # some position bound is finite this tick
-        self._v = np.zeros(self.q_min.size)  # joint speeds of the last update [rad/s]
+        self._speed_lo, self._speed_hi = np.full(self.q_min.size, -INF), np.full(self.q_min.size, INF)  # kept for
+        # the fallback when a position bound tightened them (see speed_bounds)
 
     def update(self, q_joints: np.ndarray, v_joints: np.ndarray):
         lo, hi, inv_dt = self._joint_lo, self._joint_hi, 1.0 / self.dt
-        self._v = v_joints
         if self.qd_max is not None:
             np.subtract(-self.qd_max, v_joints, out=lo)
             lo *= inv_dt
@@ -262,17 +262,19 @@ class JointLimits:
         position_hi = np.where(room_hi < reach, (room_hi - step) / dt2, INF)
         if self.qd_max is None:
             lo[:], hi[:] = position_lo, position_hi
-        else:
-            np.maximum(lo, position_lo, out=lo)
-            np.minimum(hi, position_hi, out=hi)
-            np.minimum(lo, (self.qd_max - v_joints) * inv_dt, out=lo)  # the speed limit wins
-            np.maximum(hi, (-self.qd_max - v_joints) * inv_dt, out=hi)
+            return
+        np.copyto(self._speed_lo, lo)
+        np.copyto(self._speed_hi, hi)
+        np.maximum(lo, position_lo, out=lo)
+        np.minimum(hi, position_hi, out=hi)
+        np.minimum(lo, self._speed_hi, out=lo)  # the speed limit wins
+        np.maximum(hi, self._speed_lo, out=hi)
 
     def speed_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lo, hi) over u_dot of the speed bounds alone at the last update (the fallback without position bounds)."""
+        """(lo, hi) over u_dot of the speed bounds alone at the last update on which a position bound was
+        active (the fallback without position bounds, which is tried only then)."""
         lo, hi = np.full(INDEX.nv, -INF), np.full(INDEX.nv, INF)
-        lo[INDEX.joints_v] = (-self.qd_max - self._v) / self.dt
-        hi[INDEX.joints_v] = (self.qd_max - self._v) / self.dt
+        lo[INDEX.joints_v], hi[INDEX.joints_v] = self._speed_lo, self._speed_hi
         return lo, hi
 
     @property

@@ -67,6 +67,11 @@ class Events:
         self.energy_legs += float(effort[:N_LEG_JOINTS] @ speed[:N_LEG_JOINTS]) * dt
         self.energy_arm += float(effort[N_LEG_JOINTS:] @ speed[N_LEG_JOINTS:]) * dt
 
+    @property
+    def energy(self) -> float:
+        """[J] the mechanical work of all joints so far."""
+        return self.energy_legs + self.energy_arm
+
     def as_dict(self) -> dict:
         return {
             "fell": self.fell,
@@ -78,7 +83,7 @@ class Events:
             "velocity_limit_hits": self.velocity_limit_hits,
             "peak_speed_ratio": {"legs": float(self.peak_speed_ratio[:N_LEG_JOINTS].max()),
                                  "arm": [round(float(r), 4) for r in self.peak_speed_ratio[N_LEG_JOINTS:]]},
-            "energy_J": {"legs": self.energy_legs, "arm": self.energy_arm, "total": self.energy_legs + self.energy_arm},
+            "energy_J": {"legs": self.energy_legs, "arm": self.energy_arm, "total": self.energy},
             "failure_reasons": dict(self.failure_reasons),
         }
 
@@ -263,7 +268,7 @@ class ClosedLoop:
         """The actuators' mechanical work since t = 0 (metrics.energy_figures), split into legs and arm."""
         e = self.events
         travel = float(np.linalg.norm((self.sim.base_position() - self.start_position)[:2]))
-        out = metrics.energy_figures(e.energy_legs + e.energy_arm, self.time, self.controller.weight, travel)
+        out = metrics.energy_figures(e.energy, self.time, self.controller.weight, travel)
         return out | {"legs_J": e.energy_legs, "arm_J": e.energy_arm}
 
     @property

@@ -227,7 +227,7 @@ class QuadManipEnv(gym.Env):
         ticks = max(1, round(duration / self.dt))
         events = self.loop.events
         held_before, failures_before, saturated_before = events.held_torques, events.qp_failures, events.torque_limit_hits
-        speed_hits_before, energy_before = events.velocity_limit_hits, events.energy_legs + events.energy_arm
+        speed_hits_before, energy_before = events.velocity_limit_hits, events.energy
         position_before = self.loop.sim.base_position()
         # Per tick only a row copy; the segment's statistics are computed once, below.
         rows = np.empty((ticks, 15))  # base, base_ref, ee, ee_ref, measured force
@@ -260,7 +260,7 @@ class QuadManipEnv(gym.Env):
         saturation = (events.torque_limit_hits - saturated_before) / max(n, 1)
         seconds = n * self.dt  # rates x duration: an episode's reward does not depend on how many steps it took
         travel = float(np.linalg.norm((self.loop.sim.base_position() - position_before)[:2]))
-        energy = metrics.energy_figures(events.energy_legs + events.energy_arm - energy_before, seconds,
+        energy = metrics.energy_figures(events.energy - energy_before, seconds,
                                         self.loop.controller.weight, travel)
         terms = {
             "base_error": -w.base * float(self._errors[0]) * seconds,

@@ -123,3 +123,15 @@ def test_assemble_makes_the_least_squares_hessian():
 def test_joint_limit_bounds_refuse_a_one_sided_limit():
     with pytest.raises(ValueError, match="one finite position limit"):
         JointLimits(np.array([-1.0]), np.array([np.inf]), None, 1e-3, horizon=0.1)
+
+
+def test_speed_bounds_alone_are_kept_for_the_fallback_when_a_position_bound_tightens_them():
+    dt, qd_max = 1e-3, np.full(19, 1.0)
+    limits = JointLimits(np.full(19, -1.0), np.full(19, 1.0), qd_max, dt, horizon=0.1)
+    q, qd = np.full(19, 0.9995), np.full(19, 0.9)  # 0.5 mm from the upper limit at 0.9 rad/s: it must brake
+    limits.update(q, qd)
+    assert limits.position_active and np.all(limits.hi[INDEX.joints_v] < (qd_max - qd) / dt)
+    lo, hi = limits.speed_bounds()
+    np.testing.assert_allclose(lo[INDEX.joints_v], (-qd_max - qd) / dt)
+    np.testing.assert_allclose(hi[INDEX.joints_v], (qd_max - qd) / dt)
+    assert np.all(np.isinf(lo[INDEX.base_v])) and np.all(np.isinf(hi[INDEX.base_v]))
