@@ -95,12 +95,14 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, r
     `ranges`: the env's `quadmanip_gym.envs.action_ranges`; an action of the same shape means
     other gains under other ranges, so a policy trained on one set would act wrongly on another.
     """
-    from quadmanip_gym.envs import LAYOUT
+    from quadmanip_gym.layout import LAYOUT
 
     if meta["env_id"] != env_id:
         raise ValueError(f"checkpoint was trained on {meta['env_id']}, not {env_id}")
     if meta.get("layout") != LAYOUT:
-        raise ValueError(f"checkpoint has observation/action layout {meta.get('layout')!r}; this version uses {LAYOUT!r}")
+        raise ValueError(f"checkpoint has observation/action layout {meta.get('layout')!r}; this version uses {LAYOUT!r} "
+                         f"(v3: the spec is the whole template, actions are gain scales of it, the reward is measured "
+                         f"against it): retrain")
     if tuple(meta["observation_shape"]) != tuple(observation_shape) or tuple(meta["action_shape"]) != tuple(action_shape):
         raise ValueError(
             f"checkpoint layout obs {tuple(meta['observation_shape'])}, action {tuple(meta['action_shape'])} does not "

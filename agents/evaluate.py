@@ -1,24 +1,43 @@
-"""Evaluate a tuner against the paper's fixed gaits, a random policy and the Optuna baseline, on the same episodes.
+"""Evaluate a tuner against the paper's fixed gaits, a random policy and the Optuna baseline, on held-out contexts.
 
-Episodes use fixed evaluation seeds (10**6 + i) that training and Optuna never use. Writes a
-markdown and JSON table, a bar plot of the rewards and learning curves (reward against
-simulated seconds: the tuner's training episodes and the Optuna trials).
+A context is a named override of the env's config (`configs/suite.yaml`); `--suite` runs them all,
+without it only `train_like`. Every policy plays the same episodes (seeds 10**6 + i, which training
+and Optuna never use). Writes `evaluation.md` (a table per context and overall), `evaluation.json`
+and a grouped bar plot of cost (minus the reward) and rendering error per context.
 """
 
 from __future__ import annotations
 
-import csv
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
 from agents.common import EVAL_SEED_BASE, check_compatible, read_meta
-from agents.optuna_baseline import SpecRelativePolicy, optimize_parallel, run_episode
+from agents.optuna_baseline import fixed_policy, optimize_parallel, run_episode
 from controllers.gait import PAPER_GAITS
-from quadmanip_gym.envs import FixedGainPolicy, QuadManipEnv, action_ranges
+from quadmanip_gym.baselines import FixedGainPolicy, RandomPolicy
+from quadmanip_gym.campaign import run_jobs
+from quadmanip_gym.config import ConfigError, merge, read_yaml
+from quadmanip_gym.envs import QuadManipEnv, action_ranges
 
 SHIPPED = Path(__file__).parent / "tuners"
+METRICS = ("reward_mean", "reward_std", "render_err_mean", "track_err_mean", "energy_mean", "spec_dev_mean", "falls",
+           "qp_failures", "velocity_limit_hits")
+
+
+def load_suite(env_id: str, names: list[str] | None = None, path: str | Path = "suite") -> dict[str, dict]:
+    """The named contexts of an env id (`configs/suite.yaml`), all or those in `names`."""
+    contexts = read_yaml(path).get(env_id)
+    if not contexts:
+        raise ConfigError(f"no evaluation contexts for {env_id} in {path}")
+    if names is None:
+        return contexts
+    unknown = [n for n in names if n not in contexts]
+    if unknown:
+        raise ConfigError(f"unknown context(s) {unknown} for {env_id}; known: {', '.join(contexts)}")
+    return {n: contexts[n] for n in names}
 
 
 def check_for_env(meta: dict, env: QuadManipEnv) -> None:
@@ -30,109 +49,127 @@ class TunerPolicy:
     """A trained model with its observation normalisation, acting deterministically."""
 
     def __init__(self, folder: str | Path, env: QuadManipEnv):
-        import pickle
-
         from stable_baselines3 import PPO, SAC
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
         folder = Path(folder)
         self.meta = read_meta(folder)
         check_for_env(self.meta, env)
         self.model = {"ppo": PPO, "sac": SAC}[self.meta["algo"]].load(folder / "model.zip", device="cpu")
-        self.obs_rms, self.clip, self.epsilon = None, 10.0, 1e-8
-        if (folder / "vecnormalize.pkl").exists():
-            with open(folder / "vecnormalize.pkl", "rb") as f:  # trusted input: SB3's own pickle
-                normalizer = pickle.load(f)
-            if normalizer.norm_obs:
-                self.obs_rms, self.clip, self.epsilon = normalizer.obs_rms, normalizer.clip_obs, normalizer.epsilon
+        self.normalizer = None
+        if (folder / "vecnormalize.pkl").exists():  # trusted input: SB3's own pickle
+            self.normalizer = VecNormalize.load(str(folder / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+            self.normalizer.training = False
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
-        obs = np.asarray(observation, dtype=np.float64)
-        if self.obs_rms is not None:
-            obs = np.clip((obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip, self.clip)
+        obs = np.asarray(observation, dtype=np.float32)
+        if self.normalizer is not None and self.normalizer.norm_obs:
+            obs = self.normalizer.normalize_obs(obs)
         action, _ = self.model.predict(obs.astype(np.float32), deterministic=True)
         return action
 
-
-class RandomPolicy:
-    """Uniform actions; seeded per episode, so an episode's draws do not depend on which process runs it."""
-
-    def __init__(self, env: QuadManipEnv, seed: int = 0):
-        self.space = env.action_space
-        self.space.seed(seed)
-
-    def __call__(self, observation):
-        return self.space.sample()
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self(observation), None
 
 
-_process_env: QuadManipEnv | None = None
-_worker_policies: dict[str, object] = {}
+_process: dict = {"envs": {}, "policies": {}}
 
 
 def _init_worker(env_id: str, env_kwargs: dict | None) -> None:
-    """One env per process, and its policies built once (a tuner loads its model once)."""
-    global _process_env
     import torch
 
     torch.set_num_threads(1)
-    _process_env = QuadManipEnv(env_id, **(env_kwargs or {}))
-    _worker_policies.clear()
+    _process.update(env_id=env_id, env_kwargs=env_kwargs or {}, envs={}, policies={})
 
 
-def _episode(job: tuple[str, object, int]) -> dict:
-    """One held-out episode of one policy (name, what builds it, seed) in this process's env."""
-    name, spec, seed = job
-    env = _process_env
+def _env(context: str, overrides: dict) -> QuadManipEnv:
+    envs = _process["envs"]
+    if context not in envs:
+        envs[context] = QuadManipEnv(_process["env_id"], **merge(_process["env_kwargs"], overrides))
+    return envs[context]
+
+
+def _episode(job: tuple) -> dict:
+    """One held-out episode: (context, its overrides, policy name, what builds the policy, seed)."""
+    context, overrides, name, spec, seed = job
+    env = _env(context, overrides)
     if name == "random":
         return run_episode(env, RandomPolicy(env, seed=seed), seed)
-    if name not in _worker_policies:
-        build = {"tuner": lambda: TunerPolicy(spec, env), "optuna": lambda: SpecRelativePolicy(env, spec)}
-        _worker_policies[name] = build.get(name, lambda: FixedGainPolicy(env, name))()
-    return run_episode(env, _worker_policies[name], seed)
+    policies = _process["policies"]
+    if name not in policies:
+        build = {"tuner": lambda: TunerPolicy(spec, env), "optuna": lambda: fixed_policy(env, spec),
+                 "spec": lambda: FixedGainPolicy(env)}
+        policies[name] = build.get(name, lambda: FixedGainPolicy(env, name))()
+    return run_episode(env, policies[name], seed)
 
 
-def _run_episodes(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int):
-    """Results of the episodes, in the jobs' order, from `n_jobs` processes (episodes are independent:
-    each is seeded, so the results do not depend on n_jobs)."""
+def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress) -> list[dict]:
+    _init_worker(env_id, env_kwargs)
     if n_jobs <= 1:
-        _init_worker(env_id, env_kwargs)
         try:
-            yield from map(_episode, jobs)
+            return run_jobs(_episode, jobs, progress=progress, weight=lambda j: 1)
         finally:
-            _process_env.close()
-        return
+            for env in _process["envs"].values():
+                env.close()
     import multiprocessing as mp
 
+    results = []
     with mp.get_context("spawn").Pool(n_jobs, initializer=_init_worker, initargs=(env_id, env_kwargs)) as pool:
-        yield from pool.imap(_episode, jobs)
+        for result in pool.imap(_episode, jobs):
+            results.append(result)
+            if progress is not None:
+                progress(1)
+    return results
 
 
 def summarize(results: list[dict]) -> dict:
+    mean = lambda key: float(np.mean([r[key] for r in results]))  # noqa: E731
     rewards = [r["reward"] for r in results]
     return {
         "reward_mean": float(np.mean(rewards)), "reward_std": float(np.std(rewards)),
-        "base_err_mean": float(np.mean([r["base_err"] for r in results])),
-        "ee_err_mean": float(np.mean([r["ee_err"] for r in results])),
-        "spec_dev_mean": float(np.mean([r["spec_dev"] for r in results])),
+        "render_err_mean": mean("render_err"), "track_err_mean": mean("track_err"),
+        "energy_mean": mean("energy_J"), "spec_dev_mean": mean("spec_dev"),
         "falls": int(sum(r["fell"] for r in results)), "qp_failures": int(sum(r["qp_failures"] for r in results)),
+        "velocity_limit_hits": int(sum(r["velocity_limit_hits"] for r in results)),
     }
+
+
+def overall(contexts: dict) -> dict:
+    """Per policy: the mean over contexts of each mean, the sum of the counts; reward_std is the
+    standard deviation of the context means."""
+    policies = next(iter(contexts.values()))["policies"]
+    out = {}
+    for name in policies:
+        rows = [c["policies"][name] for c in contexts.values()]
+        out[name] = {k: float(np.mean([r[k] for r in rows])) for k in METRICS if k not in ("falls", "qp_failures",
+                                                                                            "velocity_limit_hits")}
+        out[name]["reward_std"] = float(np.std([r["reward_mean"] for r in rows]))
+        out[name] |= {k: int(sum(r[k] for r in rows)) for k in ("falls", "qp_failures", "velocity_limit_hits")}
+    return out
 
 
 def evaluate(
     env_id: str,
     model: str | Path | None = None,
-    episodes: int = 50,
+    episodes: int = 10,
     out: str | Path = "out/evaluate",
     json_path: str | Path | None = None,
     optuna_budget: float | None = None,
     storage: str | None = None,
     n_jobs: int = 1,
     env_kwargs: dict | None = None,
+    suite: bool = False,
+    contexts: list[str] | None = None,
     progress=None,
 ) -> dict:
-    """Compare the policies on `episodes` held-out episodes; writes table, JSON and plots into `out`."""
+    """Compare the policies on `episodes` held-out episodes per context; writes tables, JSON and a plot into `out`."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    chosen = load_suite(env_id, contexts if contexts is not None else (None if suite else ["train_like"]))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    trot = env.trot
     folder = Path(model) if model is not None else SHIPPED / env_id
     meta = None
     specs: dict[str, object] = {}  # policy name -> what builds it (picklable, for worker processes)
@@ -141,11 +178,11 @@ def evaluate(
         check_for_env(meta, env)
         specs["tuner"] = str(folder)
     elif model is not None:
-        raise FileNotFoundError(f"no tuner checkpoint at {folder}")
+        raise FileNotFoundError(f"no tuner checkpoint at {folder} (no meta.json)")
     else:
         print(f"no tuner ships for {env_id}: evaluating the baselines only (pass --model DIR for a trained one)")
     env.close()
-    specs |= {gp: None for gp in PAPER_GAITS}
+    specs |= {gp: None for gp in PAPER_GAITS} if trot else {"spec": None}
     specs["random"] = None
     budget = optuna_budget if optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
     study = optimize_parallel(
@@ -154,75 +191,100 @@ def evaluate(
     )
     specs["optuna"] = study["best_params"]
 
-    jobs = [(name, spec, EVAL_SEED_BASE + i) for name, spec in specs.items() for i in range(episodes)]
-    results: dict[str, list[dict]] = {name: [] for name in specs}
-    for (name, _, _), result in zip(jobs, _run_episodes(env_id, env_kwargs, jobs, n_jobs)):
-        results[name].append(result)
-        if progress is not None:
-            progress(name, result["simulated_s"])
-    table = {name: summarize(r) for name, r in results.items()}
-    doc = {"policies": table, "episodes": episodes, "env": env_id,
+    jobs = [(c, o, name, spec, EVAL_SEED_BASE + i) for c, o in chosen.items() for name, spec in specs.items()
+            for i in range(episodes)]
+    results = _run(env_id, env_kwargs, jobs, n_jobs, None if progress is None else (lambda n: progress("suite", n)))
+    by = {}
+    for (c, _, name, _, _), r in zip(jobs, results):
+        by.setdefault(c, {}).setdefault(name, []).append(r)
+    table = {c: {"overrides": chosen[c], "policies": {n: summarize(r) for n, r in by[c].items()}} for c in chosen}
+    doc = {"env": env_id, "episodes": episodes, "contexts": table, "overall": overall(table),
            "optuna": {"budget_simulated_s": budget, "trials": study["trials"], "best_params": study["best_params"]},
            "tuner": meta}
-    (out / "evaluation.json").write_text(json.dumps(doc, indent=2))
+    text = json.dumps(doc, indent=2)
+    (out / "evaluation.json").write_text(text)
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
-        Path(json_path).write_text(json.dumps(doc, indent=2))
+        Path(json_path).write_text(text)
     (out / "evaluation.md").write_text(markdown(doc))
-    _plots(doc, study, folder if meta else None, meta["algo"].upper() if meta else "", out)
+    plot(doc, out / "suite.png")
     return doc
 
 
+def _row(name: str, s: dict) -> str:
+    return (f"| {name} | {-s['reward_mean']:.2f} +- {s['reward_std']:.2f} | {s['render_err_mean']:.4f} | "
+            f"{s['track_err_mean']:.4f} | {s['energy_mean']:.0f} | {s['spec_dev_mean']:.3f} | {s['falls']} | "
+            f"{s['qp_failures']} | {s['velocity_limit_hits']} |")
+
+
+HEADER = ["| policy | cost (mean +- std) | render err | track err | energy [J] | spec dev | falls | QP failures | "
+          "ticks over a speed limit |", "|---|---|---|---|---|---|---|---|---|"]
+
+
 def markdown(doc: dict) -> str:
-    lines = [f"# {doc['env']}: {doc['episodes']} held-out episodes", "",
-             "| policy | reward (mean +- std) | base err [mm] | EE err [mm] | spec dev | falls | QP failures |",
-             "|---|---|---|---|---|---|---|"]
-    for name, s in doc["policies"].items():
-        lines.append(f"| {name} | {s['reward_mean']:.2f} +- {s['reward_std']:.2f} | {s['base_err_mean']:.2f} | "
-                     f"{s['ee_err_mean']:.2f} | {s['spec_dev_mean']:.3f} | {s['falls']} | {s['qp_failures']} |")
-    p = doc["policies"]
-    if "tuner" in p:
-        best_gp = max(("gp1", "gp2", "gp3", "gp4"), key=lambda g: p[g]["reward_mean"])
-        gain = 1.0 - p["tuner"]["reward_mean"] / p[best_gp]["reward_mean"] if p[best_gp]["reward_mean"] else float("nan")
-        lines += ["", f"Tuner vs best fixed gait ({best_gp}): reward {100 * gain:+.1f} % closer to zero "
-                      f"(target >= 20 %); vs Optuna: {p['tuner']['reward_mean'] - p['optuna']['reward_mean']:+.2f}."]
+    """Tables per context and overall; cost = minus the reward; errors are dimensionless (reward's scale)."""
+    lines = [f"# {doc['env']}: {doc['episodes']} held-out episodes per context", "",
+             "cost = minus the episode reward; render err = time-mean dimensionless error against the spec's "
+             "template, track err = against the commanded one (quadmanip_gym.reward); std = episode-to-episode.", ""]
+    for c, ctx in doc["contexts"].items():
+        lines += [f"## {c}", "", f"overrides: `{json.dumps(ctx['overrides'])}`", "", *HEADER]
+        lines += [_row(n, s) for n, s in ctx["policies"].items()]
+        lines.append("")
+    lines += ["## overall (mean over contexts; std = across contexts)", "", *HEADER]
+    lines += [_row(n, s) for n, s in doc["overall"].items()]
+    lines += ["", *verdict(doc)]
     return "\n".join(lines) + "\n"
 
 
-def _plots(doc: dict, study: dict, tuner_folder: Path | None, algo: str, out: Path) -> None:
+def verdict(doc: dict) -> list[str]:
+    """The suite's targets for a tuner: its cost against the best fixed gait's and Optuna's, overall and per context."""
+    o = doc["overall"]
+    if "tuner" not in o:
+        return []
+    fixed = [n for n in o if n.startswith("gp") or n == "spec"]
+    best = min(fixed, key=lambda n: -o[n]["reward_mean"])
+    cost = {n: -o[n]["reward_mean"] for n in o}
+    lines = [f"Tuner cost {cost['tuner']:.2f}: {100 * (1 - cost['tuner'] / cost[best]):+.1f} % below the best fixed "
+             f"gait ({best}, {cost[best]:.2f}; target >= 25 %), {100 * (1 - cost['tuner'] / cost['optuna']):+.1f} % "
+             f"below Optuna ({cost['optuna']:.2f}; target >= 10 %)."]
+    n = doc["episodes"]
+    for c, ctx in doc["contexts"].items():
+        p = ctx["policies"]
+        for other in (best, "optuna"):
+            gap = -p["tuner"]["reward_mean"] + p[other]["reward_mean"]
+            noise = math.hypot(p["tuner"]["reward_std"], p[other]["reward_std"]) / math.sqrt(n)
+            if gap > noise:
+                lines.append(f"- {c}: tuner costs {gap:.2f} more than {other} (noise {noise:.2f})")
+        if p["tuner"]["render_err_mean"] > p[best]["render_err_mean"]:
+            lines.append(f"- {c}: tuner's render err {p['tuner']['render_err_mean']:.4f} > {best}'s "
+                         f"{p[best]['render_err_mean']:.4f}")
+    return lines
+
+
+def plot(doc: dict, path: Path) -> None:
+    """Grouped bars per context: cost and rendering error of each policy."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = list(doc["policies"])
-    means = [doc["policies"][n]["reward_mean"] for n in names]
-    stds = [doc["policies"][n]["reward_std"] for n in names]
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.bar(names, means, yerr=stds, color=["tab:green" if n == "tuner" else "tab:gray" for n in names])
-    ax.set_ylabel("episode reward")
-    ax.set_title(f"{doc['env']}: {doc['episodes']} held-out episodes")
+    contexts = list(doc["contexts"])
+    policies = [p for p in next(iter(doc["contexts"].values()))["policies"]]
+    width = 0.8 / len(policies)
+    fig, axes = plt.subplots(2, 1, figsize=(max(7, 1.1 * len(contexts) + 3), 6), sharex=True)
+    x = np.arange(len(contexts))
+    for k, name in enumerate(policies):
+        rows = [doc["contexts"][c]["policies"][name] for c in contexts]
+        for ax, key in zip(axes, ("reward_mean", "render_err_mean")):
+            values = [-r[key] if key == "reward_mean" else r[key] for r in rows]
+            ax.bar(x + (k - (len(policies) - 1) / 2) * width, values, width, label=name,
+                   color="tab:green" if name == "tuner" else None)
+    axes[0].set_ylabel("cost (-reward)")
+    axes[0].set_yscale("log")
+    axes[1].set_ylabel("render err (vs spec)")
+    axes[1].set_xticks(x, contexts, rotation=30, ha="right")
+    axes[0].legend(ncol=min(len(policies), 4), fontsize=8)
+    axes[0].set_title(f"{doc['env']}: {doc['episodes']} held-out episodes per context")
     fig.tight_layout()
-    fig.savefig(out / "rewards.png", dpi=110)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    if tuner_folder is not None and (tuner_folder / "learning_curve.csv").exists():
-        with open(tuner_folder / "learning_curve.csv") as f:
-            rows = list(csv.DictReader(f))
-        x = np.array([float(r["simulated_s"]) for r in rows])
-        y = np.array([float(r["episode_reward"]) for r in rows])
-        ax.plot(x, y, ".", color="tab:green", alpha=0.3, ms=3)
-        if len(y) >= 20:
-            k = 20
-            ax.plot(x[k - 1:], np.convolve(y, np.ones(k) / k, mode="valid"), color="tab:green", label=f"tuner ({algo})")
-    hx = [h["simulated_s"] for h in study["history"]]
-    hy = np.maximum.accumulate([h["value"] for h in study["history"]]) if study["history"] else []
-    ax.plot(hx, hy, color="tab:blue", label="Optuna best so far")
-    ax.set_yscale("symlog", linthresh=10.0)  # early exploration costs thousands; the end is tens
-    ax.set_xlabel("simulated seconds of training")
-    ax.set_ylabel("episode reward (symlog)")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "learning_curves.png", dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -1,8 +1,7 @@
-"""The black-box baseline: Optuna searches one fixed parameter vector for an env, at a simulated-time budget.
+"""The black-box baseline: Optuna searches one fixed action vector for an env, at a simulated-time budget.
 
-The vector is spec-relative for the EE (M_e = spec * exp(d_m), K_e = spec * exp(d_k)), absolute
-for the rest (base mass, stiffness, damping ratios, and in trot duty factor and step frequency),
-so that it can express "the spec's gains with the paper's GP2" exactly. Each trial runs
+The vector is the tuner's own parametrisation (the env's action entries in [-1, 1]: gain scales
+of the spec, and in trot the gait), held for every step of every episode. Each trial runs
 `episodes_per_trial` episodes on its own seeds (disjoint from training and evaluation) and scores
 their mean reward; the study stops when the trials' simulated seconds reach the budget.
 
@@ -17,29 +16,14 @@ import math
 import numpy as np
 
 from agents.common import OPTUNA_SEED_BASE
+from quadmanip_gym.baselines import FixedActionPolicy, FixedGainPolicy
 from quadmanip_gym.envs import QuadManipEnv
+from quadmanip_gym.layout import action_names
 
 
-class SpecRelativePolicy:
-    """A fixed parameter vector, with the EE gains relative to each episode's spec."""
-
-    def __init__(self, env: QuadManipEnv, params: dict[str, float]):
-        self.env, self.params = env, dict(params)
-
-    def __call__(self, observation: np.ndarray) -> np.ndarray:
-        ee_mass, ee_stiffness = (10.0 ** np.asarray(observation, dtype=float)[0:2]).tolist()
-        p = self.params
-        values = {
-            "base_mass": p["base_mass"], "base_stiffness": p["base_stiffness"],
-            "base_damping_ratio": p["base_damping_ratio"], "ee_damping_ratio": p["ee_damping_ratio"],
-            "ee_mass": ee_mass * math.exp(p["d_log_ee_mass"]),
-            "ee_stiffness": ee_stiffness * math.exp(p["d_log_ee_stiffness"]),
-            "duty_factor": p.get("duty_factor", 0.65), "step_frequency": p.get("step_frequency", 1.4),
-        }
-        return self.env.action_for(values)
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return self(observation), None
+def fixed_policy(env: QuadManipEnv, params: dict[str, float]) -> FixedActionPolicy:
+    """The policy of a study's parameters (one value in [-1, 1] per action entry, by name)."""
+    return FixedActionPolicy([params[name] for name in action_names(env.trot)])
 
 
 def storage_from(url: str | None):
@@ -55,42 +39,35 @@ def storage_from(url: str | None):
     return url
 
 
-def run_episode(env: QuadManipEnv, policy, seed: int) -> dict:
-    """One episode; its total reward, mean errors and deviation, falls, QP failures and simulated seconds."""
-    obs, _ = env.reset(seed=seed)
-    total, steps, simulated = 0.0, 0, 0.0
-    base, ee, spec, failures, fell = [], [], [], 0, False
+def run_episode(env: QuadManipEnv, policy, seed: int, options: dict | None = None) -> dict:
+    """One episode: its total reward, time-weighted mean errors (against the spec, against the commanded
+    template), energy, commanded deviation from the spec, falls, QP failures and simulated seconds."""
+    obs, _ = env.reset(seed=seed, options=options)
+    total, steps, simulated, energy, failures, speed_hits, fell = 0.0, 0, 0.0, 0.0, 0, 0, False
+    sums = {"render_err": 0.0, "track_err": 0.0, "spec_dev": 0.0}
     while True:
         obs, reward, terminated, truncated, info = env.step(policy(obs))
         total += reward
         steps += 1
-        simulated += info["segment_seconds"]
-        base.append(info["base_error_mm"])
-        ee.append(info["ee_error_mm"])
-        spec.append(info["spec_deviation"])
+        seconds = info["segment_seconds"]
+        simulated += seconds
+        sums["render_err"] += info["render_error"] * seconds
+        sums["track_err"] += info["track_error"] * seconds
+        sums["spec_dev"] += info["spec_deviation"] * seconds
+        energy += info["energy_J"]
         failures += info["qp_failures"]
-        fell |= bool(info["fell"]) or info["termination_reason"].startswith("simulator")
+        speed_hits += info["velocity_limit_hits"]
+        fell |= bool(info["fell"])
         if terminated or truncated:
             break
-    return {"reward": total, "steps": steps, "simulated_s": simulated, "base_err": float(np.mean(base)),
-            "ee_err": float(np.mean(ee)), "spec_dev": float(np.mean(spec)), "fell": fell, "qp_failures": failures}
+    return {"reward": total, "steps": steps, "simulated_s": simulated, "energy_J": energy, "fell": fell,
+            "qp_failures": failures, "velocity_limit_hits": speed_hits,
+            **{k: v / max(simulated, 1e-9) for k, v in sums.items()}}
 
 
 def _suggest(trial, env: QuadManipEnv) -> dict[str, float]:
-    """One trial's vector, each entry over the env's own action range (the EE ratios as their logarithms)."""
-    r = env.cfg.actions
-    params = {
-        "base_mass": trial.suggest_float("base_mass", *r.base_mass, log=True),
-        "base_stiffness": trial.suggest_float("base_stiffness", *r.base_stiffness, log=True),
-        "base_damping_ratio": trial.suggest_float("base_damping_ratio", *r.base_damping_ratio),
-        "ee_damping_ratio": trial.suggest_float("ee_damping_ratio", *r.ee_damping_ratio),
-        "d_log_ee_mass": trial.suggest_float("d_log_ee_mass", *map(math.log, r.ee_mass_ratio)),
-        "d_log_ee_stiffness": trial.suggest_float("d_log_ee_stiffness", *map(math.log, r.ee_stiffness_ratio)),
-    }
-    if env.trot:
-        params["duty_factor"] = trial.suggest_float("duty_factor", *r.duty_factor)
-        params["step_frequency"] = trial.suggest_float("step_frequency", *r.step_frequency)
-    return params
+    """One trial's vector: every action entry in [-1, 1]."""
+    return {name: trial.suggest_float(name, -1.0, 1.0) for name in action_names(env.trot)}
 
 
 def optimize(
@@ -114,14 +91,10 @@ def optimize(
         load_if_exists=True, sampler=optuna.samplers.TPESampler(seed=seed),
     )
     if not study.trials:  # start from the paper's choice: the spec's gains with GP2
-        start = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0, "ee_damping_ratio": 1.0,
-                 "d_log_ee_mass": 0.0, "d_log_ee_stiffness": 0.0}
-        if env.trot:
-            start |= {"duty_factor": 0.65, "step_frequency": 1.4}
-        study.enqueue_trial(start)
+        study.enqueue_trial(dict(zip(action_names(env.trot), FixedGainPolicy(env, "gp2").action.tolist())))
 
     def objective(trial):
-        policy = SpecRelativePolicy(env, _suggest(trial, env))
+        policy = fixed_policy(env, _suggest(trial, env))
         results = [run_episode(env, policy, OPTUNA_SEED_BASE + 100 * trial.number + k) for k in range(episodes_per_trial)]
         simulated = sum(r["simulated_s"] for r in results)
         trial.set_user_attr("simulated_s", simulated)

@@ -19,7 +19,8 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from quadmanip_gym.config import ConfigError, load_env_config
-from quadmanip_gym.envs import ACTION_NAMES, LAYOUT, action_ranges
+from quadmanip_gym.envs import action_ranges
+from quadmanip_gym.layout import LAYOUT, action_names
 from agents.common import (
     ALGOS,
     check_compatible,
@@ -50,12 +51,12 @@ class TrainingMonitor(BaseCallback):
         self.simulated = simulated
         self.total, self.progress = total, progress
         self._since_save = 0
-        self._ee_errors: list[float] = []
+        self._render_errors: list[float] = []
         self._bar = None
         self._curve = open(folder / "learning_curve.csv", "a", newline="")
         self._writer = csv.writer(self._curve)
         if self._curve.tell() == 0:
-            self._writer.writerow(["timesteps", "simulated_s", "episode_reward", "episode_steps", "ee_error_mm"])
+            self._writer.writerow(["timesteps", "simulated_s", "episode_reward", "episode_steps", "render_error"])
 
     def _on_training_start(self) -> None:
         if self.progress:
@@ -66,16 +67,16 @@ class TrainingMonitor(BaseCallback):
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
             self.simulated += info.get("segment_seconds", 0.0)
-            self._ee_errors.append(info.get("ee_error_mm", np.nan))
+            self._render_errors.append(info.get("render_error", np.nan))
             episode = info.get("episode")
             if episode is not None:
                 self._writer.writerow([self.num_timesteps, f"{self.simulated:.3f}", f"{episode['r']:.4f}", episode["l"],
-                                       f"{np.nanmean(self._ee_errors[-episode['l']:]):.4f}"])
+                                       f"{np.nanmean(self._render_errors[-episode['l']:]):.4f}"])
         n = len(self.locals["infos"])
         self._since_save += n
         if self._bar is not None:
             self._bar.update(n)
-            self._bar.set_postfix(sim=f"{self.simulated:.0f}s", ee_mm=f"{np.nanmean(self._ee_errors[-50:]):.2f}")
+            self._bar.set_postfix(sim=f"{self.simulated:.0f}s", render=f"{np.nanmean(self._render_errors[-50:]):.3f}")
         if self._since_save >= self.every:
             self._curve.flush()
             self.save(self.simulated)
@@ -95,7 +96,7 @@ def _set_initial_std(model, algo: str, stds: dict[str, float], n_actions: int) -
     """
     if not stds or algo != "ppo":
         return
-    names = ACTION_NAMES[:n_actions]
+    names = action_names(trot=n_actions > 6)
     unknown = sorted(set(stds) - set(names))
     if unknown:
         raise ConfigError(f"initial_action_std: unknown action entries {unknown}; this env's are {list(names)}")

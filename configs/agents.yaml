@@ -34,18 +34,16 @@ QuadManip-Trot-v0:
     learning_rate: 5.0e-4
     gamma: 0.5
     policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
-  # The EE ratios' best value is the spec's (1): exploring them at std 0.37 costs ~5 reward per
-  # step in spec deviation and drowns the gait's and base gains' signal (NOTES.md, session 2).
-  initial_action_std: {ee_mass_ratio: 0.05, ee_stiffness_ratio: 0.05}
-  sac:
-    # Near a bandit (gamma 0.5) with costly steps (~0.2 s of wall each): squeeze each sample with
-    # many gradient steps (8 per transition with 2 envs), and a fixed small entropy weight (in units
-    # of the normalised reward, ~1/60 of the raw one) instead of auto-tuning, whose target (-8 nats)
-    # kept the policy wide and paid for it in spec deviation (NOTES.md, session 3).
+  sac: &tuner_sac
+    # Near a bandit (gamma 0.5) with costly steps (~0.5-0.9 s of wall each here): squeeze each sample
+    # with many gradient steps (8 per transition with 2 envs), and a fixed small entropy weight (in
+    # units of the normalised reward) instead of auto-tuning, whose target (-8 nats) kept the policy
+    # wide (NOTES.md, session 3).
     gamma: 0.5
     ent_coef: 0.005
     gradient_steps: 16
     batch_size: 256
     learning_rate: 1.0e-3
     policy_kwargs: {net_arch: [128, 128]}
-QuadManip-ForceDisturbance-v0: {}
+QuadManip-ForceDisturbance-v0:
+  sac: *tuner_sac   # the Trot tuner's settings

@@ -155,6 +155,27 @@ def cmd_gaits(args) -> int:
     return 0
 
 
+def cmd_safety(args) -> int:
+    """Every corner of an env's action box and the random policy: falls and failed QP solves."""
+    import json
+
+    from tqdm import tqdm
+
+    from quadmanip_gym.safety import box_safety, is_safe, markdown
+
+    with tqdm(total=2 * args.episodes, unit="episode", desc="safety") as bar:
+        doc = box_safety(args.env, episodes=args.episodes, n_jobs=args.n_jobs,
+                         env_kwargs=_json_kwargs(args.env_kwargs), progress=bar.update)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "safety.json").write_text(json.dumps(doc, indent=2))
+    text = markdown(doc)
+    (out / "safety.md").write_text(text)
+    print(text)
+    print(f"wrote {out}/safety.json, safety.md")
+    return 0 if is_safe(doc) else 1
+
+
 def cmd_demo(args) -> int:
     """Trot in place with a 50 N EE step at the paper's nominal gains (GP2) for 10 s; Rerun, a plot, a table."""
     import numpy as np
@@ -237,18 +258,19 @@ def cmd_evaluate(args) -> int:
 
     from agents.evaluate import evaluate
 
-    with tqdm(unit="sim s", desc="evaluate") as bar:
-        def progress(name, seconds):
-            bar.set_postfix(policy=name)
-            bar.update(seconds)
+    with tqdm(desc="evaluate") as bar:
+        def progress(stage, amount):  # Optuna: simulated seconds; the suite: episodes
+            bar.set_postfix(stage=stage)
+            bar.update(amount)
 
         doc = evaluate(args.env, model=args.model, episodes=args.episodes, out=args.out, json_path=args.json,
                        optuna_budget=args.optuna_budget, storage=args.storage, n_jobs=args.n_jobs,
-                       env_kwargs=_json_kwargs(args.env_kwargs), progress=progress)
+                       env_kwargs=_json_kwargs(args.env_kwargs), suite=args.suite,
+                       contexts=args.contexts.split(",") if args.contexts else None, progress=progress)
     from agents.evaluate import markdown
 
     print(markdown(doc))
-    print(f"wrote {args.out}/evaluation.md, evaluation.json, rewards.png, learning_curves.png")
+    print(f"wrote {args.out}/evaluation.md, evaluation.json, suite.png")
     return 0
 
 
@@ -289,7 +311,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")
     ev.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
     ev.add_argument("--model", help="checkpoint folder (default: the shipped tuner)")
-    ev.add_argument("--episodes", type=int, default=50)
+    ev.add_argument("--episodes", type=int, default=10, help="held-out episodes per context (default 10)")
+    ev.add_argument("--suite", action="store_true", help="every context of configs/suite.yaml (default: train_like)")
+    ev.add_argument("--contexts", help="comma-separated context names (a subset of the suite)")
     ev.add_argument("--json", help="also write the JSON here")
     ev.add_argument("--out", default="out/evaluate")
     ev.add_argument("--optuna-budget", type=float, help="simulated seconds for Optuna (default: the tuner's)")
@@ -312,6 +336,14 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--n-jobs", type=int, default=1, help="processes (default 1; the same rows either way)")
     rob.add_argument("--out", default="out/robustness")
     rob.set_defaults(func=cmd_robustness)
+
+    saf = sub.add_parser("safety", help="every corner of an env's action box and the random policy: falls, QP failures")
+    saf.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
+    saf.add_argument("--episodes", type=int, default=50, help="episodes at the corners (in turn) and of random")
+    saf.add_argument("--n-jobs", type=int, default=1, help="worker processes")
+    saf.add_argument("--out", default="out/safety")
+    saf.add_argument("--env-kwargs", help="JSON overrides of the env config")
+    saf.set_defaults(func=cmd_safety)
 
     gaits = sub.add_parser("gaits", help="which trot gaits stay within the joint speed limits (a grid)")
     gaits.add_argument("--df", default="0.5:0.8:0.05", help="duty factors, start:stop:step or a,b,c")

@@ -112,14 +112,23 @@ FinitePair = tuple[Finite, Finite]
 
 
 class ActionRanges(Strict):
-    """Physical range of each action entry ([-1, 1] maps onto it; log-uniform for masses and stiffnesses)."""
+    """Range of each action entry; [-1, 1] maps onto it (log-uniformly for the gain scales).
 
-    base_mass: PositivePair
-    base_stiffness: PositivePair
-    base_damping_ratio: PositivePair
-    ee_mass_ratio: PositivePair  # M_e / M_e^spec
-    ee_stiffness_ratio: PositivePair  # K_e / K_e^spec
-    ee_damping_ratio: PositivePair
+    A gain scale is the commanded gain over the episode's spec (1 at the zero action)."""
+
+    @model_validator(mode="after")
+    def _scales_around_one(self):
+        for name in type(self).model_fields:
+            if name.endswith("_scale") and not getattr(self, name)[0] <= 1.0 <= getattr(self, name)[1]:
+                raise ValueError(f"{name} must be a range [low <= 1, high >= 1] (1 = the spec), got {getattr(self, name)}")
+        return self
+
+    base_mass_scale: PositivePair
+    base_stiffness_scale: PositivePair
+    base_damping_ratio_scale: PositivePair
+    ee_mass_scale: PositivePair
+    ee_stiffness_scale: PositivePair
+    ee_damping_ratio_scale: PositivePair
     duty_factor: tuple[Annotated[float, Field(ge=0.5, lt=0.95)], Annotated[float, Field(ge=0.5, lt=0.95)]]
     step_frequency: tuple[Annotated[float, Field(gt=0.2, le=4.0)], Annotated[float, Field(gt=0.2, le=4.0)]]
 
@@ -131,13 +140,19 @@ class ActionRanges(Strict):
 
 
 class SpecRanges(Strict):
+    """The template a user may ask for: each gain's range (masses and stiffnesses sampled log-uniformly)."""
+
+    base_mass: PositivePair
+    base_stiffness: PositivePair
+    base_damping_ratio: PositivePair
     ee_mass: PositivePair
     ee_stiffness: PositivePair
+    ee_damping_ratio: PositivePair
 
     @model_validator(mode="after")
     def _ordered(self):
-        _ordered(self.ee_mass, "ee_mass")
-        _ordered(self.ee_stiffness, "ee_stiffness")
+        for name in type(self).model_fields:
+            _ordered(getattr(self, name), name)
         return self
 
 
@@ -146,11 +161,13 @@ class ForceDistribution(Strict):
 
     kinds: Annotated[list[Literal["step", "impulse", "ramp", "chirp"]], Field(min_length=1)]
     magnitude: tuple[Annotated[float, Field(ge=0, le=500)], Annotated[float, Field(ge=0, le=500)]]
-    directions: Literal["x", "xy", "xyz"]
+    directions: Literal["x", "y", "z", "xy", "diagonal", "xyz"]
     onset: tuple[Annotated[float, Field(ge=0)], Annotated[float, Field(ge=0)]]
     chirp_frequency: PositivePair
     impulse_duration: PositivePair
     ramp_rise: PositivePair
+    max_template_speed: Annotated[float, Field(gt=0, le=10, description="[m/s] cap on the spec's EE speed")]
+    max_ee_deflection: Annotated[float, Field(gt=0, le=1, description="[m] cap on the spec's EE spring deflection")]
 
     @model_validator(mode="after")
     def _ordered(self):
@@ -159,14 +176,19 @@ class ForceDistribution(Strict):
         return self
 
 
+NonNegative = Annotated[float, Field(ge=0)]
+
+
 class RewardWeights(Strict):
-    base: Annotated[float, Field(ge=0)]
-    ee: Annotated[float, Field(ge=0)]
-    spec: Annotated[float, Field(ge=0)]
-    fall: Annotated[float, Field(ge=0)]
-    qp_failure: Annotated[float, Field(ge=0)]
-    saturation: Annotated[float, Field(ge=0)]
+    """The reward's weights, one per term of `info["reward_terms"]` (same names)."""
+
+    render_base: Annotated[float, Field(ge=0, description="per unit of dimensionless base error per second")]
+    render_ee: Annotated[float, Field(ge=0, description="per unit of dimensionless EE error per second")]
     energy: Annotated[float, Field(ge=0, description="per joule of the actuators' mechanical work")]
+    fall: NonNegative
+    qp_failures: Annotated[float, Field(ge=0, description="per tick whose primary QP solve failed")]
+    saturation: Annotated[float, Field(ge=0, description="per fraction of a segment's ticks at a torque limit")]
+    scale_floor: Annotated[float, Field(gt=0, le=1, description="[m] smallest error scale (weak pushes)")]
 
 
 class EnvConfig(Strict):
@@ -193,10 +215,11 @@ class EnvConfig(Strict):
         return self
 
 
-def _merge(base: dict, update: dict) -> dict:
+def merge(base: dict, update: dict) -> dict:
+    """`base` updated by `update`, nested dicts merged key by key."""
     out = dict(base)
     for key, value in update.items():
-        out[key] = _merge(base[key], value) if isinstance(value, dict) and isinstance(base.get(key), dict) else value
+        out[key] = merge(base[key], value) if isinstance(value, dict) and isinstance(base.get(key), dict) else value
     return out
 
 
@@ -207,7 +230,7 @@ def load_section(model: type[ModelT], section: str, name_or_path: str | Path, **
     if section not in data:
         known = sorted(k for k in data if k != "common")
         raise ConfigError(f"no section for env {section!r} in {name_or_path}; known: {', '.join(known)}")
-    merged = _merge(_merge(data.get("common", {}), data[section] or {}), overrides)
+    merged = merge(merge(data.get("common", {}), data[section] or {}), overrides)
     return validate(model, merged, f"{name_or_path}[{section}]")
 
 

@@ -19,7 +19,7 @@ def _unit(direction) -> tuple[float, float, float]:
     norm = np.linalg.norm(d)
     if d.shape != (3,) or not np.isfinite(norm) or norm == 0:
         raise ValueError(f"direction must be a non-zero finite 3-vector, got {direction}")
-    return tuple(d / norm)
+    return tuple(float(x) for x in d / norm)
 
 
 class _DirectedForce(Strict):

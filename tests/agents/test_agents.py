@@ -1,7 +1,6 @@
 """Training, checkpoints, evaluation and the Optuna baseline, on CI-sized episodes."""
 
 import json
-import math
 
 import numpy as np
 import optuna
@@ -9,7 +8,7 @@ import pytest
 
 import quadmanip_gym
 from agents.common import check_compatible, read_meta
-from agents.evaluate import TunerPolicy, _run_episodes, evaluate
+from agents.evaluate import TunerPolicy, _run, evaluate
 from agents.optuna_baseline import optimize, optimize_parallel, storage_from
 from agents.train import train
 from quadmanip_gym.config import load_env_config
@@ -75,14 +74,14 @@ def test_sac_resume_keeps_its_replay_buffer(tmp_path):
 def test_wrong_env_checkpoint_is_refused(trained):
     meta = read_meta(trained)
     ranges = action_ranges(load_env_config("QuadManip-Stance-v0"))
-    check_compatible(meta, "QuadManip-Stance-v0", (38,), (6,), ranges)  # its own env: accepted
+    check_compatible(meta, "QuadManip-Stance-v0", (43,), (6,), ranges)  # its own env: accepted
     with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0, not QuadManip-Trot-v0"):
-        check_compatible(meta, "QuadManip-Trot-v0", (38,), (8,), ranges)
+        check_compatible(meta, "QuadManip-Trot-v0", (43,), (8,), ranges)
     with pytest.raises(ValueError, match="layout"):
         check_compatible(meta, "QuadManip-Stance-v0", (40,), (6,), ranges)
-    other = action_ranges(load_env_config("QuadManip-Stance-v0", actions={**ranges, "ee_mass_ratio": [0.8, 1.25]}))
-    with pytest.raises(ValueError, match=r"action ranges .*'ee_mass_ratio': \[0.8, 1.25\]"):
-        check_compatible(meta, "QuadManip-Stance-v0", (38,), (6,), other)  # same shapes, other gains
+    other = action_ranges(load_env_config("QuadManip-Stance-v0", actions={**ranges, "ee_mass_scale": [0.8, 1.25]}))
+    with pytest.raises(ValueError, match=r"action ranges .*'ee_mass_scale': \[0.8, 1.25\]"):
+        check_compatible(meta, "QuadManip-Stance-v0", (43,), (6,), other)  # same shapes, other gains
     env = QuadManipEnv("QuadManip-Trot-v0", **TINY)
     with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0"):
         TunerPolicy(trained, env)  # the evaluation path refuses it too
@@ -93,20 +92,38 @@ def test_evaluate_writes_every_policy(trained, tmp_path):
     doc = evaluate("QuadManip-Stance-v0", model=trained, episodes=2, out=tmp_path, optuna_budget=0.5,
                    env_kwargs=TINY)
     saved = json.loads((tmp_path / "evaluation.json").read_text())
-    assert set(saved["policies"]) == {"tuner", "gp1", "gp2", "gp3", "gp4", "random", "optuna"}
-    for stats in saved["policies"].values():
-        assert {"reward_mean", "reward_std", "base_err_mean", "ee_err_mean", "spec_dev_mean", "falls",
-                "qp_failures"} <= set(stats)
-    assert saved["episodes"] == 2 and saved["env"] == "QuadManip-Stance-v0" and doc["episodes"] == 2
-    assert (tmp_path / "rewards.png").exists() and (tmp_path / "learning_curves.png").exists()
+    assert saved == json.loads(json.dumps(doc))
+    assert set(saved["contexts"]) == {"train_like"} and set(saved["overall"]) == {"tuner", "spec", "random", "optuna"}
+    for name, stats in saved["contexts"]["train_like"]["policies"].items():
+        assert set(stats) == {"reward_mean", "reward_std", "render_err_mean", "track_err_mean", "energy_mean",
+                              "spec_dev_mean", "falls", "qp_failures", "velocity_limit_hits"}
+        assert stats["reward_mean"] < 0 and stats["render_err_mean"] > 0 and stats["energy_mean"] > 0
+        assert stats == saved["overall"][name] | {"reward_std": stats["reward_std"]}  # one context: overall = it
+    spec = saved["contexts"]["train_like"]["policies"]["spec"]
+    assert spec["spec_dev_mean"] == 0 and spec["render_err_mean"] == pytest.approx(spec["track_err_mean"])
+    assert saved["episodes"] == 2 and saved["env"] == "QuadManip-Stance-v0"
+    assert (tmp_path / "suite.png").exists() and "## train_like" in (tmp_path / "evaluation.md").read_text()
+
+
+def test_the_suite_smoke_runs_one_episode_per_context(tmp_path):
+    from agents.evaluate import load_suite
+
+    doc = evaluate("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY, suite=True)
+    assert set(doc["contexts"]) == set(load_suite("QuadManip-Trot-v0")) and len(doc["contexts"]) >= 10
+    assert set(doc["overall"]) == {"gp1", "gp2", "gp3", "gp4", "random", "optuna"}
+    lateral = doc["contexts"]["lateral_push"]
+    assert lateral["overrides"] == {"force": {"kinds": ["step"], "directions": "y"}}
+    with pytest.raises(Exception, match=r"unknown context\(s\) \['nope'\]"):
+        evaluate("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY, contexts=["nope"])
 
 
 def test_evaluation_episodes_do_not_depend_on_the_number_of_processes(trained):
-    jobs = [(name, spec, 10**6 + i) for name, spec in (("tuner", str(trained)), ("gp2", None), ("random", None))
-            for i in range(2)]
-    serial = list(_run_episodes("QuadManip-Stance-v0", TINY, jobs, n_jobs=1))
-    parallel = list(_run_episodes("QuadManip-Stance-v0", TINY, jobs, n_jobs=2))
+    jobs = [(c, o, name, spec, 10**6 + i) for c, o in (("a", {}), ("b", {"force": {"directions": "z"}}))
+            for name, spec in (("tuner", str(trained)), ("spec", None), ("random", None)) for i in range(2)]
+    serial = _run("QuadManip-Stance-v0", TINY, jobs, 1, None)
+    parallel = _run("QuadManip-Stance-v0", TINY, jobs, 2, None)
     assert serial == parallel
+    assert serial[0] != serial[6]  # the contexts differ
 
 
 def test_optuna_study_on_a_journal_file(tmp_path):
@@ -117,9 +134,8 @@ def test_optuna_study_on_a_journal_file(tmp_path):
     assert second["trials"] == 2  # the study continued from the file: two trials in all
     assert (tmp_path / "study.log").stat().st_size > 0
     sampled = optuna.load_study(study_name="quadmanip-QuadManip-Stance-v0", storage=storage_from(storage)).trials[-1]
-    low, high = load_env_config("QuadManip-Stance-v0").actions.ee_mass_ratio
-    bounds = sampled.distributions["d_log_ee_mass"]
-    assert (bounds.low, bounds.high) == pytest.approx((math.log(low), math.log(high)))  # the env's own range
+    bounds = sampled.distributions["ee_mass_scale"]
+    assert (bounds.low, bounds.high) == (-1.0, 1.0)  # the tuner's own parametrisation
 
 
 @pytest.mark.parametrize("budget", [0.0, -1.0, float("nan")])
@@ -173,7 +189,7 @@ def test_initial_action_std_per_entry(tmp_path):
     from stable_baselines3 import PPO
 
     model = PPO.load(run.folder / "model.zip", device="cpu")
-    _set_initial_std(model, "ppo", {"ee_mass_ratio": 0.05}, 6)
+    _set_initial_std(model, "ppo", {"ee_mass_scale": 0.05}, 6)
     assert float(model.policy.log_std[3].exp()) == pytest.approx(0.05)
     with pytest.raises(ConfigError, match="duty_factor"):
         _set_initial_std(model, "ppo", {"duty_factor": 0.1}, 6)  # a trot-only entry on a stance env

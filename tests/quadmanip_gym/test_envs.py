@@ -6,7 +6,8 @@ import pytest
 
 import quadmanip_gym
 from quadmanip_gym.config import ConfigError
-from quadmanip_gym.envs import FixedGainPolicy
+from quadmanip_gym.baselines import FixedGainPolicy
+from quadmanip_gym.layout import OBSERVATION
 
 IDS = quadmanip_gym.ENV_IDS
 SHORT = {"episode_duration": 1.2, "settle": 0.2, "trot_warmup": 0.3}  # CI-sized episodes
@@ -58,7 +59,7 @@ def test_nan_action_is_rejected_with_its_entry():
     env.reset(seed=0)
     action = np.zeros(6)
     action[4] = np.nan
-    with pytest.raises(ValueError, match=r"QuadManip-Stance-v0: action entry 4 \(ee_stiffness_ratio\) is nan"):
+    with pytest.raises(ValueError, match=r"QuadManip-Stance-v0: action entry 4 \(ee_stiffness_scale\) is nan"):
         env.step(action)
     env.close()
 
@@ -68,8 +69,9 @@ def test_out_of_range_action_is_clipped_and_flagged():
     _, reset_info = env.reset(seed=0)
     _, _, _, _, info = env.step(np.full(6, 3.0))
     assert info["action_clipped"]
-    assert info["parameters"]["ee_mass_ratio"] == pytest.approx(2.0)  # the top of its range
-    assert info["parameters"]["ee_mass"] == pytest.approx(2.0 * reset_info["spec"]["ee_mass"])
+    top = env.unwrapped.cfg.actions.ee_mass_scale[1]
+    assert info["parameters"]["ee_mass_scale"] == pytest.approx(top)  # the top of its range
+    assert info["parameters"]["ee_mass"] == pytest.approx(top * reset_info["spec"]["ee_mass"])
     _, _, _, _, info = env.step(np.zeros(6))
     assert not info["action_clipped"]
     env.close()
@@ -81,7 +83,8 @@ def test_reward_terms_sum_to_the_reward():
     for _ in range(2):
         _, reward, _, _, info = env.step(env.action_space.sample())
         terms = info["reward_terms"]
-        assert set(terms) == {"base_error", "ee_error", "spec_deviation", "fall", "qp_failures", "saturation", "energy"}
+        assert set(terms) == {"render_base", "render_ee", "fall", "qp_failures", "saturation", "energy"}
+        assert set(terms) == set(env.unwrapped.cfg.reward.model_fields) - {"scale_floor"}  # term names = weight names
         assert reward == pytest.approx(sum(terms.values()))
         assert info["energy_J"] > 0 and terms["energy"] == pytest.approx(-env.unwrapped.cfg.reward.energy * info["energy_J"])
         assert info["mechanical_power_W"] == pytest.approx(info["energy_J"] / info["segment_seconds"])
@@ -89,14 +92,15 @@ def test_reward_terms_sum_to_the_reward():
     env.close()
 
 
-def test_zero_action_is_the_spec_with_the_nominal_base_and_the_gait_box_centre():
+def test_zero_action_is_the_spec_and_the_gait_box_centre():
     env = make("QuadManip-Trot-v0")
     _, info = env.reset(seed=2)
     _, _, _, _, step = env.step(np.zeros(8))
     p = step["parameters"]
-    assert p["ee_mass"] == pytest.approx(info["spec"]["ee_mass"], rel=1e-9)
-    assert p["base_mass"] == pytest.approx(92.0) and p["base_stiffness"] == pytest.approx(1000.0)
-    assert (p["duty_factor"], p["step_frequency"]) == pytest.approx((0.6, 2.0))
+    for key, value in info["spec"].items():
+        assert p[key] == pytest.approx(value, rel=1e-9)
+    assert (p["duty_factor"], p["step_frequency"]) == pytest.approx((0.625, 2.0))
+    assert step["spec_deviation"] == pytest.approx(0.0, abs=1e-12)
     env.close()
 
 
@@ -107,13 +111,14 @@ def test_baseline_policy_asks_for_the_spec():
     _, _, _, _, step_info = env.step(policy(obs))
     p = step_info["parameters"]
     assert p["ee_mass"] == pytest.approx(info["spec"]["ee_mass"], rel=1e-5)
+    assert p["base_stiffness"] == pytest.approx(info["spec"]["base_stiffness"], rel=1e-5)
     assert p["duty_factor"] == pytest.approx(0.65) and p["step_frequency"] == pytest.approx(1.4)
     assert step_info["spec_deviation"] == pytest.approx(0.0, abs=1e-5)
     env.close()
 
 
 @pytest.mark.parametrize(
-    "kwargs, field", [({"episode_duration": -1.0}, "episode_duration"), ({"reward": {"ee": -1.0}}, "reward.ee"),
+    "kwargs, field", [({"episode_duration": -1.0}, "episode_duration"), ({"reward": {"render_ee": -1.0}}, "reward.render_ee"),
                       ({"frobnicate": 1}, "frobnicate")]
 )
 def test_bad_make_kwargs_fail_at_construction(kwargs, field):
@@ -134,7 +139,7 @@ def test_vector_envs():
     envs = gym.vector.SyncVectorEnv([lambda: make("QuadManip-Stance-v0") for _ in range(2)])
     obs, _ = envs.reset(seed=[0, 1])
     obs, rewards, terminated, truncated, _ = envs.step(envs.action_space.sample())
-    assert obs.shape == (2, 38) and rewards.shape == (2,)
+    assert obs.shape == (2, OBSERVATION.size) and rewards.shape == (2,)
     envs.close()
 
 
@@ -159,7 +164,7 @@ def test_async_vector_env():
     envs = gym.vector.AsyncVectorEnv([lambda: make("QuadManip-Trot-v0") for _ in range(2)])
     obs, _ = envs.reset(seed=[0, 1])
     obs, rewards, *_ = envs.step(envs.action_space.sample())
-    assert obs.shape == (2, 38) and np.all(np.isfinite(rewards))
+    assert obs.shape == (2, OBSERVATION.size) and np.all(np.isfinite(rewards))
     envs.close()
 
 
@@ -169,7 +174,7 @@ def test_trot_with_a_sampled_velocity_command():
     vx, vy = info["command_velocity"]
     assert 0.1 <= vx <= 0.3 and -0.1 <= vy <= 0.1
     obs, *_ = env.step(FixedGainPolicy(env.unwrapped)(obs))
-    np.testing.assert_allclose(obs[36:38], [vx, vy], rtol=1e-6)  # the command is observed
+    np.testing.assert_allclose(OBSERVATION.read(obs, "command"), [vx, vy], rtol=1e-6)  # the command is observed
     env.close()
 
 
@@ -195,5 +200,5 @@ def test_force_disturbance_in_trot_mode():
     obs, info = env.reset(seed=11)
     assert env.action_space.shape == (8,) and info["force_profile"]["kind"] in {"step", "impulse", "ramp", "chirp"}
     _, _, terminated, _, step = env.step(np.zeros(8))
-    assert not terminated and step["parameters"]["duty_factor"] == pytest.approx(0.6)  # the gait box centre
+    assert not terminated and step["parameters"]["duty_factor"] == pytest.approx(0.625)  # the gait box centre
     env.close()

@@ -1,0 +1,49 @@
+"""Fixed policies to compare a tuner with: the paper's gaits at the spec's gains, a fixed vector, random.
+
+Each is called on an observation and returns an action; `predict` is SB3's form of the same.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.gait import PAPER_GAITS
+from quadmanip_gym.layout import GAIN_ACTIONS, action_names, to_action
+
+
+class _Policy:
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self(observation), None
+
+
+class FixedActionPolicy(_Policy):
+    """One action vector, whatever the observation (e.g. Optuna's best)."""
+
+    def __init__(self, action):
+        self.action = np.asarray(action, dtype=np.float32)
+
+    def __call__(self, observation) -> np.ndarray:
+        return self.action.copy()
+
+
+class FixedGainPolicy(FixedActionPolicy):
+    """The spec's gains (every gain scale 1, the zero entries) and, in trot, one of the paper's gaits."""
+
+    def __init__(self, env, gait: str = "gp2"):
+        if gait not in PAPER_GAITS:
+            raise ValueError(f"gait {gait!r} is not one of {sorted(PAPER_GAITS)}")
+        names = action_names(env.trot)
+        gait_values = dict(zip(("duty_factor", "step_frequency"), PAPER_GAITS[gait]))
+        super().__init__([0.0 if n in GAIN_ACTIONS else to_action(env.cfg.actions, n, gait_values[n]) for n in names])
+        self.gait = gait
+
+
+class RandomPolicy(_Policy):
+    """Uniform actions; seeded per episode, so an episode's draws do not depend on which process runs it."""
+
+    def __init__(self, env, seed: int = 0):
+        self.space = env.action_space
+        self.space.seed(seed)
+
+    def __call__(self, observation):
+        return self.space.sample()

@@ -1,0 +1,98 @@
+"""The env's action and observation layouts: one table each, used both to build and to read them.
+
+Policies read entries by name (`OBSERVATION.read(obs, "spec")`), never by index.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+LAYOUT = "v3-spec-template"  # stored with checkpoints; a checkpoint of another layout is refused
+
+SPEC_KEYS = ("base_mass", "base_stiffness", "base_damping_ratio", "ee_mass", "ee_stiffness", "ee_damping_ratio")
+GAIN_ACTIONS = tuple(f"{k}_scale" for k in SPEC_KEYS)  # commanded gain / spec gain, log-scaled
+GAIT_ACTIONS = ("duty_factor", "step_frequency")  # trot only, linear
+
+
+def action_names(trot: bool) -> tuple[str, ...]:
+    """The action entries, in order: the six gain scales, and in trot the gait's two."""
+    return GAIN_ACTIONS + GAIT_ACTIONS if trot else GAIN_ACTIONS
+
+
+def to_physical(ranges, name: str, value: float) -> float:
+    """An action value in [-1, 1] -> its physical value.
+
+    A gain scale is high^a for a >= 0 and low^-a below (range [low <= 1, high >= 1]): 1 at a = 0, the spec
+    itself. A duty factor or a frequency is linear over its range."""
+    low, high = getattr(ranges, name)
+    if name in GAIN_ACTIONS:
+        return float(high**value if value >= 0 else low ** (-value))
+    return float(low + (high - low) * 0.5 * (value + 1.0))
+
+
+def to_action(ranges, name: str, physical: float) -> float:
+    """A physical value -> its action value (clipped to [-1, 1])."""
+    low, high = getattr(ranges, name)
+    if name in GAIN_ACTIONS:
+        bound = high if physical >= 1.0 else low
+        a = math.log(physical) / math.log(bound) * (1.0 if physical >= 1.0 else -1.0) if bound != 1.0 else 0.0
+    else:
+        a = 2.0 * (physical - low) / (high - low) - 1.0 if high > low else 0.0
+    return float(np.clip(a, -1.0, 1.0))
+
+
+class Entry(NamedTuple):
+    name: str
+    size: int
+    meaning: str
+
+
+class Layout:
+    """A flat float32 vector made of named entries, in table order."""
+
+    def __init__(self, entries: tuple[Entry, ...]):
+        self.entries = entries
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for e in entries:
+            self.slices[e.name] = slice(start, start + e.size)
+            start += e.size
+        self.size = start
+
+    def pack(self, **values) -> np.ndarray:
+        """The vector from every entry's values (a missing entry is an error, an unused one is passed as 0)."""
+        missing = set(self.slices) - set(values)
+        unknown = set(values) - set(self.slices)
+        if missing or unknown:
+            raise KeyError(f"observation entries missing {sorted(missing)}, unknown {sorted(unknown)}")
+        out = np.zeros(self.size)
+        for name, s in self.slices.items():
+            out[s] = values[name]
+        return out.astype(np.float32)
+
+    def read(self, vector: np.ndarray, name: str) -> np.ndarray:
+        """One entry of a vector (or of a batch of vectors, along the last axis)."""
+        return np.asarray(vector)[..., self.slices[name]]
+
+    def describe(self) -> str:
+        return "\n".join(f"{s.start}:{s.stop} {e.name}: {e.meaning}" for e, s in zip(self.entries, self.slices.values()))
+
+
+OBSERVATION = Layout((
+    Entry("spec", 6, "log10 of the spec: M_b [kg], K_b [N/m], zeta_b, M_e [kg], K_e [N/m], zeta_e"),
+    Entry("force_mean", 3, "EE force over the last segment, mean [N] / 50"),
+    Entry("force_std", 3, "EE force over the last segment, standard deviation [N] / 50"),
+    Entry("base_displacement", 3, "base displacement from its desired position [m] x 10"),
+    Entry("base_velocity", 3, "base velocity [m/s]"),
+    Entry("ee_displacement", 3, "EE displacement from its desired position [m] x 10"),
+    Entry("ee_velocity", 3, "EE velocity [m/s]"),
+    Entry("gait_phase", 2, "gait phase of leg LF as (sin, cos) (trot; 0 in stance)"),
+    Entry("stance", 4, "stance flags of legs lf, lh, rf, rh (1 stance)"),
+    Entry("render_error", 2, "last segment's dimensionless base and EE errors against the spec's template"),
+    Entry("action", 8, "the parameters in force, as action values in [-1, 1] (the gait's two trot only)"),
+    Entry("command", 2, "commanded planar velocity [m/s] (trot)"),
+    Entry("time", 1, "time since the episode start / episode duration"),
+))

@@ -1,0 +1,169 @@
+"""What an episode is about: the spec the user asks for, the push, the walking command.
+
+Each is sampled from the env's config (`configs/envs.yaml`) or pinned by `reset(options=...)`,
+which is checked against the same ranges.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import TypeAdapter, ValidationError
+
+from controllers.params import ImpedanceParams
+from quadmanip_gym.config import EnvConfig
+from quadmanip_gym.layout import SPEC_KEYS
+from quadmanip_gym.scenarios import ChirpForce, ForceProfile, ImpulseForce, RampForce, StepForce
+
+OPTION_KEYS = ("spec", "force", "command")
+LOG_SAMPLED = {"base_mass", "base_stiffness", "ee_mass", "ee_stiffness"}
+_FORCE = TypeAdapter(ForceProfile)
+
+
+class OptionError(ValueError):
+    """A reset option is unknown or out of its valid range."""
+
+
+def impedance(gains: dict[str, float]) -> ImpedanceParams:
+    """The template of six gains (masses [kg], stiffnesses [N/m], damping ratios): D = 2 zeta sqrt(M K)."""
+    g = gains
+    return ImpedanceParams(
+        base_mass=g["base_mass"], base_stiffness=g["base_stiffness"],
+        base_damping=2 * g["base_damping_ratio"] * math.sqrt(g["base_mass"] * g["base_stiffness"]),
+        ee_mass=g["ee_mass"], ee_stiffness=g["ee_stiffness"],
+        ee_damping=2 * g["ee_damping_ratio"] * math.sqrt(g["ee_mass"] * g["ee_stiffness"]),
+    )
+
+
+def push_magnitude(profile) -> float:
+    """[N] the push's magnitude (a chirp's amplitude)."""
+    return float(profile.amplitude if isinstance(profile, ChirpForce) else profile.magnitude)
+
+
+def renderable_force(cfg: EnvConfig, spec: dict[str, float]) -> float:
+    """[N] the largest push the spec's template can ask of the arm (the config's documented caps).
+
+    Under a step F the critically damped EE spring peaks at F / (e sqrt(K_e M_e)) relative to the
+    base and deflects F / K_e; the caps bound both."""
+    f = cfg.force
+    speed_cap = f.max_template_speed * math.e * math.sqrt(spec["ee_stiffness"] * spec["ee_mass"])
+    return min(speed_cap, f.max_ee_deflection * spec["ee_stiffness"])
+
+
+def clamp_to_renderable(cfg: EnvConfig, gains: dict[str, float], magnitude: float) -> tuple[dict[str, float], list[str]]:
+    """Commanded EE gains raised to what the push may ask of the arm (the same caps as `renderable_force`):
+    K_e >= F / max_ee_deflection, then M_e >= (F / (e max_template_speed))^2 / K_e. Returns the gains and
+    the names it raised (measured: a soft commanded EE under a push near the cap failed QPs)."""
+    f = cfg.force
+    out, clamped = dict(gains), []
+    min_stiffness = magnitude / f.max_ee_deflection
+    if out["ee_stiffness"] < min_stiffness:
+        out["ee_stiffness"], clamped = min_stiffness, clamped + ["ee_stiffness"]
+    min_mass = (magnitude / (math.e * f.max_template_speed)) ** 2 / out["ee_stiffness"]
+    if out["ee_mass"] < min_mass:
+        out["ee_mass"], clamped = min_mass, clamped + ["ee_mass"]
+    return out, clamped
+
+
+def sample_spec(rng: np.random.Generator, cfg: EnvConfig) -> dict[str, float]:
+    out = {}
+    for key in SPEC_KEYS:
+        low, high = getattr(cfg.spec, key)
+        out[key] = float(math.exp(rng.uniform(math.log(low), math.log(high)))) if key in LOG_SAMPLED \
+            else float(rng.uniform(low, high))
+    return out
+
+
+def _direction(rng: np.random.Generator, which: str) -> tuple[float, float, float]:
+    if which in ("x", "y", "z"):
+        d = np.zeros(3)
+        d["xyz".index(which)] = rng.choice([-1.0, 1.0])
+    elif which == "diagonal":
+        d = np.array([rng.choice([-1.0, 1.0]), rng.choice([-1.0, 1.0]), 0.0]) / math.sqrt(2.0)
+    else:
+        d = rng.normal(size=3)
+        if which == "xy":
+            d[2] = 0.0
+        d = d / np.linalg.norm(d)
+    return tuple(float(x) for x in d)
+
+
+def sample_force(rng: np.random.Generator, cfg: EnvConfig, spec: dict[str, float]):
+    """A push from the config's distribution, its magnitude capped at the spec's renderable force."""
+    f = cfg.force
+    kind = f.kinds[int(rng.integers(len(f.kinds)))]
+    magnitude = min(float(rng.uniform(*f.magnitude)), renderable_force(cfg, spec))
+    onset = float(rng.uniform(*f.onset))
+    direction = _direction(rng, f.directions)
+    if kind == "step":
+        return StepForce(magnitude=magnitude, direction=direction, onset=onset)
+    if kind == "impulse":
+        return ImpulseForce(magnitude=magnitude, direction=direction, onset=onset,
+                            duration=float(rng.uniform(*f.impulse_duration)))
+    if kind == "ramp":
+        return RampForce(magnitude=magnitude, direction=direction, onset=onset, rise=float(rng.uniform(*f.ramp_rise)))
+    axis = "xyz"[int(np.argmax(np.abs(direction)))]
+    return ChirpForce(amplitude=magnitude, axis=axis, f0=0.0, f1=float(rng.uniform(*f.chirp_frequency)),
+                      duration=max(cfg.episode_duration - onset, 0.1), onset=onset)
+
+
+def sample_command(rng: np.random.Generator, cfg: EnvConfig) -> np.ndarray:
+    return np.array([rng.uniform(*cfg.command_speed), rng.uniform(*cfg.command_lateral)])
+
+
+def check_options(options: dict | None, cfg: EnvConfig, env_id: str) -> dict:
+    """Validated reset options: {"spec": {key: value}, "force": {profile fields}, "command": [vx, vy]}.
+
+    A spec may name some of its six keys (the others are sampled); every value must lie in the
+    env's spec range. The force is a force profile's own fields (`kind` picks which). The command
+    must lie in the env's command ranges (trot only).
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise OptionError(f"{env_id}: options must be a dict with keys {OPTION_KEYS}, got {type(options).__name__}")
+    unknown = sorted(set(options) - set(OPTION_KEYS))
+    if unknown:
+        raise OptionError(f"{env_id}: unknown reset option(s) {unknown}; valid keys: {list(OPTION_KEYS)}")
+    out = {}
+    if "spec" in options:
+        out["spec"] = _check_spec(options["spec"], cfg, env_id)
+    if "force" in options:
+        try:
+            out["force"] = _FORCE.validate_python(options["force"])
+        except ValidationError as err:
+            problems = "; ".join(f"{'.'.join(map(str, e['loc'])) or 'force'}: {e['msg']}" for e in err.errors())
+            raise OptionError(f"{env_id}: bad force option {options['force']!r}: {problems} (kinds: step, impulse, "
+                              f"ramp with magnitude, direction, onset; impulse duration; ramp rise; chirp amplitude, "
+                              f"axis, f0, f1, duration, onset)") from None
+    if "command" in options:
+        out["command"] = _check_command(options["command"], cfg, env_id)
+    return out
+
+
+def _check_spec(spec, cfg: EnvConfig, env_id: str) -> dict[str, float]:
+    if not isinstance(spec, dict):
+        raise OptionError(f"{env_id}: the spec option must be a dict of {list(SPEC_KEYS)}, got {spec!r}")
+    unknown = sorted(set(spec) - set(SPEC_KEYS))
+    if unknown:
+        raise OptionError(f"{env_id}: unknown spec key(s) {unknown}; valid keys: {list(SPEC_KEYS)}")
+    out = {}
+    for key, value in spec.items():
+        low, high = getattr(cfg.spec, key)
+        if not isinstance(value, (int, float)) or not (low <= value <= high):
+            raise OptionError(f"{env_id}: spec {key} = {value!r} is outside its range [{low}, {high}]")
+        out[key] = float(value)
+    return out
+
+
+def _check_command(command, cfg: EnvConfig, env_id: str) -> np.ndarray:
+    if cfg.mode != "trot":
+        raise OptionError(f"{env_id}: a command option needs a trotting env (mode 'trot'); this one stands")
+    c = np.asarray(command, dtype=float) if isinstance(command, (list, tuple, np.ndarray)) else np.array([np.nan])
+    if c.shape != (2,):
+        raise OptionError(f"{env_id}: the command option must be [vx, vy] in m/s, got {command!r}")
+    for value, (low, high), name in ((c[0], cfg.command_speed, "vx"), (c[1], cfg.command_lateral, "vy")):
+        if not (low <= value <= high):
+            raise OptionError(f"{env_id}: command {name} = {value} m/s is outside its range [{low}, {high}]")
+    return c
