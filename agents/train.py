@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import csv
 import math
+import signal
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
@@ -40,6 +42,18 @@ class TrainResult:
     simulated_seconds: float
     wall_seconds: float
     interrupted: bool
+    policy: Callable[[np.ndarray], np.ndarray]  # the model as trained, in memory: raw observation -> action
+
+
+def _in_memory_policy(model, venv) -> Callable[[np.ndarray], np.ndarray]:
+    """The trained model acting deterministically on raw observations (normalised with the run's statistics)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    def act(observation: np.ndarray) -> np.ndarray:
+        obs = venv.normalize_obs(observation) if isinstance(venv, VecNormalize) else observation
+        return model.predict(np.asarray(obs, dtype=np.float32), deterministic=True)[0]
+
+    return act
 
 
 class TrainingMonitor(BaseCallback):
@@ -105,6 +119,20 @@ def _set_initial_std(model, algo: str, stds: dict[str, float], n_actions: int) -
     with torch.no_grad():
         for name, std in stds.items():
             model.policy.log_std[names.index(name)] = math.log(std)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _stop_on_signals() -> dict:
+    """SIGTERM, and SIGINT even where a shell started the run in the background (which ignores it), stop
+    training like Ctrl-C: save, then return. Returns the previous handlers (main thread only)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
 
 
 REPLAY_BUFFER = "replay_buffer.pkl"  # SAC's transitions, so a resumed run learns from them (tens of MB: not shipped)
@@ -186,6 +214,7 @@ def train(
     remaining = timesteps - int(model.num_timesteps)
     monitor = TrainingMonitor(save, folder, cfg.checkpoint_every, simulated, timesteps, progress)
     start, interrupted = time.perf_counter(), False
+    handlers = _stop_on_signals()
     try:
         if remaining > 0:
             model.learn(total_timesteps=remaining, callback=monitor, reset_num_timesteps=not resume)
@@ -201,7 +230,10 @@ def train(
                     remote.recv()
             inner.waiting = False
     finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
         monitor.close()
         save(monitor.simulated)
         venv.close()
-    return TrainResult(folder, int(model.num_timesteps), monitor.simulated, time.perf_counter() - start, interrupted)
+    return TrainResult(folder, int(model.num_timesteps), monitor.simulated, time.perf_counter() - start, interrupted,
+                       _in_memory_policy(model, venv))

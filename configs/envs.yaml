@@ -52,9 +52,11 @@ common:
     # template's peak EE speed relative to the base under a step F, F / (e sqrt(K_e M_e)) (critically
     # damped), at most max_template_speed (the Gen3 reaches 0.72 m/s along x at the working posture
     # with every joint at its speed limit), and its spring deflection F / K_e at most max_ee_deflection
-    # (the arm's reach around the working posture). Both depend on the spec only, never on an action.
+    # (pushed towards the robot by 97 mm, the elbow rests on its position limit and every primary QP
+    # fails; 80 and 90 mm do not: NOTES.md, session 6). Both depend on the spec only, never on an
+    # action; the same caps bound the commanded EE gains (sampling.clamp_to_renderable).
     max_template_speed: 0.5          # [m/s]
-    max_ee_deflection: 0.12          # [m]
+    max_ee_deflection: 0.08          # [m]
   # reward = -(render_base e_b + render_ee e_e) T - energy E - fall - qp_failures n - saturation s,
   # where e_b, e_e are the segment's RMS 3D distance between robot and the *spec's* template (driven by
   # the measured force), each divided by the spec's static displacement under the push's magnitude

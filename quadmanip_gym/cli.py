@@ -177,7 +177,8 @@ def cmd_safety(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """Trot in place with a 50 N EE step at the paper's nominal gains (GP2) for 10 s; Rerun, a plot, a table."""
+    """Trot in place with a 50 N EE step at the paper's nominal gains (GP2) for 10 s, after the paper runs' 2 s
+    of warm-up trot (so t = 0 is mid-trot, not the first steps); Rerun, a plot, a table."""
     import numpy as np
     from tqdm import tqdm
 
@@ -185,6 +186,8 @@ def cmd_demo(args) -> int:
     from controllers.params import ImpedanceParams
     from quadmanip_gym import metrics
     from quadmanip_gym.closed_loop import ClosedLoop
+    from quadmanip_gym.config import load
+    from quadmanip_gym.experiments import PaperConfig
     from quadmanip_gym.plots import demo_figure
     from quadmanip_gym.rerun_log import RerunLogger
     from quadmanip_gym.scenarios import StepForce
@@ -193,7 +196,9 @@ def cmd_demo(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     robot, params = _robot(args), _controller_params(args)
     df, fs = PAPER_GAITS["gp2"]
-    loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(), gait=GaitParams(duty_factor=df, step_frequency=fs))
+    warmup = load(PaperConfig, "paper").trot_warmup
+    loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(), gait=GaitParams(duty_factor=df, step_frequency=fs),
+                      warmup=warmup)
     logger = RerunLogger(robot, args.rerun or f"save:{out / 'demo.rrd'}", app_id="quadmanip-demo")
     loop.reset()
     push = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=1.0)
@@ -209,7 +214,8 @@ def cmd_demo(args) -> int:
     t = np.array([r.t for r in records])
     blocks = {name: np.array([getattr(r, name) for r in records]) for name in ("base", "base_ref", "ee", "ee_ref")}
     figure = demo_figure(t, blocks, out / "demo.png")
-    print("rendering error (robot vs template), trot in place GP2, 50 N step along x at t = 1 s:")
+    print(f"rendering error (robot vs template), trot in place GP2 after {warmup:g} s of warm-up, 50 N step along x "
+          "at t = 1 s:")
     print("(NRMSE: RMSE / the peak of the template's displacement magnitude, the same scale for every axis)")
     print(f"{'':6s} {'axis':4s} {'RMSE [mm]':>10s} {'peak [mm]':>10s} {'NRMSE':>8s}")
     for part in ("base", "ee"):

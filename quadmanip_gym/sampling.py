@@ -121,11 +121,7 @@ def check_options(options: dict | None, cfg: EnvConfig, env_id: str) -> dict:
     """
     if options is None:
         return {}
-    if not isinstance(options, dict):
-        raise OptionError(f"{env_id}: options must be a dict with keys {OPTION_KEYS}, got {type(options).__name__}")
-    unknown = sorted(set(options) - set(OPTION_KEYS))
-    if unknown:
-        raise OptionError(f"{env_id}: unknown reset option(s) {unknown}; valid keys: {list(OPTION_KEYS)}")
+    _check_keys(options, OPTION_KEYS, "reset option", env_id)
     out = {}
     if "spec" in options:
         out["spec"] = _check_spec(options["spec"], cfg, env_id)
@@ -142,12 +138,16 @@ def check_options(options: dict | None, cfg: EnvConfig, env_id: str) -> dict:
     return out
 
 
-def _check_spec(spec, cfg: EnvConfig, env_id: str) -> dict[str, float]:
-    if not isinstance(spec, dict):
-        raise OptionError(f"{env_id}: the spec option must be a dict of {list(SPEC_KEYS)}, got {spec!r}")
-    unknown = sorted(set(spec) - set(SPEC_KEYS))
+def _check_keys(mapping, valid: tuple[str, ...], what: str, env_id: str) -> None:
+    if not isinstance(mapping, dict):
+        raise OptionError(f"{env_id}: {what}s must be a dict with keys {list(valid)}, got {mapping!r}")
+    unknown = sorted(set(mapping) - set(valid))
     if unknown:
-        raise OptionError(f"{env_id}: unknown spec key(s) {unknown}; valid keys: {list(SPEC_KEYS)}")
+        raise OptionError(f"{env_id}: unknown {what}(s) {unknown}; valid keys: {list(valid)}")
+
+
+def _check_spec(spec, cfg: EnvConfig, env_id: str) -> dict[str, float]:
+    _check_keys(spec, SPEC_KEYS, "spec key", env_id)
     out = {}
     for key, value in spec.items():
         low, high = getattr(cfg.spec, key)

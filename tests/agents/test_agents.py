@@ -30,18 +30,25 @@ def test_training_smoke_run(env_id, tmp_path):
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
+def training(tmp_path_factory):
     folder = tmp_path_factory.mktemp("tuner")
-    train("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=5, out=folder, env_kwargs=TINY,
-          hyperparameters=SMOKE, progress=False)
-    return folder
+    return train("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=5, out=folder, env_kwargs=TINY,
+                 hyperparameters=SMOKE, progress=False)
 
 
-def test_save_load_round_trip_gives_identical_actions(trained):
+@pytest.fixture(scope="module")
+def trained(training):
+    return training.folder
+
+
+def test_the_saved_tuner_acts_as_the_model_as_trained(training):
     env = QuadManipEnv("QuadManip-Stance-v0", **TINY)
+    loaded = TunerPolicy(training.folder, env)
     obs, _ = env.reset(seed=0)
-    a, b = TunerPolicy(trained, env), TunerPolicy(trained, env)
-    np.testing.assert_array_equal(a(obs), b(obs))
+    for _ in range(3):
+        np.testing.assert_allclose(loaded(obs), training.policy(obs), rtol=0, atol=1e-6)
+        assert np.any(loaded(obs) != 0)  # a real action, not a default
+        obs, *_ = env.step(loaded(obs))
     env.close()
 
 
@@ -156,8 +163,10 @@ def test_optuna_processes_share_a_journal_and_report_progress(tmp_path):
 
 
 @pytest.mark.slow
-def test_ctrl_c_saves_a_subprocess_run(tmp_path):
-    """SIGINT mid-training (SubprocVecEnv): the run stops, saves and can be resumed."""
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_ctrl_c_or_sigterm_saves_a_subprocess_run(tmp_path, signame):
+    """SIGINT (even one a background shell would ignore) or SIGTERM mid-training (SubprocVecEnv): the run
+    stops, saves and can be resumed."""
     import signal
     import subprocess
     import sys
@@ -169,27 +178,32 @@ def test_ctrl_c_saves_a_subprocess_run(tmp_path):
         f"    train('QuadManip-Trot-v0', timesteps=100000, n_envs=2, seed=2, out={str(tmp_path)!r},\n"
         f"          env_kwargs={TINY!r}, hyperparameters={SMOKE!r}, progress=False)\n"
     )
-    proc = subprocess.Popen([sys.executable, "-c", code], preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen([sys.executable, "-c", code], preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     deadline = time.time() + 240
     while not (tmp_path / "learning_curve.csv").exists() and time.time() < deadline:
         time.sleep(1)
     time.sleep(20)  # let it learn for a while
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(getattr(signal, signame))
     assert proc.wait(timeout=120) == 0
     assert read_meta(tmp_path)["num_timesteps"] > 0
 
 
 def test_initial_action_std_per_entry(tmp_path):
-    """The config's per-entry std lands in PPO's log std; an unknown entry name is refused."""
-    from agents.train import _set_initial_std
-    from quadmanip_gym.config import ConfigError
-
-    run = train("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=0, out=tmp_path, env_kwargs=TINY,
-                hyperparameters=SMOKE, progress=False)
+    """train() applies the config's per-entry std to PPO's log std; an unknown entry name is refused."""
+    import yaml
     from stable_baselines3 import PPO
 
-    model = PPO.load(run.folder / "model.zip", device="cpu")
-    _set_initial_std(model, "ppo", {"ee_mass_scale": 0.05}, 6)
-    assert float(model.policy.log_std[3].exp()) == pytest.approx(0.05)
+    from agents.train import _set_initial_std
+    from quadmanip_gym.config import ConfigError, read_yaml
+
+    config = read_yaml("agents")
+    config["QuadManip-Stance-v0"] = {"initial_action_std": {"ee_mass_scale": 0.05}}
+    path = tmp_path / "agents.yaml"
+    path.write_text(yaml.safe_dump(config))
+    run = train("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=0, out=tmp_path / "run", config=path,
+                env_kwargs=TINY, hyperparameters=SMOKE, progress=False)
+    std = PPO.load(run.folder / "model.zip", device="cpu").policy.log_std.detach().exp().numpy()
+    assert std[3] == pytest.approx(0.05, rel=0.02)  # as configured (two small PPO updates since)
+    assert std[0] == pytest.approx(np.exp(-1.6), rel=0.02)  # the others keep log_std_init
     with pytest.raises(ConfigError, match="duty_factor"):
-        _set_initial_std(model, "ppo", {"duty_factor": 0.1}, 6)  # a trot-only entry on a stance env
+        _set_initial_std(PPO.load(run.folder / "model.zip", device="cpu"), "ppo", {"duty_factor": 0.1}, 6)

@@ -9,11 +9,14 @@ from controllers.gait import GaitParams, push_lean, scheduled_phase, scheduled_s
 
 def test_schedule_diagonal_pairs_and_four_stance_windows():
     params = GaitParams(duty_factor=0.65, step_frequency=1.4)
-    t = np.arange(0, 2 / 1.4, 1e-4)
+    samples_per_cycle = 10_000
+    t = np.arange(2 * samples_per_cycle) / (1.4 * samples_per_cycle)  # two cycles
     stance = np.array([scheduled_stance(ti, params) for ti in t])  # legs lf, lh, rf, rh
     np.testing.assert_array_equal(stance[:, 0], stance[:, 3])  # LF and RH together
     np.testing.assert_array_equal(stance[:, 1], stance[:, 2])  # RF and LH together
-    assert not np.any(stance[:, 0] & ~stance[:, 0])
+    half = samples_per_cycle // 2  # the other pair runs the same schedule half a cycle later
+    assert np.sum(stance[half:, 1] != stance[:-half, 0]) <= 4  # up to rounding at the switching instants
+    assert np.any(stance[:, 0] != stance[:, 1])  # ... and so is not the same schedule
     assert np.mean(stance[:, 0]) == pytest.approx(0.65, abs=1e-3)  # duty factor
     four = np.all(stance, axis=1)
     assert np.mean(four) == pytest.approx(2 * (0.65 - 0.5), abs=1e-3)  # two windows of (df - 0.5)/fs per cycle

@@ -114,7 +114,7 @@ def test_a_pushs_magnitude_is_capped_at_what_the_spec_can_render():
                    force={"kinds": ["step"], "magnitude": [60.0, 60.0]})
     _, info = env.reset(seed=0)
     env.close()
-    cap = min(0.5 * np.e * np.sqrt(300.0 * 0.4), 0.12 * 300.0)  # max_template_speed, max_ee_deflection
+    cap = min(0.5 * np.e * np.sqrt(300.0 * 0.4), 0.08 * 300.0)  # max_template_speed, max_ee_deflection
     assert info["force_profile"]["magnitude"] == pytest.approx(cap) and cap < 60.0
 
 
