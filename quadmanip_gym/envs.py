@@ -96,7 +96,7 @@ class QuadManipEnv(gym.Env):
             from quadmanip_gym.rerun_log import RerunLogger
 
             self._logger = RerunLogger(robot, rerun, app_id=env_id)
-        self.spec = dict(PAPER_SPEC)
+        self.spec_gains = dict(PAPER_SPEC)  # this episode's spec (`spec` is Gymnasium's EnvSpec)
         self._episode = None  # set by reset
 
     # ----- mapping between actions and gains -----
@@ -108,7 +108,7 @@ class QuadManipEnv(gym.Env):
             out[name] = to_physical(self.cfg.actions, name, float(a))
             if name in GAIN_ACTIONS:
                 key = name.removesuffix("_scale")
-                out[key] = self.spec[key] * out[name]
+                out[key] = self.spec_gains[key] * out[name]
         return out
 
     @property
@@ -124,14 +124,14 @@ class QuadManipEnv(gym.Env):
         super().reset(seed=seed)
         rng, cfg = self.np_random, self.cfg
         pinned = check_options(options, cfg, self.env_id)
-        self.spec = sample_spec(rng, cfg) | pinned.get("spec", {})
-        force = pinned["force"] if "force" in pinned else sample_force(rng, cfg, self.spec)
+        self.spec_gains = sample_spec(rng, cfg) | pinned.get("spec", {})
+        force = pinned["force"] if "force" in pinned else sample_force(rng, cfg, self.spec_gains)
         command = sample_command(rng, cfg) if self.trot else np.zeros(2)
         command = pinned.get("command", command)
         if self.trot:
             self.loop.set_command(command)
             self.loop.gait_params = _paper_gait("gp2")
-        self.loop.set_impedance(impedance(self.spec))
+        self.loop.set_impedance(impedance(self.spec_gains))
         self.loop.reset()
         noise = cfg.initial_velocity_noise
         if noise > 0:
@@ -139,7 +139,7 @@ class QuadManipEnv(gym.Env):
         self._episode = _Episode(self, force, command)
         if self._logger is not None:
             self._logger.new_episode()
-        return self._observation(), {"spec": dict(self.spec), "force_profile": force.model_dump(),
+        return self._observation(), {"spec": dict(self.spec_gains), "force_profile": force.model_dump(),
                                      "command_velocity": command.tolist(),
                                      "error_scale_m": list(self._episode.scale)}
 
@@ -224,7 +224,7 @@ class QuadManipEnv(gym.Env):
         saturation = (events.torque_limit_hits - before.saturated) / max(n, 1)
         fell = bool(reason) and not reason.startswith("repeated")  # a diverged simulation is as bad as a fall
         terms = reward.reward_terms(self.cfg.reward, errors, seconds, energy["energy_J"], fell, qp_failures, saturation)
-        deviation = float(np.mean([abs(math.log(values[k] / self.spec[k])) for k in SPEC_KEYS]))
+        deviation = float(np.mean([abs(math.log(values[k] / self.spec_gains[k])) for k in SPEC_KEYS]))
         return {
             "reward": float(sum(terms.values())),
             "reward_terms": terms,
@@ -234,7 +234,7 @@ class QuadManipEnv(gym.Env):
             "track_error_base": errors.track[0], "track_error_ee": errors.track[1],
             "render_error_mm": errors.render_mm,
             "spec_deviation": deviation,
-            "spec": dict(self.spec),
+            "spec": dict(self.spec_gains),
             "parameters": values,
             "action_clipped": clipped,
             "qp_failures": qp_failures,
@@ -256,7 +256,7 @@ class QuadManipEnv(gym.Env):
         action = np.zeros(8)
         action[: len(ep.action)] = ep.action
         return OBSERVATION.pack(
-            spec=np.log10([self.spec[k] for k in SPEC_KEYS]),
+            spec=np.log10([self.spec_gains[k] for k in SPEC_KEYS]),
             force_mean=ep.force_stats[:3] / 50.0, force_std=ep.force_stats[3:] / 50.0,
             base_displacement=10.0 * (loop.sim.base_position() - ref.base_pos),
             base_velocity=loop.sim.data.qvel[:3],
@@ -295,9 +295,9 @@ class _Episode:
     def __init__(self, env: QuadManipEnv, force, command: np.ndarray):
         self.force = force
         self.command = np.asarray(command, dtype=float)
-        self.spec_template = ImpedanceTemplate(impedance(env.spec), env.dt)
+        self.spec_template = ImpedanceTemplate(impedance(env.spec_gains), env.dt)
         self.magnitude = push_magnitude(force)
-        self.scale = reward.error_scale(env.spec, self.magnitude, env.cfg.reward.scale_floor)
+        self.scale = reward.error_scale(env.spec_gains, self.magnitude, env.cfg.reward.scale_floor)
         self.action = np.zeros(len(env._names))
         self.force_stats = np.zeros(6)
         self.errors = (0.0, 0.0)

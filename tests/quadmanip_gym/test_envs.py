@@ -79,7 +79,7 @@ def test_out_of_range_action_is_clipped_and_flagged():
 
 def test_reward_terms_sum_to_the_reward():
     env = make("QuadManip-Trot-v0")
-    env.reset(seed=3)
+    env.reset(seed=3, options={"command": [0.0, 0.0]})  # in place: no cost of transport
     for _ in range(2):
         _, reward, _, _, info = env.step(env.action_space.sample())
         terms = info["reward_terms"]
