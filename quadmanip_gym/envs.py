@@ -35,7 +35,7 @@ from controllers.template import ImpedanceTemplate
 from quadmanip_gym import metrics, reward
 from quadmanip_gym.closed_loop import ClosedLoop
 from quadmanip_gym.config import ConfigError, EnvConfig, load, load_env_config, load_robot_config
-from quadmanip_gym.layout import GAIN_ACTIONS, LAYOUT, OBSERVATION, SPEC_KEYS, action_names, to_physical  # noqa: F401
+from quadmanip_gym.layout import GAIN_ACTIONS, OBSERVATION, SPEC_KEYS, action_names, to_physical
 from quadmanip_gym.rendering import RENDER_MODES, EnvRenderer
 from quadmanip_gym.robot import build_robot
 from quadmanip_gym.sampling import (
