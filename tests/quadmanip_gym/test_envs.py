@@ -84,7 +84,7 @@ def test_reward_terms_sum_to_the_reward():
         _, reward, _, _, info = env.step(env.action_space.sample())
         terms = info["reward_terms"]
         assert set(terms) == {"render_base", "render_ee", "fall", "qp_failures", "saturation", "energy"}
-        assert set(terms) == set(env.unwrapped.cfg.reward.model_fields) - {"scale_floor"}  # term names = weight names
+        assert set(terms) == set(type(env.unwrapped.cfg.reward).model_fields) - {"scale_floor"}  # term names = weight names
         assert reward == pytest.approx(sum(terms.values()))
         assert info["energy_J"] > 0 and terms["energy"] == pytest.approx(-env.unwrapped.cfg.reward.energy * info["energy_J"])
         assert info["mechanical_power_W"] == pytest.approx(info["energy_J"] / info["segment_seconds"])
