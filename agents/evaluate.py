@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from agents.common import EVAL_SEED_BASE, check_compatible, read_meta
-from agents.optuna_baseline import fixed_policy, optimize_parallel, run_episode
+from agents.optuna_baseline import fixed_policy, optimize_parallel
 from controllers.gait import PAPER_GAITS
-from quadmanip_gym.baselines import FixedGainPolicy, RandomPolicy
+from quadmanip_gym.baselines import FixedGainPolicy, RandomPolicy, run_episode
 from quadmanip_gym.campaign import run_jobs
 from quadmanip_gym.config import ConfigError, merge, read_yaml
 from quadmanip_gym.envs import QuadManipEnv, action_ranges

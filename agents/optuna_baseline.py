@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from agents.common import OPTUNA_SEED_BASE
-from quadmanip_gym.baselines import FixedActionPolicy, FixedGainPolicy
+from quadmanip_gym.baselines import FixedActionPolicy, FixedGainPolicy, run_episode
 from quadmanip_gym.envs import QuadManipEnv
 from quadmanip_gym.layout import action_names
 
@@ -37,32 +37,6 @@ def storage_from(url: str | None):
 
         return optuna.storages.JournalStorage(JournalFileBackend(url[len("journal:"):]))
     return url
-
-
-def run_episode(env: QuadManipEnv, policy, seed: int, options: dict | None = None) -> dict:
-    """One episode: its total reward, time-weighted mean errors (against the spec, against the commanded
-    template), energy, commanded deviation from the spec, falls, QP failures and simulated seconds."""
-    obs, _ = env.reset(seed=seed, options=options)
-    total, steps, simulated, energy, failures, speed_hits, fell = 0.0, 0, 0.0, 0.0, 0, 0, False
-    sums = {"render_err": 0.0, "track_err": 0.0, "spec_dev": 0.0}
-    while True:
-        obs, reward, terminated, truncated, info = env.step(policy(obs))
-        total += reward
-        steps += 1
-        seconds = info["segment_seconds"]
-        simulated += seconds
-        sums["render_err"] += info["render_error"] * seconds
-        sums["track_err"] += info["track_error"] * seconds
-        sums["spec_dev"] += info["spec_deviation"] * seconds
-        energy += info["energy_J"]
-        failures += info["qp_failures"]
-        speed_hits += info["velocity_limit_hits"]
-        fell |= bool(info["fell"])
-        if terminated or truncated:
-            break
-    return {"reward": total, "steps": steps, "simulated_s": simulated, "energy_J": energy, "fell": fell,
-            "qp_failures": failures, "velocity_limit_hits": speed_hits,
-            **{k: v / max(simulated, 1e-9) for k, v in sums.items()}}
 
 
 def _suggest(trial, env: QuadManipEnv) -> dict[str, float]:

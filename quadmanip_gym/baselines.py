@@ -1,4 +1,5 @@
-"""Fixed policies to compare a tuner with: the paper's gaits at the spec's gains, a fixed vector, random.
+"""Fixed policies to compare a tuner with (the paper's gaits at the spec's gains, a fixed vector, random), and
+one episode of any policy.
 
 Each is called on an observation and returns an action; `predict` is SB3's form of the same.
 """
@@ -47,3 +48,30 @@ class RandomPolicy(_Policy):
 
     def __call__(self, observation):
         return self.space.sample()
+
+
+def run_episode(env, policy, seed: int, options: dict | None = None) -> dict:
+    """One episode: its total reward, time-weighted mean errors (against the spec, against the commanded
+    template), energy, commanded deviation from the spec, falls, QP failures and simulated seconds."""
+    obs, _ = env.reset(seed=seed, options=options)
+    total, steps, simulated, energy, failures, speed_hits, fell, reason = 0.0, 0, 0.0, 0.0, 0, 0, False, ""
+    sums = {"render_err": 0.0, "track_err": 0.0, "spec_dev": 0.0}
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        total += reward
+        steps += 1
+        seconds = info["segment_seconds"]
+        simulated += seconds
+        sums["render_err"] += info["render_error"] * seconds
+        sums["track_err"] += info["track_error"] * seconds
+        sums["spec_dev"] += info["spec_deviation"] * seconds
+        energy += info["energy_J"]
+        failures += info["qp_failures"]
+        speed_hits += info["velocity_limit_hits"]
+        fell |= bool(info["fell"])
+        reason = reason or info["termination_reason"]
+        if terminated or truncated:
+            break
+    return {"reward": total, "steps": steps, "simulated_s": simulated, "energy_J": energy, "fell": fell,
+            "qp_failures": failures, "velocity_limit_hits": speed_hits, "termination_reason": reason,
+            **{k: v / max(simulated, 1e-9) for k, v in sums.items()}}

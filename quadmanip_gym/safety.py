@@ -12,7 +12,7 @@ import itertools
 
 import numpy as np
 
-from quadmanip_gym.baselines import FixedActionPolicy, RandomPolicy
+from quadmanip_gym.baselines import FixedActionPolicy, RandomPolicy, run_episode
 from quadmanip_gym.campaign import run_jobs
 
 MAX_FAILURE_RATE = 1e-4  # failed QP solves per tick
@@ -37,19 +37,10 @@ def _episode(job: tuple) -> dict:
         _envs[key] = QuadManipEnv(env_id, **env_kwargs)
     env = _envs[key]
     act = RandomPolicy(env, seed=seed) if policy == "random" else FixedActionPolicy(policy)
-    obs, _ = env.reset(seed=seed)
-    ticks, failures, speed_hits, fell, reason = 0, 0, 0, False, ""
-    while True:
-        obs, _, terminated, truncated, info = env.step(act(obs))
-        ticks += round(info["segment_seconds"] / env.dt)
-        failures += info["qp_failures"]
-        speed_hits += info["velocity_limit_hits"]
-        fell |= info["fell"]
-        reason = reason or info["termination_reason"]
-        if terminated or truncated:
-            break
-    return {"policy": "random" if policy == "random" else list(policy), "seed": seed, "ticks": ticks,
-            "qp_failures": failures, "velocity_limit_hits": speed_hits, "fell": bool(fell), "reason": reason}
+    r = run_episode(env, act, seed)
+    return {"policy": "random" if policy == "random" else list(policy), "seed": seed,
+            "ticks": round(r["simulated_s"] / env.dt), "qp_failures": r["qp_failures"],
+            "velocity_limit_hits": r["velocity_limit_hits"], "fell": r["fell"], "reason": r["termination_reason"]}
 
 
 def box_safety(env_id: str, episodes: int = 50, n_jobs: int = 1, env_kwargs: dict | None = None,
