@@ -25,6 +25,7 @@ swing_damping: 40.0            # [1/s]
 solver: daqp                   # daqp | piqp | any qpsolvers name
 fallback_solver: piqp
 fallback_regularization: 1.0e-6
+hot_path: compiled             # compiled (numba kernels) | reference (NumPy, what the compiled path is tested equal to)
 foot_placement:                # trot (controllers.gait)
   swing_height: 0.08           # [m] apex above lift-off
   raibert_gain: 0.1            # [s] foothold correction k (v - v_cmd)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from controllers import kernels
+
 from controllers.state import LEGS
 
 EE_FRAME = "end_effector"
@@ -34,9 +36,11 @@ class RobotDynamics:
     Args:
         model: pinocchio model parsed from the generated MJCF.
         foot_radius: radius of the foot spheres [m].
+        compiled: map the foot frames to their contact points with a kernel (controllers.kernels), filling
+            preallocated arrays in place; otherwise with NumPy (the reference implementation).
     """
 
-    def __init__(self, model: pin.Model, foot_radius: float):
+    def __init__(self, model: pin.Model, foot_radius: float, compiled: bool = False):
         self.model = model
         self.data = model.createData()
         self.foot_radius = float(foot_radius)
@@ -56,6 +60,9 @@ class RobotDynamics:
         self.base_pos = np.zeros(3)
         # (3, 6) map from a foot centre's [linear; angular] motion to its contact point's linear motion:
         # [I, -[d]x] for d = (0, 0, -r), i.e. v_lin + w x d.
+        self.compiled = compiled
+        self._frame_jac = np.zeros((nf, 6, nv))  # buffers of the compiled path
+        self._frame_acc = np.zeros((nf, 6))
         r = self.foot_radius
         self._to_contact = np.array([[1.0, 0, 0, 0, -r, 0], [0, 1.0, 0, r, 0, 0], [0, 0, 1.0, 0, 0, 0]])
 
@@ -69,11 +76,18 @@ class RobotDynamics:
         world = pin.LOCAL_WORLD_ALIGNED
         base = data.oMi[1]
         self.base_rotation, self.base_pos = base.rotation, base.translation
-        jac = np.array([pin.getFrameJacobian(model, data, f, world) for f in self.foot_frames])  # (4, 6, nv)
-        acc = np.array([pin.getFrameClassicalAcceleration(model, data, f, world).vector for f in self.foot_frames])
-        self.foot_jac = (self._to_contact @ jac).reshape(-1, model.nv)  # J_lin - [d]x J_ang per foot
-        self.foot_drift = (acc @ self._to_contact.T).reshape(-1)  # a_lin + alpha x d per foot
-        self.ee_jac = pin.getFrameJacobian(model, data, self.ee_frame, world)[:3]
+        if self.compiled:
+            for k, frame in enumerate(self.foot_frames):
+                self._frame_jac[k] = pin.getFrameJacobian(model, data, frame, world)
+                self._frame_acc[k] = pin.getFrameClassicalAcceleration(model, data, frame, world).vector
+            kernels.contact_points(self._frame_jac, self._frame_acc, self.foot_radius, self.foot_jac, self.foot_drift)
+            self.ee_jac[:] = pin.getFrameJacobian(model, data, self.ee_frame, world)[:3]
+        else:
+            jac = np.array([pin.getFrameJacobian(model, data, f, world) for f in self.foot_frames])  # (4, 6, nv)
+            acc = np.array([pin.getFrameClassicalAcceleration(model, data, f, world).vector for f in self.foot_frames])
+            self.foot_jac = (self._to_contact @ jac).reshape(-1, model.nv)  # J_lin - [d]x J_ang per foot
+            self.foot_drift = (acc @ self._to_contact.T).reshape(-1)  # a_lin + alpha x d per foot
+            self.ee_jac = np.ascontiguousarray(pin.getFrameJacobian(model, data, self.ee_frame, world)[:3])
         self.ee_drift = pin.getFrameClassicalAcceleration(model, data, self.ee_frame, world).linear
         self.ee_pos = data.oMf[self.ee_frame].translation
         self.com = data.com[0]  # centre of mass [m, world] (computeAllTerms fills it)

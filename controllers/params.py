@@ -126,6 +126,9 @@ class ControllerParams(Strict):
     solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # "daqp", "piqp" or any qpsolvers name
     fallback_solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # tried when `solver` fails
     fallback_regularization: PositiveFloat  # added to the Hessian diagonal on the fallback try
+    # The per-tick numeric glue: "compiled" (numba kernels, controllers.kernels) or "reference" (NumPy, the
+    # implementation the compiled one is tested equal to).
+    hot_path: Literal["compiled", "reference"]
 
     @model_validator(mode="after")
     def _force_range(self):

@@ -1,10 +1,11 @@
-"""The QP of eq. 4: one small class per ingredient, and a pure function that stacks them.
+"""The QP of eq. 4: a variable layout per contact pattern, one small class per ingredient, and the stacking.
 
-Decision variables xi = [u_dot (nv); F (3 per foot, world frame); s (3 per swing foot)].
-The first two parts, the "core" columns, never change size: a swing foot's force has
-no column in the dynamics and torque rows and free bounds, so the regularisation makes
-it zero. Only the slacks follow the contact pattern, so there is one problem (and one
-solver set up once) per pattern, and at most the 16 patterns of four legs.
+Decision variables xi = [u_dot (nv); F (3 per stance foot, world frame); s (3 per swing foot)].
+A swing foot has no force column (its force is zero) and a slack on its task rows instead;
+so each contact pattern has its own layout, its own problem and, in the controller, its own
+solver, set up once (at most the 16 patterns of four legs). `QPLayout(..., swing_forces=True)`
+is the full form with every foot's force (a swing foot's then regularised to zero): the same
+optimum, kept to test that dropping those columns changes nothing.
 
 The foot rows are equalities J_i u_dot + Jdot_i u - s_i = a_i^des, with a slack s_i
 on a swing foot (penalised in Q_r) and none on a stance foot (a_i^des = 0: the contact
@@ -12,14 +13,22 @@ point does not accelerate, eqs. 11-13). Minimising |s|^2 under J u_dot + Jdot u 
 = s has the optimum of the paper's -s <= r <= s with s penalised (eqs. 14-15, 27-28),
 with half the rows.
 
-Every ingredient fills preallocated arrays over the core columns in `update`; the
-assembler `assemble` only multiplies and stacks.
+An ingredient declares its rows for a layout (`rows`), fills what depends on the contact
+pattern only once (`setup`) and the rest every tick (`update`, NumPy: the reference
+implementation), into views of the pattern's problem (a `Block`). An optional
+`update_compiled` with the same signature is its numba twin (controllers.kernels). A
+`static` ingredient depends on the pattern only and is never updated. `PatternQP` builds
+a pattern's problem from any list of ingredients and only multiplies and stacks, so a new
+task is one class.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from controllers import kernels
 from controllers.dynamics import RobotDynamics
 from controllers.state import INDEX
 
@@ -27,85 +36,129 @@ INF = np.inf
 _LIMIT_MARGIN = 0.05  # [rad] joint-limit bounds are always active this close to a limit
 
 
-class VariableMap:
-    """Column slices of the decision vector for a given number of swing feet."""
+class QPLayout:
+    """Columns of the decision vector for one contact pattern (legs lf, lh, rf, rh) of a model with nv DoF.
 
-    nv = INDEX.nv
-    n_feet = 4
-    acc = slice(0, INDEX.nv)
-    force = slice(INDEX.nv, INDEX.nv + 12)
-    n_core = INDEX.nv + 12  # u_dot and the forces
+    Args:
+        nv: velocity dimension of the model.
+        stance: one bool per foot, True in stance.
+        swing_forces: give swing feet force columns too (the full form; for tests).
+    """
 
-    def __init__(self, n_swing: int = 0):
-        self.n_swing = n_swing
-        self.slack = slice(self.n_core, self.n_core + 3 * n_swing)
-        self.n = self.n_core + 3 * n_swing
+    def __init__(self, nv: int, stance, swing_forces: bool = False):
+        self.nv = int(nv)
+        self.stance = tuple(bool(s) for s in stance)
+        self.n_feet = len(self.stance)
+        self.stance_feet = tuple(i for i, s in enumerate(self.stance) if s)
+        self.swing_feet = tuple(i for i, s in enumerate(self.stance) if not s)
+        self.force_feet = tuple(range(self.n_feet)) if swing_forces else self.stance_feet  # feet with force columns
+        self.acc = slice(0, self.nv)
+        self.force = slice(self.nv, self.nv + 3 * len(self.force_feet))
+        self.slack = slice(self.force.stop, self.force.stop + 3 * len(self.swing_feet))
+        self.n = self.slack.stop
+        # Stance feet: their foot rows (of the 3 n_feet task rows) and their force columns, in matching order.
+        self.stance_rows = np.array([3 * f + k for f in self.stance_feet for k in range(3)], dtype=np.int64)
+        self.stance_force_columns = np.array(
+            [self.force.start + 3 * self.force_feet.index(f) + k for f in self.stance_feet for k in range(3)], dtype=np.int64
+        )
+        self.stance_row_mask = np.zeros(3 * self.n_feet, dtype=bool)
+        self.stance_row_mask[self.stance_rows] = True
+        self.normal_columns = self.stance_force_columns[2::3]  # f_z of stance feet
 
-
-VARS = VariableMap()  # the all-stance layout; ingredients use its core columns
-
-
-class ContactState:
-    """Masks and the variable layout of one stance pattern (legs lf, lh, rf, rh), built once per pattern."""
-
-    _cache: dict[tuple[bool, ...], "ContactState"] = {}
-
-    def __init__(self, stance: tuple[bool, ...]):
-        self.key = stance
-        self.stance = np.array(stance, dtype=bool)  # (4,)
-        self.force_mask = np.repeat(self.stance, 3).astype(float)  # (12,) 1 on stance-foot force rows
-        self.stance_rows = np.repeat(self.stance, 3)  # (12,) bool
-        self.vars = VariableMap(int(np.count_nonzero(~self.stance)))
-        self.slack_columns = -np.eye(12)[:, ~self.stance_rows]  # (12, 3 n_swing): -s_i on swing-foot rows
-        self.normal_on = np.repeat(self.stance, 3) & np.tile([False, False, True], 4)  # (12,) f_z of stance feet
-        self.all_stance = bool(self.stance.all())
-
-    def select_forces(self, rows: np.ndarray) -> np.ndarray:
-        """Zero the rows of swing feet in a (12, k) block of foot-force coefficients (as is in full stance)."""
-        return rows if self.all_stance else rows * self.force_mask[:, None]
-
-    @classmethod
-    def of(cls, stance) -> "ContactState":
-        """The (cached) state of a stance pattern, e.g. (True, False, False, True)."""
-        state = cls._cache.get(stance) if isinstance(stance, tuple) else None
-        if state is None:
-            key = tuple(bool(s) for s in stance)
-            state = cls._cache.get(key) or cls._cache.setdefault(key, cls(key))
-        return state
+    def foot_forces(self, x: np.ndarray) -> np.ndarray:
+        """(n_feet, 3) ground forces at a solution [N, world], zero on swing feet."""
+        forces = np.zeros(3 * self.n_feet)
+        forces[self.stance_rows] = x[self.stance_force_columns]
+        return forces.reshape(self.n_feet, 3)
 
 
-class LeastSquaresCost:
-    """A weighted residual || A xi - b ||^2_W with preallocated A (m x n), b (m), w (m)."""
+class Rows(NamedTuple):
+    """How many rows of each kind an ingredient has in a layout."""
 
-    def __init__(self, rows: int, weights):
-        self.A = np.zeros((rows, VARS.n_core))
-        self.b = np.zeros(rows)
-        self.w = np.broadcast_to(np.asarray(weights, dtype=float), (rows,)).copy()
-        self.w2 = 2.0 * self.w  # the weights as they enter the 1/2 x'Hx form
+    cost: int = 0
+    equality: int = 0
+    inequality: int = 0
+    bounds: bool = False  # it sets bounds on some columns of the decision vector
 
 
-class BaseWrenchCost(LeastSquaresCost):
+class Block:
+    """An ingredient's views into a pattern's problem, by kind (empty where it has no rows of that kind; the
+    bounds None unless it sets bounds).
+
+    cost: || A xi - b ||^2 with row weights w; equality: A xi = b; inequality: lo <= G xi <= hi;
+    bounds: lo <= xi <= hi over the whole vector (the ingredient sets its own columns).
+    """
+
+    __slots__ = ("A", "b", "w", "eq_A", "eq_b", "G", "g_lo", "g_hi", "lo", "hi")
+
+    def __init__(self):
+        for name in self.__slots__:
+            setattr(self, name, None)
+
+
+class Tick(NamedTuple):
+    """What the ingredients read each tick: the dynamics, the state, the measured EE force and the references."""
+
+    dyn: RobotDynamics
+    q: np.ndarray
+    v: np.ndarray
+    ee_force: np.ndarray  # [N, world]
+    swing_acc_des: np.ndarray  # (3 n_feet,) desired contact-point accelerations, read on swing feet [m/s^2]
+    force_des: np.ndarray  # F_b^d of eq. 5 [N, world]
+    torque_des: np.ndarray  # T_b^d of eq. 6 [N m, world]
+    ee_acc_des: np.ndarray  # the EE's desired acceleration [m/s^2, world]
+    coriolis: np.ndarray  # w x v_lin of the base (body frame)
+    pinv: np.ndarray  # (7, 3) damped pseudo-inverse of the arm's EE Jacobian
+    null_posture_acc: np.ndarray  # N qdd_a^p of eq. 8 [rad/s^2]
+
+
+class Ingredient:
+    """The protocol every QP ingredient follows (see the module docstring)."""
+
+    static = False
+
+    def rows(self, layout: QPLayout) -> Rows:
+        raise NotImplementedError
+
+    def setup(self, layout: QPLayout, block: Block) -> None:
+        """Fill what depends on the contact pattern only (called once per pattern)."""
+
+    def update(self, tick: Tick, layout: QPLayout, block: Block) -> None:
+        """Fill the rest from this tick's state and references (NumPy, the reference implementation)."""
+
+
+class BaseWrenchCost(Ingredient):
     """|| M_b^des xdd_b - F_b^d ||^2 + || I_b wdot_b - T_b^d ||^2 (inertia shaping of the base).
 
     The base's classical acceleration in the world is R (u_dot_lin + w x v_lin) and
     its angular acceleration R wdot (pinocchio's base velocities are in the body frame).
+    `mass` and `inertia` [kg, kg m^2] per world axis are set by the controller.
     """
 
     def __init__(self, linear_weight: float, angular_weight: float):
-        super().__init__(6, np.r_[[linear_weight] * 3, [angular_weight] * 3])
-        self._linear, self._angular = self.A[:3, INDEX.base_lin_v], self.A[3:, INDEX.base_ang_v]  # views
+        self.weights = np.r_[[linear_weight] * 3, [angular_weight] * 3]
+        self.mass, self.inertia = np.ones(3), np.ones(3)
 
-    def update(self, dyn: RobotDynamics, coriolis: np.ndarray, mass3, inertia3, force_des, torque_des):
-        """mass3, inertia3: desired base mass [kg] and rotational inertia [kg m^2] per world axis (as (3, 1));
-        coriolis: w x v_lin of the base in the body frame (the classical-acceleration term)."""
-        r = dyn.base_rotation
-        np.multiply(mass3, r, out=self._linear)
-        np.multiply(inertia3, r, out=self._angular)
-        self.b[:3] = force_des - self._linear @ coriolis
-        self.b[3:] = torque_des
+    def rows(self, layout):
+        return Rows(cost=6)
+
+    def setup(self, layout, block):
+        block.w[:] = self.weights
+
+    def update(self, tick, layout, block):
+        r = tick.dyn.base_rotation
+        linear = self.mass[:, None] * r
+        block.A[:3, INDEX.base_lin_v] = linear
+        block.A[3:, INDEX.base_ang_v] = self.inertia[:, None] * r
+        block.b[:3] = tick.force_des - linear @ tick.coriolis
+        block.b[3:] = tick.torque_des
+
+    def update_compiled(self, tick, layout, block):
+        kernels.base_wrench_rows(tick.dyn.base_rotation, self.mass, self.inertia, tick.coriolis, tick.force_des,
+                                 tick.torque_des, block.A, block.b)
 
 
-class ArmAccelerationCost(LeastSquaresCost):
+class ArmAccelerationCost(Ingredient):
     """|| qdd_a - qdd_a^d ||^2 with qdd_a^d of eq. 8, linear in u_dot.
 
     qdd_a^d = J^# (a_e^des - J_e,base u_dot_base - Jdot_e u) + N qdd_a^p, with the full
@@ -114,96 +167,110 @@ class ArmAccelerationCost(LeastSquaresCost):
     """
 
     def __init__(self, weight: float):
-        super().__init__(INDEX.arm_v.stop - INDEX.arm_v.start, weight)
-        self.A[:, INDEX.arm_v] = np.eye(self.A.shape[0])
+        self.weight = float(weight)
 
-    def update(self, dyn: RobotDynamics, pinv: np.ndarray, ee_acc_des: np.ndarray, null_posture_acc: np.ndarray):
-        self.A[:, INDEX.base_v] = pinv @ dyn.ee_jac[:, INDEX.base_v]
-        self.b[:] = pinv @ (ee_acc_des - dyn.ee_drift) + null_posture_acc
+    def rows(self, layout):
+        return Rows(cost=INDEX.arm_v.stop - INDEX.arm_v.start)
+
+    def setup(self, layout, block):
+        block.w[:] = self.weight
+        block.A[:, INDEX.arm_v] = np.eye(block.A.shape[0])
+
+    def update(self, tick, layout, block):
+        dyn = tick.dyn
+        block.A[:, INDEX.base_v] = tick.pinv @ dyn.ee_jac[:, INDEX.base_v]
+        block.b[:] = tick.pinv @ (tick.ee_acc_des - dyn.ee_drift) + tick.null_posture_acc
+
+    def update_compiled(self, tick, layout, block):
+        dyn = tick.dyn
+        kernels.arm_rows(tick.pinv, dyn.ee_jac, tick.ee_acc_des, dyn.ee_drift, tick.null_posture_acc, block.A, block.b)
 
 
-class Regularization:
-    """|| xi - xi_ref ||^2_{Q_r}: a diagonal on accelerations, forces and swing slacks.
+class Regularization(Ingredient):
+    """|| xi - xi_ref ||^2_{Q_r}: a diagonal on accelerations, forces and swing slacks (static).
 
     The forces are pulled towards a reference, the robot's weight shared evenly by the
     stance feet, not towards zero: a pull towards zero competes with carrying the
     weight and biases the base (1e-6 on newtons cost millimetres), while the
     reference only settles the internal forces that the tasks leave free, which
-    would otherwise be set by solver tolerance.
+    would otherwise be set by solver tolerance. A swing foot's force (full form only) goes to zero.
     """
 
-    def __init__(self, acceleration: float, force: float, swing_slack: float):
-        self.diag = np.zeros(VARS.n_core)
-        self.diag[VARS.acc] = acceleration
-        self.diag[VARS.force] = force
-        self.swing_slack = float(swing_slack)
-        self.hessian = np.diag(2.0 * self.diag)  # its core block of H in the 1/2 x'Hx form
-        self.gradient = np.zeros(VARS.n_core)  # its part of c: -2 Q_r xi_ref
+    static = True
 
-    def set_force_reference(self, contact: ContactState, weight: float) -> None:
-        """Reference forces: `weight` [N] shared by the stance feet, vertical, world frame."""
-        reference = np.zeros(VARS.n_core)
-        reference[VARS.force][contact.normal_on] = weight / max(np.count_nonzero(contact.stance), 1)
-        self.gradient[:] = -2.0 * self.diag * reference
+    def __init__(self, acceleration: float, force: float, swing_slack: float, weight: float):
+        self.acceleration, self.force, self.swing_slack = float(acceleration), float(force), float(swing_slack)
+        self.weight = float(weight)  # [N]
+
+    def rows(self, layout):
+        return Rows(cost=layout.n)
+
+    def setup(self, layout, block):
+        block.A[:] = np.eye(layout.n)
+        block.w[layout.acc], block.w[layout.force], block.w[layout.slack] = self.acceleration, self.force, self.swing_slack
+        block.b[layout.normal_columns] = self.weight / max(len(layout.stance_feet), 1)
 
 
-class DynamicsConsistency:
+class DynamicsConsistency(Ingredient):
     """The 6 unactuated base rows of eq. 1 (eq. 10): M_b u_dot - J_st,b^T F = -h_b + J_e,b^T F_e."""
 
-    def __init__(self):
-        self.A = np.zeros((6, VARS.n_core))
-        self.b = np.zeros(6)
+    def rows(self, layout):
+        return Rows(equality=6)
 
-    def update(self, dyn: RobotDynamics, contact: ContactState, ee_force: np.ndarray):
-        self.A[:, VARS.acc] = dyn.mass_matrix[INDEX.base_v]
-        self.A[:, VARS.force] = -contact.select_forces(dyn.foot_jac[:, INDEX.base_v]).T
-        self.b[:] = -dyn.bias[INDEX.base_v] + dyn.ee_jac[:, INDEX.base_v].T @ ee_force
+    def update(self, tick, layout, block):
+        dyn = tick.dyn
+        block.eq_A[:, layout.acc] = dyn.mass_matrix[INDEX.base_v]
+        block.eq_A[:, layout.stance_force_columns] = -dyn.foot_jac[layout.stance_rows][:, INDEX.base_v].T
+        block.eq_b[:] = -dyn.bias[INDEX.base_v] + dyn.ee_jac[:, INDEX.base_v].T @ tick.ee_force
 
-
-class FootTasks:
-    """Stance feet do not accelerate (eqs. 11-13); swing feet follow a_sw^des up to a slack (eqs. 14-15, 27-28).
-
-    The slack columns, -I on the swing feet's rows, are the contact state's `slack_columns`.
-    """
-
-    def __init__(self):
-        self.A = np.zeros((3 * VARS.n_feet, VARS.n_core))
-        self.b = np.zeros(3 * VARS.n_feet)
-
-    def update(self, dyn: RobotDynamics, contact: ContactState, swing_acc_des: np.ndarray | None):
-        self.A[:, VARS.acc] = dyn.foot_jac
-        if swing_acc_des is None:
-            np.negative(dyn.foot_drift, out=self.b)
-        else:
-            self.b[:] = np.where(contact.stance_rows, 0.0, swing_acc_des.ravel()) - dyn.foot_drift
+    def update_compiled(self, tick, layout, block):
+        dyn = tick.dyn
+        kernels.base_dynamics_rows(dyn.mass_matrix, dyn.bias, dyn.foot_jac, dyn.ee_jac, tick.ee_force,
+                                   layout.stance_rows, layout.stance_force_columns, block.eq_A, block.eq_b)
 
 
-class FrictionPyramids:
-    """Square pyramids |f_x|, |f_y| <= mu f_z per stance foot (eq. 16); f_z in [f_min, f_max] as bounds."""
+class FootTasks(Ingredient):
+    """Stance feet do not accelerate (eqs. 11-13); swing feet follow a_sw^des up to a slack (eqs. 14-15, 27-28)."""
+
+    def rows(self, layout):
+        return Rows(equality=3 * layout.n_feet)
+
+    def setup(self, layout, block):
+        swing_rows = np.flatnonzero(~layout.stance_row_mask)
+        block.eq_A[swing_rows, layout.slack] = -np.eye(swing_rows.size)  # -s_i on the swing feet's rows
+
+    def update(self, tick, layout, block):
+        dyn = tick.dyn
+        block.eq_A[:, layout.acc] = dyn.foot_jac
+        block.eq_b[:] = np.where(layout.stance_row_mask, 0.0, tick.swing_acc_des) - dyn.foot_drift
+
+    def update_compiled(self, tick, layout, block):
+        dyn = tick.dyn
+        kernels.foot_rows(dyn.foot_jac, dyn.foot_drift, tick.swing_acc_des, layout.stance_row_mask, block.eq_A, block.eq_b)
+
+
+class FrictionPyramids(Ingredient):
+    """Square pyramids |f_x|, |f_y| <= mu f_z per foot with a force column (eq. 16); f_z in [f_min, f_max] on
+    stance feet as bounds (static)."""
+
+    static = True
+    faces = np.array([[1.0, 0.0, -1.0], [-1.0, 0.0, -1.0], [0.0, 1.0, -1.0], [0.0, -1.0, -1.0]])  # x mu on z
 
     def __init__(self, mu: float, f_min: float, f_max: float):
         self.mu, self.f_min, self.f_max = float(mu), float(f_min), float(f_max)
-        self.G = np.zeros((4 * VARS.n_feet, VARS.n_core))
-        faces = np.array([[1.0, 0.0, -mu], [-1.0, 0.0, -mu], [0.0, 1.0, -mu], [0.0, -1.0, -mu]])
-        for i in range(VARS.n_feet):
-            cols = slice(VARS.force.start + 3 * i, VARS.force.start + 3 * i + 3)
-            self.G[4 * i : 4 * i + 4, cols] = faces
-        self.lo = np.full(4 * VARS.n_feet, -INF)
-        self.hi = np.zeros(4 * VARS.n_feet)
-        self.force_lo = np.full(3 * VARS.n_feet, -INF)
-        self.force_hi = np.full(3 * VARS.n_feet, INF)
-        self._contact: ContactState | None = None
 
-    def update(self, contact: ContactState):
-        """Swing feet keep their pyramid rows (F = 0 satisfies them) so no row is ever unbounded on both sides."""
-        if contact is self._contact:
-            return  # bounds depend on the stance pattern only
-        self._contact = contact
-        self.force_lo[:] = np.where(contact.normal_on, self.f_min, -INF)
-        self.force_hi[:] = np.where(contact.normal_on, self.f_max, INF)
+    def rows(self, layout):
+        return Rows(inequality=4 * len(layout.force_feet), bounds=True)
+
+    def setup(self, layout, block):
+        faces = self.faces * np.array([1.0, 1.0, self.mu])
+        for k in range(len(layout.force_feet)):
+            block.G[4 * k : 4 * k + 4, layout.force.start + 3 * k : layout.force.start + 3 * k + 3] = faces
+        block.g_lo[:], block.g_hi[:] = -INF, 0.0
+        block.lo[layout.normal_columns], block.hi[layout.normal_columns] = self.f_min, self.f_max
 
 
-class JointLimits:
+class JointLimits(Ingredient):
     """Bounds on qdd that keep each joint within its speed limit and stop it at its position limits.
 
     Speed: MuJoCo integrates semi-implicitly, qd' = qd + dt qdd, so |qd'| <= qd_max is
@@ -232,6 +299,8 @@ class JointLimits:
         lo, hi = np.where(limited, self.q_min, 0.0), np.where(limited, self.q_max, 0.0)
         self._centre = 0.5 * (lo + hi)
         self._free = np.where(limited, 0.5 * (hi - lo), INF) - _LIMIT_MARGIN  # half range - margin
+        qd_max_or_inf = np.full(self.q_min.size, INF) if self.qd_max is None else self.qd_max
+        self._packed = np.array([self.q_min, self.q_max, qd_max_or_inf, self._centre, self._free])  # the kernel's
         self.lo = np.full(INDEX.nv, -INF)
         self.hi = np.full(INDEX.nv, INF)
         self._joint_lo, self._joint_hi = self.lo[INDEX.joints_v], self.hi[INDEX.joints_v]  # views
@@ -240,7 +309,22 @@ class JointLimits:
         self._speed_lo, self._speed_hi = np.full(self.q_min.size, -INF), np.full(self.q_min.size, INF)  # kept for
         # the fallback when a position bound tightened them (see speed_bounds)
 
-    def update(self, q_joints: np.ndarray, v_joints: np.ndarray):
+    def rows(self, layout):
+        return Rows(bounds=True)
+
+    def update(self, tick, layout, block):
+        self.limit(tick.q[INDEX.joints_q], tick.v[INDEX.joints_v])
+        block.lo[layout.acc], block.hi[layout.acc] = self.lo, self.hi
+
+    def update_compiled(self, tick, layout, block):
+        self.position_active = kernels.joint_limit_bounds(
+            tick.q[INDEX.joints_q], tick.v[INDEX.joints_v], self._packed, self.dt, self.horizon, _LIMIT_MARGIN,
+            self._joint_lo, self._joint_hi, self._speed_lo, self._speed_hi,
+        )
+        block.lo[layout.acc], block.hi[layout.acc] = self.lo, self.hi
+
+    def limit(self, q_joints: np.ndarray, v_joints: np.ndarray) -> None:
+        """Set `lo` and `hi` (over u_dot) for joint positions and speeds (q_joints, v_joints)."""
         lo, hi, inv_dt = self._joint_lo, self._joint_hi, 1.0 / self.dt
         if self.qd_max is not None:
             np.subtract(-self.qd_max, v_joints, out=lo)
@@ -283,28 +367,29 @@ class JointLimits:
         return self._speed_limited or self.position_active
 
 
-class TorqueLimits:
+class TorqueLimits(Ingredient):
     """tau_min <= M_j u_dot + h_j - J_st,j^T F - J_e,j^T F_e <= tau_max (eq. 22)."""
 
     def __init__(self, tau_max: np.ndarray):
         self.tau_max = np.asarray(tau_max, dtype=float)
-        n = self.tau_max.size
-        self.G = np.zeros((n, VARS.n_core))
-        self.lo = np.zeros(n)
-        self.hi = np.zeros(n)
-        self.offset = np.zeros(n)  # h_j - J_e,j^T F_e: the torque at xi = 0
+        self.offset = np.zeros(self.tau_max.size)  # h_j - J_e,j^T F_e: the torque at xi = 0
         self._neg_tau_max = -self.tau_max
 
-    def update(self, dyn: RobotDynamics, contact: ContactState, ee_force: np.ndarray):
-        self.G[:, VARS.acc] = dyn.mass_matrix[INDEX.joints_v]
-        self.G[:, VARS.force] = -contact.select_forces(dyn.foot_jac[:, INDEX.joints_v]).T
-        np.subtract(dyn.bias[INDEX.joints_v], ee_force @ dyn.ee_jac[:, INDEX.joints_v], out=self.offset)
-        np.subtract(self._neg_tau_max, self.offset, out=self.lo)
-        np.subtract(self.tau_max, self.offset, out=self.hi)
+    def rows(self, layout):
+        return Rows(inequality=self.tau_max.size)
 
-    def torques(self, xi: np.ndarray) -> np.ndarray:
-        """Joint torques of eq. 26 at a solution [N m]."""
-        return self.G @ xi[: VARS.n_core] + self.offset
+    def update(self, tick, layout, block):
+        dyn, G = tick.dyn, block.G
+        G[:, layout.acc] = dyn.mass_matrix[INDEX.joints_v]
+        G[:, layout.stance_force_columns] = -dyn.foot_jac[layout.stance_rows][:, INDEX.joints_v].T
+        np.subtract(dyn.bias[INDEX.joints_v], tick.ee_force @ dyn.ee_jac[:, INDEX.joints_v], out=self.offset)
+        np.subtract(self._neg_tau_max, self.offset, out=block.g_lo)
+        np.subtract(self.tau_max, self.offset, out=block.g_hi)
+
+    def update_compiled(self, tick, layout, block):
+        dyn = tick.dyn
+        kernels.torque_rows(dyn.mass_matrix, dyn.bias, dyn.foot_jac, dyn.ee_jac, tick.ee_force, layout.stance_rows,
+                            layout.stance_force_columns, self.tau_max, block.G, block.g_lo, block.g_hi, self.offset)
 
 
 class QPProblem:
@@ -328,10 +413,6 @@ class QPProblem:
         self.b = self.upper[n + n_ineq :]
         self._b_lower = self.lower[n + n_ineq :]
 
-    @classmethod
-    def empty(cls, n: int, n_eq: int, n_ineq: int) -> "QPProblem":
-        return cls(n, n_eq, n_ineq)
-
     def sync_equalities(self) -> None:
         """Copy b into the lower bounds of the equality rows (call after filling b)."""
         self._b_lower[:] = self.b
@@ -343,54 +424,71 @@ class QPProblem:
         return out
 
 
-def assemble(
-    costs: list[LeastSquaresCost],
-    regularization: Regularization,
-    equalities: list,
-    inequalities: list,
-    bounds: list[tuple[slice, np.ndarray, np.ndarray]],
-    contact: ContactState,
-    out: QPProblem,
-) -> QPProblem:
-    """Stack the ingredients into `out`, a problem laid out for `contact` (overwritten, never reallocated).
+def gram(H0, c0, A, w2, b, H, c) -> None:
+    """H = H0 + A' diag(w2) A and c = c0 - A' diag(w2) b (NumPy; kernels.gram is its twin)."""
+    weighted = A.T * w2
+    np.add(H0, weighted @ A, out=H)
+    np.subtract(c0, weighted @ b, out=c)
 
-    Costs become H = sum 2 A'WA + 2 diag(Q_r) and c = -sum 2 A'Wb (the 1/2 x'Hx form);
-    ingredients fill the core columns, the contact state the slack columns of the foot rows.
+
+class PatternQP:
+    """The problem of one contact pattern, with every ingredient's block in it, set up once.
+
+    Costs become H = sum 2 A'WA and c = -sum 2 A'Wb (the 1/2 x'Hx form): a static cost's part
+    is summed here once, the others' every tick in `fill`.
+
+    Args:
+        layout: the pattern's variable layout.
+        ingredients: costs and constraints, in the order of their rows.
+        compiled: use each ingredient's `update_compiled` where it has one, and the compiled stacking.
     """
-    core = slice(0, VARS.n_core)
-    h = out.H[core, core]
-    np.copyto(h, regularization.hessian)
-    out.c[core] = regularization.gradient
-    for cost in costs:
-        weighted = cost.A.T * cost.w2
-        h += weighted @ cost.A
-        out.c[core] -= weighted @ cost.b
-    row = 0
-    for eq in equalities:
-        m = eq.b.size
-        out.A[row : row + m, core] = eq.A
-        out.b[row : row + m] = eq.b
-        if isinstance(eq, FootTasks):
-            out.A[row : row + m, contact.vars.slack] = contact.slack_columns
-        row += m
-    row = 0
-    for ineq in inequalities:
-        m = ineq.lo.size
-        out.G[row : row + m, core] = ineq.G
-        out.g_lo[row : row + m] = ineq.lo
-        out.g_hi[row : row + m] = ineq.hi
-        row += m
-    for cols, lo, hi in bounds:
-        out.x_lo[cols] = lo
-        out.x_hi[cols] = hi
-    out.sync_equalities()
-    return out
 
+    def __init__(self, layout: QPLayout, ingredients: list[Ingredient], compiled: bool = False):
+        self.layout, n = layout, layout.n
+        shapes = [ingredient.rows(layout) for ingredient in ingredients]
+        dynamic_costs = sum(s.cost for s, i in zip(shapes, ingredients) if not i.static)
+        self.problem = p = QPProblem(n, sum(s.equality for s in shapes), sum(s.inequality for s in shapes))
+        p.x_lo[:], p.x_hi[:] = -INF, INF  # a column no ingredient bounds is free
+        self.cost_A, self.cost_b, cost_w = np.zeros((dynamic_costs, n)), np.zeros(dynamic_costs), np.zeros(dynamic_costs)
+        self.H0, self.c0 = np.zeros((n, n)), np.zeros(n)
+        self.blocks: dict[int, Block] = {}
+        self._updates = []
+        cost_row = eq_row = ineq_row = 0
+        for ingredient, shape in zip(ingredients, shapes):
+            block = Block()  # views of every kind, empty where the ingredient has no rows of it
+            if ingredient.static:
+                block.A, block.b, block.w = np.zeros((shape.cost, n)), np.zeros(shape.cost), np.zeros(shape.cost)
+            else:
+                rows = slice(cost_row, cost_row + shape.cost)
+                block.A, block.b, block.w = self.cost_A[rows], self.cost_b[rows], cost_w[rows]
+                cost_row += shape.cost
+            rows = slice(eq_row, eq_row + shape.equality)
+            block.eq_A, block.eq_b = p.A[rows], p.b[rows]
+            eq_row += shape.equality
+            rows = slice(ineq_row, ineq_row + shape.inequality)
+            block.G, block.g_lo, block.g_hi = p.G[rows], p.g_lo[rows], p.g_hi[rows]
+            ineq_row += shape.inequality
+            if shape.bounds:
+                block.lo, block.hi = p.x_lo, p.x_hi
+            ingredient.setup(layout, block)
+            if ingredient.static:
+                gram(self.H0, self.c0, block.A, 2.0 * block.w, block.b, self.H0, self.c0)
+            elif not ingredient.static:
+                update = getattr(ingredient, "update_compiled", None) if compiled else None
+                self._updates.append((update or ingredient.update, block))
+            self.blocks[id(ingredient)] = block
+        self.cost_w2 = 2.0 * cost_w  # the weights as they enter the 1/2 x'Hx form
+        self._gram = kernels.gram if compiled else gram
 
-def problem_for(contact: ContactState, regularization: Regularization, n_eq: int, n_ineq: int) -> QPProblem:
-    """A problem laid out for a contact pattern: the slack block of H and its free bounds are set once."""
-    out = QPProblem(contact.vars.n, n_eq, n_ineq)
-    slack = contact.vars.slack
-    out.H[slack, slack] = 2.0 * regularization.swing_slack * np.eye(3 * contact.vars.n_swing)
-    out.x_lo[slack], out.x_hi[slack] = -INF, INF
-    return out
+    def block(self, ingredient: Ingredient) -> Block:
+        """An ingredient's views into this problem."""
+        return self.blocks[id(ingredient)]
+
+    def fill(self, tick: Tick) -> QPProblem:
+        """Update every ingredient from this tick and stack the costs (in place; the problem is returned)."""
+        layout = self.layout
+        for update, block in self._updates:
+            update(tick, layout, block)
+        self._gram(self.H0, self.c0, self.cost_A, self.cost_w2, self.cost_b, self.problem.H, self.problem.c)
+        self.problem.sync_equalities()
+        return self.problem

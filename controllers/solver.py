@@ -10,6 +10,7 @@ A solver never raises on a bad QP: the result carries `ok`, a status and a reaso
 
 from __future__ import annotations
 
+import math
 import time
 from typing import NamedTuple
 
@@ -79,9 +80,9 @@ class DaqpSolver:
             self._sense[p.n + p.n_ineq :] = 5  # equality rows
         x, _, exitflag, info = self._daqp.solve(p.H, p.c, p.C, p.upper, p.lower, self._sense, **self._settings)
         elapsed = (time.perf_counter() - start) * 1e6
-        ok = exitflag == 1 and np.all(np.isfinite(x))
+        ok = exitflag == 1 and math.isfinite(x.sum())  # a NaN or inf anywhere makes the sum non-finite
         status = _DAQP_STATUS.get(exitflag, f"EXIT_{exitflag}")
-        return SolveResult(np.array(x) if ok else None, bool(ok), status, self.name, int(info["iterations"]), elapsed)
+        return SolveResult(x if ok else None, ok, status, self.name, info["iterations"], elapsed)
 
 
 _DAQP_STATUS = {1: "SOLVED", 2: "SOFT_OPTIMAL", -1: "INFEASIBLE", -2: "CYCLING", -3: "UNBOUNDED",

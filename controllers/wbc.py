@@ -18,22 +18,22 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
+from controllers import kernels
 from controllers.dynamics import RobotDynamics, cross
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.qp import (
-    VARS,
     ArmAccelerationCost,
     BaseWrenchCost,
-    ContactState,
     DynamicsConsistency,
     FootTasks,
     FrictionPyramids,
     JointLimits,
+    PatternQP,
+    QPLayout,
     QPProblem,
     Regularization,
+    Tick,
     TorqueLimits,
-    assemble,
-    problem_for,
 )
 from controllers.solver import SolveResult, make_solver
 from controllers.state import INDEX
@@ -102,13 +102,13 @@ class WholeBodyImpedanceController:
         torque_limits: np.ndarray,
     ):
         self.params = params
-        self.dyn = RobotDynamics(model, foot_radius)
+        self.compiled = params.hot_path == "compiled"
+        self.dyn = RobotDynamics(model, foot_radius, self.compiled)
+        self.weight = float(pin.computeTotalMass(model) * np.linalg.norm(model.gravity.linear))  # [N]
         w = params.weights
         self.base_cost = BaseWrenchCost(w.base_linear, w.base_angular)
         self.arm_cost = ArmAccelerationCost(w.arm)
-        self.regularization = Regularization(w.acceleration, w.force, w.swing_slack)
-        self.weight = float(pin.computeTotalMass(model) * np.linalg.norm(model.gravity.linear))  # [N]
-        self._force_reference_for: ContactState | None = None
+        self.regularization = Regularization(w.acceleration, w.force, w.swing_slack, self.weight)
         self.dynamics = DynamicsConsistency()
         self.feet = FootTasks()
         self.friction = FrictionPyramids(params.friction_coefficient, params.min_normal_force, params.max_normal_force)
@@ -121,25 +121,53 @@ class WholeBodyImpedanceController:
             params.control_period, params.joint_limit_horizon,
         )
         self.torque_limits = TorqueLimits(torque_limits)
+        # The QP's ingredients in the order of their rows; a new task is one more entry here.
+        self.ingredients = [self.base_cost, self.arm_cost, self.regularization, self.dynamics, self.feet,
+                            self.friction, self.torque_limits, self.joint_limits]
         self._saturation = 0.999 * self.torque_limits.tau_max  # a torque this close to its limit counts as a hit
-        self._kr, self._dr = np.asarray(params.orientation_stiffness), np.asarray(params.orientation_damping)
+        self._kr, self._dr = (np.array(x, dtype=float) for x in (params.orientation_stiffness, params.orientation_damping))
         self._kinematic_pinv = params.arm_pseudo_inverse == "kinematic"
         # One problem and one pair of solvers per contact pattern, made on first use (PIQP is set up once each).
-        self._per_pattern: dict[tuple, tuple[QPProblem, object, object]] = {}
+        self._per_pattern: dict[tuple, tuple[PatternQP, object, object]] = {}
         self.problem: QPProblem | None = None  # the problem of the last tick
+        self.layout: QPLayout | None = None  # its variable layout
         make_solver(params.solver), make_solver(params.fallback_solver)  # fail now on an unknown solver name
+        self._gains = np.zeros((7, 3))  # K_b, D_b, K_e, D_e, M_e, K_r, D_r per world axis (the compiled stage's)
         self.set_impedance(impedance)
         self.reference: ImpedanceReference | None = None
-        self.base_inertia = np.ones((3, 1))  # per world axis (a column, as the base cost takes it)
         self._last_torques = np.zeros(INDEX.nv - 6)
         self._dynamics_us = 0.0
+        self._no_swing = np.zeros(3 * 4)
+        # The compiled references stage packs its inputs and outputs (one kernel argument costs ~0.3 us).
+        n_arm = INDEX.arm_v.stop - INDEX.arm_v.start
+        self._gains[5], self._gains[6] = self._kr, self._dr
+        self._settings = np.array([params.posture_stiffness, params.posture_damping, params.pinv_damping,
+                                   params.manipulability_threshold, float(self._kinematic_pinv)])
+        self._anchor = np.zeros((3, 3))  # x_b^d, xd_b^d, x_be^d
+        self._refs = np.zeros(12 + 4 * n_arm)
+        self._ref_views = (self._refs[0:3], self._refs[3:6], self._refs[6:9], self._refs[9:12],
+                           self._refs[12 : 12 + 3 * n_arm].reshape(n_arm, 3), self._refs[12 + 3 * n_arm :])
+        self._torques, self._forces, self._applied = np.zeros(self._last_torques.size), np.zeros(12), np.zeros(3)
+        if self.compiled:
+            self._warm_up(model)
+
+    def _warm_up(self, model: pin.Model) -> None:
+        """Compile the kernels (or load them from numba's disk cache) on this model's array types, by building
+        the QP of two contact patterns once at the neutral configuration; no solver is called."""
+        q, v = pin.neutral(model), np.zeros(model.nv)
+        self.reset(q, v)
+        for stance in (ALL_STANCE, (True, False, False, True)):
+            self._build(q, v, np.zeros(3), stance, np.zeros((4, 3)))
+        self.reference, self.problem, self.layout = None, None, None
 
     def set_impedance(self, impedance: ImpedanceParams) -> None:
         """Change the rendered template (masses, stiffnesses, dampings)."""
         self.impedance = impedance
-        self._mb, self._kb, self._db = (np.asarray(x) for x in (impedance.base_mass, impedance.base_stiffness, impedance.base_damping))
-        self._mb_column = np.broadcast_to(self._mb, (3,)).reshape(3, 1)  # per world axis, as the base cost takes it
-        self._me, self._ke, self._de = (np.asarray(x) for x in (impedance.ee_mass, impedance.ee_stiffness, impedance.ee_damping))
+        self._mb, self._kb, self._db, self._me, self._ke, self._de = (np.array(x, dtype=float) for x in (
+            impedance.base_mass, impedance.base_stiffness, impedance.base_damping,
+            impedance.ee_mass, impedance.ee_stiffness, impedance.ee_damping))
+        self.base_cost.mass = self._mb
+        self._gains[:5] = self._kb, self._db, self._ke, self._de, self._me
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> ImpedanceReference:
         """Anchor the template at the current state and hold the current torques as the fallback.
@@ -150,14 +178,14 @@ class WholeBodyImpedanceController:
         self.dyn.update(q, v)
         model, data = self.dyn.model, self.dyn.data
         pin.ccrba(model, data, q, v)
-        self.base_inertia = np.diag(data.Ig.inertia).reshape(3, 1).copy()
-        self.reference = ImpedanceReference(
+        self.base_cost.inertia = np.diag(data.Ig.inertia).copy()
+        self._set_reference(ImpedanceReference(
             base_pos=self.dyn.base_pos.copy(),
             base_vel=np.zeros(3),
             ee_offset=self.dyn.ee_pos - self.dyn.base_pos,
             base_rotation=self.dyn.base_rotation.copy(),
             arm_posture=q[INDEX.arm_q].copy(),
-        )
+        ))
         self._last_torques = self.dyn.bias[INDEX.joints_v].copy()
         return self.reference
 
@@ -169,7 +197,11 @@ class WholeBodyImpedanceController:
 
     def move_reference(self, base_pos: np.ndarray, base_vel: np.ndarray) -> None:
         """Move the base template's anchor (a commanded walk): x_b^d and xd_b^d [m, m/s, world]."""
-        self.reference = self.reference._replace(base_pos=np.asarray(base_pos, float), base_vel=np.asarray(base_vel, float))
+        self._set_reference(self.reference._replace(base_pos=np.asarray(base_pos, float), base_vel=np.asarray(base_vel, float)))
+
+    def _set_reference(self, reference: ImpedanceReference) -> None:
+        self.reference = reference
+        self._anchor[:] = reference.base_pos, reference.base_vel, reference.ee_offset
 
     def compute(
         self,
@@ -191,13 +223,54 @@ class WholeBodyImpedanceController:
         """
         if self.reference is None:
             raise RuntimeError("call reset(q, v) before compute()")
-        dyn, ref, p = self.dyn, self.reference, self.params
         if refresh:
             self.refresh(q, v)
         t1 = perf_counter()
-        contact = ContactState.of(stance)
+        tick, (pattern, solver, fallback_solver) = self._build(q, v, ee_force, stance, swing_acc_des)
+        problem, layout = pattern.problem, pattern.layout
+        t2 = perf_counter()
+        result, fallback = self._solve(problem, layout, solver, fallback_solver)
+        t3 = perf_counter()
+        torques, forces, applied, saturated = self._outputs(result, pattern, tick)
+        self._last_torques = torques
+        t4 = perf_counter()
+        timing = TickTiming(self._dynamics_us, 1e6 * (t2 - t1), 1e6 * (t3 - t2), 1e6 * (t4 - t3))
+        return ControlOutput(torques, result, fallback, tick.force_des.copy(), applied, forces, saturated, timing)
 
-        # Template references (world frame).
+    def _outputs(self, result: SolveResult, pattern: PatternQP, tick: Tick) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """Torques of eq. 26 (clipped to their limits), ground forces (4, 3) and M_b^des xdd_b at the solution,
+        and whether a torque saturated; the held torques (and no forces) after a failed solve."""
+        limits, x = self.torque_limits, result.x
+        if not result.ok:
+            torques = self._last_torques.copy()
+            saturated = bool((np.abs(torques) >= self._saturation).any())
+            return np.clip(torques, -limits.tau_max, limits.tau_max), np.zeros((4, 3)), np.full(3, np.nan), saturated
+        layout, G = pattern.layout, pattern.block(limits).G
+        if self.compiled:
+            saturated = kernels.solution_outputs(
+                x, G, limits.offset, limits.tau_max, self._saturation, layout.stance_rows, layout.stance_force_columns,
+                self.dyn.base_rotation, self._mb, tick.coriolis, self._torques, self._forces, self._applied)
+            return self._torques.copy(), self._forces.reshape(4, 3).copy(), self._applied.copy(), saturated
+        torques = G @ x + limits.offset
+        saturated = bool((np.abs(torques) >= self._saturation).any())
+        if saturated:
+            torques = np.clip(torques, -limits.tau_max, limits.tau_max)
+        applied = self._mb * (self.dyn.base_rotation @ (x[INDEX.base_lin_v] + tick.coriolis))
+        return torques, layout.foot_forces(x), applied, saturated
+
+    def _build(self, q, v, ee_force, stance, swing_acc_des) -> tuple[Tick, tuple[PatternQP, object, object]]:
+        """This tick's references and its contact pattern's QP, filled (the assembly stage)."""
+        swing = self._no_swing if swing_acc_des is None else np.ascontiguousarray(swing_acc_des, dtype=float).reshape(-1)
+        references = self._references_compiled if self.compiled else self._references
+        tick = references(q, v, np.ascontiguousarray(ee_force, dtype=float), swing)
+        entry = self._pattern(stance)
+        self.problem = entry[0].fill(tick)
+        self.layout = entry[0].layout
+        return tick, entry
+
+    def _references(self, q, v, ee_force, swing) -> Tick:
+        """The template's references (eqs. 5-9), world frame (NumPy, the reference implementation)."""
+        dyn, ref, p = self.dyn, self.reference, self.params
         base_vel, base_omega = dyn.base_world_velocity(v)
         ee_vel = dyn.ee_jac @ v
         offset_err = (dyn.ee_pos - dyn.base_pos) - ref.ee_offset  # x_be - x_be^d
@@ -207,57 +280,23 @@ class WholeBodyImpedanceController:
         rot_err = pin.log3(ref.base_rotation @ dyn.base_rotation.T)
         torque_des = self._kr * rot_err - self._dr * base_omega
         ee_acc_des = (ee_force - spring_e) / self._me
-
         # Damped pseudo-inverse of the arm's EE Jacobian (world frame) in the configured joint metric W:
         # J# = W^-1 J^T (J W^-1 J^T + l^2 I)^-1, and the posture's null-space projector N = I - J# J.
         jac_arm = dyn.ee_jac[:, INDEX.arm_v]
         pinv = self._arm_pseudo_inverse(jac_arm)
         null = _EYE7 - pinv @ jac_arm
         posture_acc = p.posture_stiffness * (ref.arm_posture - q[INDEX.arm_q]) - p.posture_damping * v[INDEX.arm_v]
+        coriolis = cross(v[3:6], v[:3])  # base w x v_lin (body frame)
+        return Tick(dyn, q, v, ee_force, swing, force_des, torque_des, ee_acc_des, coriolis, pinv, null @ posture_acc)
 
-        coriolis = cross(v[3:6], v[:3])  # base w x v_lin (body frame), used twice below
-        self.base_cost.update(dyn, coriolis, self._mb_column, self.base_inertia, force_des, torque_des)
-        self.arm_cost.update(dyn, pinv, ee_acc_des, null @ posture_acc)
-        self.dynamics.update(dyn, contact, ee_force)
-        self.feet.update(dyn, contact, swing_acc_des)
-        self.friction.update(contact)
-        self.joint_limits.update(q[INDEX.joints_q], v[INDEX.joints_v])
-        self.torque_limits.update(dyn, contact, ee_force)
-        if contact is not self._force_reference_for:
-            self.regularization.set_force_reference(contact, self.weight)
-            self._force_reference_for = contact
-        problem, solver, fallback_solver = self._pattern(contact)
-        assemble(
-            [self.base_cost, self.arm_cost],
-            self.regularization,
-            [self.dynamics, self.feet],
-            [self.friction, self.torque_limits],
-            [
-                (VARS.acc, self.joint_limits.lo, self.joint_limits.hi),
-                (VARS.force, self.friction.force_lo, self.friction.force_hi),
-            ],
-            contact,
-            problem,
-        )
-        self.problem = problem
-        t2 = perf_counter()
-        result, fallback = self._solve(problem, solver, fallback_solver)
-        t3 = perf_counter()
-        if result.ok:
-            torques = self.torque_limits.torques(result.x)
-            forces = (result.x[VARS.force] * contact.force_mask).reshape(4, 3)
-            acc_lin = dyn.base_rotation @ (result.x[INDEX.base_lin_v] + coriolis)
-            applied = self._mb * acc_lin
-        else:
-            torques, forces, applied = self._last_torques.copy(), np.zeros((4, 3)), np.full(3, np.nan)
-        limit = self.torque_limits.tau_max
-        saturated = bool((np.abs(torques) >= self._saturation).any())
-        if saturated:
-            torques = np.clip(torques, -limit, limit)
-        self._last_torques = torques
-        t4 = perf_counter()
-        timing = TickTiming(self._dynamics_us, 1e6 * (t2 - t1), 1e6 * (t3 - t2), 1e6 * (t4 - t3))
-        return ControlOutput(torques, result, fallback, force_des, applied, forces, saturated, timing)
+    def _references_compiled(self, q, v, ee_force, swing) -> Tick:
+        """The compiled twin of `_references` (one kernel call)."""
+        dyn, ref = self.dyn, self.reference
+        kernels.references(v, q[INDEX.arm_q], dyn.base_pos, dyn.base_rotation, dyn.ee_pos, dyn.ee_jac,
+                           dyn.mass_matrix[INDEX.arm_v, INDEX.arm_v], self._anchor, ref.base_rotation, ref.arm_posture,
+                           self._gains, self._settings, ee_force, self._refs)
+        force_des, torque_des, ee_acc_des, coriolis, pinv, null_posture_acc = self._ref_views
+        return Tick(dyn, q, v, ee_force, swing, force_des, torque_des, ee_acc_des, coriolis, pinv, null_posture_acc)
 
     def _arm_pseudo_inverse(self, jac_arm: np.ndarray) -> np.ndarray:
         """J# of the arm's EE Jacobian in the configured metric, damped near singularities (7 x 3)."""
@@ -277,13 +316,20 @@ class WholeBodyImpedanceController:
         null = _EYE7 - self._arm_pseudo_inverse(jac_arm) @ jac_arm
         return null @ (self.reference.arm_posture - q[INDEX.arm_q])
 
-    def _pattern(self, contact: ContactState) -> tuple[QPProblem, object, object]:
-        if contact.key not in self._per_pattern:
-            problem = problem_for(contact, self.regularization, 6 + 12, self.friction.lo.size + self.torque_limits.lo.size)
-            self._per_pattern[contact.key] = (problem, make_solver(self.params.solver), make_solver(self.params.fallback_solver))
-        return self._per_pattern[contact.key]
+    def _pattern(self, stance) -> tuple[PatternQP, object, object]:
+        entry = self._per_pattern.get(stance)
+        if entry is None:
+            key = tuple(bool(s) for s in stance)
+            entry = self._per_pattern.get(key)
+            if entry is None:
+                pattern = PatternQP(QPLayout(self.dyn.model.nv, key), self.ingredients, self.compiled)
+                entry = (pattern, make_solver(self.params.solver), make_solver(self.params.fallback_solver))
+                self._per_pattern[key] = entry
+            if isinstance(stance, tuple):
+                self._per_pattern[stance] = entry
+        return entry
 
-    def _solve(self, problem: QPProblem, solver, fallback_solver) -> tuple[SolveResult, str]:
+    def _solve(self, problem: QPProblem, layout: QPLayout, solver, fallback_solver) -> tuple[SolveResult, str]:
         """Primary solve; if it fails, the fallback solver with more regularisation; if that fails too,
         the same with only the speed bounds (eq. 21 stops a joint within one tick, which the torque
         limits may not allow once a joint runs fast at its position limit: measured in the Trot env
@@ -294,7 +340,8 @@ class WholeBodyImpedanceController:
             return result, ""
         diagonal = problem.H.reshape(-1)[:: problem.n + 1]  # a view of H's diagonal
         diagonal += self.params.fallback_regularization
-        lo, hi = problem.x_lo[VARS.acc].copy(), problem.x_hi[VARS.acc].copy()
+        acc = layout.acc
+        lo, hi = problem.x_lo[acc].copy(), problem.x_hi[acc].copy()
         try:
             retry = fallback_solver.solve(problem)
             if retry.ok:
@@ -305,11 +352,11 @@ class WholeBodyImpedanceController:
             if self.joint_limits.active:
                 relaxations.append(("joint_limits_relaxed", (-np.inf, np.inf)))
             for name, (relaxed_lo, relaxed_hi) in relaxations:
-                problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = relaxed_lo, relaxed_hi
+                problem.x_lo[acc], problem.x_hi[acc] = relaxed_lo, relaxed_hi
                 retry = fallback_solver.solve(problem)
                 if retry.ok:
                     return retry, name
             return retry, "held"
         finally:
             diagonal -= self.params.fallback_regularization
-            problem.x_lo[VARS.acc], problem.x_hi[VARS.acc] = lo, hi
+            problem.x_lo[acc], problem.x_hi[acc] = lo, hi

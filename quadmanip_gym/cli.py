@@ -86,19 +86,30 @@ def cmd_model_export(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    """Controller tick time, breakdown, naive baseline and real-time factor; prints, optionally writes JSON."""
+    """Controller tick time (compiled and reference paths), breakdown, naive baseline, real-time factors and env
+    throughput; prints, optionally writes JSON."""
     import json
 
     from tqdm import tqdm
 
-    from quadmanip_gym.bench import env_throughput, report, run_stance_benchmark
+    from quadmanip_gym.bench import PATHS, env_throughput, report, run_benchmark, vec_env_throughput
 
     robot, params = _robot(args), _controller_params(args)
-    ticks = 2 * round(args.duration / params.control_period)  # stance, then trot
+    ticks = 2 * len(PATHS) * round(args.duration / params.control_period)  # stance, then trot, both paths
     with tqdm(total=ticks, unit="tick", desc="bench") as bar:
-        figures = run_stance_benchmark(robot, params, duration=args.duration, progress=bar.update)
+        figures = run_benchmark(robot, params, duration=args.duration, progress=bar.update)
     print("timing env.step (Rerun off, then saving) ...")
     figures["env"] = env_throughput(duration=args.duration)
+    if args.env_steps:
+        with tqdm(total=2 * 2 * len(PATHS), unit="figure", desc="env steps/s") as bar:
+            figures["env_throughput"] = vec_env_throughput(steps=args.env_steps, progress=bar.update)
+    if args.mujoco_settings:
+        from quadmanip_gym.bench import MUJOCO_VARIANTS, mujoco_settings
+        from quadmanip_gym.config import load_robot_config
+
+        with tqdm(total=2 * len(MUJOCO_VARIANTS), unit="run", desc="MuJoCo settings") as bar:
+            figures["mujoco_settings"] = mujoco_settings(load_robot_config(args.robot_config), params,
+                                                         progress=bar.update)
     print(report(figures))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -362,6 +373,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="controller and closed-loop speed, against a naive baseline")
     bench.add_argument("--json", help="also write the figures to this JSON file")
     bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    bench.add_argument("--env-steps", type=int, default=12,
+                       help="env steps per env for each vector-env throughput figure (default 12; 0 skips them)")
+    bench.add_argument("--mujoco-settings", action="store_true",
+                       help="also time MuJoCo's step per contact setting against foot slip and rendering error")
     bench.set_defaults(func=cmd_bench)
 
     model = sub.add_parser("model", help="the generated HyQ + Gen3 model").add_subparsers(dest="action", required=True)

@@ -66,13 +66,14 @@ class QuadManipEnv(gym.Env):
         render_mode: None, "rgb_array" (headless, EGL) or "human" (MuJoCo's viewer; needs a display).
         rerun: None, "spawn", "connect" / "connect:URL", or "save:PATH.rrd": stream to Rerun.
         config: an EnvConfig, or None for the shipped one; keyword `overrides` replace its keys.
+        controller_overrides: keys of `configs/controller.yaml` to replace, e.g. {"hot_path": "reference"}.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 30}
 
     def __init__(self, env_id: str = "QuadManip-Stance-v0", render_mode: str | None = None, rerun: str | None = None,
                  config: EnvConfig | None = None, robot_config: str = "robot", controller_config: str = "controller",
-                 **overrides):
+                 controller_overrides: dict | None = None, **overrides):
         if render_mode not in (None, *RENDER_MODES):
             raise ValueError(f"{env_id}: render_mode {render_mode!r} is not one of None, 'rgb_array', 'human'")
         if config is not None and overrides:
@@ -82,7 +83,7 @@ class QuadManipEnv(gym.Env):
         self.render_mode = render_mode
         self.trot = self.cfg.mode == "trot"
         robot = build_robot(load_robot_config(robot_config))
-        self.params = load(ControllerParams, controller_config)
+        self.params = load(ControllerParams, controller_config, **(controller_overrides or {}))
         self.dt = self.params.control_period
         self._names = action_names(self.trot)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self._names),), dtype=np.float32)

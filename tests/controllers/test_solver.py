@@ -9,7 +9,7 @@ from controllers.solver import make_solver
 
 def tiny_problem() -> QPProblem:
     """min (x0-1)^2 + (x1-2)^2 + x2^2  s.t.  x0 + x1 + x2 = 2,  x0 - x1 >= -0.5,  x2 <= 10."""
-    p = QPProblem.empty(3, 1, 1)
+    p = QPProblem(3, 1, 1)
     p.H[:] = 2 * np.eye(3)
     p.c[:] = [-2.0, -4.0, 0.0]
     p.A[:] = [[1.0, 1.0, 1.0]]

@@ -5,15 +5,16 @@ import numpy as np
 import pytest
 
 from controllers.params import ControllerParams
-from controllers.qp import VARS
 from controllers.state import INDEX, mujoco_to_pinocchio, quat_wxyz_to_matrix
 from controllers.wbc import WholeBodyImpedanceController
 from quadmanip_gym.config import ConfigError, load
 from quadmanip_gym.robot import FOOT_SITES
 
 
-def test_torques_equal_mujoco_inverse_dynamics(robot, controller_params, nominal_impedance):
+@pytest.mark.parametrize("hot_path", ["reference", "compiled"])
+def test_torques_equal_mujoco_inverse_dynamics(robot, controller_params, nominal_impedance, hot_path):
     """tau of eq. 26 at the optimum, fed back through mj_inverse with the QP's forces, balances exactly."""
+    controller_params = controller_params.model_copy(update={"hot_path": hot_path})
     m = mujoco.MjModel.from_xml_string(robot.xml)  # a private copy: contacts get disabled below
     d = mujoco.MjData(m)
     qpos, _ = robot.stand_state()
@@ -33,7 +34,7 @@ def test_torques_equal_mujoco_inverse_dynamics(robot, controller_params, nominal
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # the QP's forces stand in for the contacts
     d.qpos[:], d.qvel[:] = qpos, qvel
     rotation = quat_wxyz_to_matrix(qpos[3:7])
-    qacc = xi[VARS.acc].copy()
+    qacc = xi[ctrl.layout.acc].copy()
     qacc[:3] = rotation @ (xi[:3] + np.cross(v[3:6], v[:3]))  # MuJoCo's base acceleration is d/dt of world velocity
     d.qacc[:] = qacc
     mujoco.mj_inverse(m, d)
@@ -42,7 +43,7 @@ def test_torques_equal_mujoco_inverse_dynamics(robot, controller_params, nominal
         jacp = np.zeros((3, m.nv))
         point = d.site(site).xpos - np.array([0, 0, robot.foot_radius])
         mujoco.mj_jac(m, d, jacp, None, point, m.site(site).bodyid[0])
-        generalized -= jacp.T @ xi[VARS.force][3 * i : 3 * i + 3]
+        generalized -= jacp.T @ xi[ctrl.layout.force][3 * i : 3 * i + 3]
     jacp = np.zeros((3, m.nv))
     mujoco.mj_jacSite(m, d, jacp, None, m.site("end_effector").id)
     generalized -= jacp.T @ ee_force

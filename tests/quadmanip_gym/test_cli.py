@@ -1,6 +1,7 @@
 """The `quadmanip` command line."""
 
 import mujoco
+import numpy as np
 
 from quadmanip_gym.cli import main
 
@@ -72,10 +73,33 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
     import json
 
     out = tmp_path / "bench.json"
-    assert main(["bench", "--duration", "0.3", "--json", str(out)]) == 0
+    assert main(["bench", "--duration", "0.3", "--env-steps", "0", "--json", str(out)]) == 0
     figures = json.loads(out.read_text())
-    assert {"tick_us", "breakdown_us", "naive_tick_us", "speedup_vs_naive", "rtf"} <= set(figures)
+    assert {"tick_us", "breakdown_us", "naive_tick_us", "speedup_vs_naive", "rtf", "env", "reference_tick_us",
+            "speedup_vs_reference"} <= set(figures)
     assert set(figures["rtf"]) == {"stance", "trot"} and figures["tick_us"]["median"] > 0
+    assert figures["reference_tick_us"]["median"] > 0 and figures["speedup_vs_reference"] > 0
+    assert figures["paths_max_base_difference_m"] < 1e-6  # the two paths simulate the same robot
     assert figures["machine"]["load_average_1min"] >= 0
     printed = capsys.readouterr().out
-    assert "speedup" in printed and "load average" in printed
+    assert "compiled vs reference" in printed and "load average" in printed
+
+
+def test_vec_env_throughput_has_a_figure_per_env_path_and_size():
+    from quadmanip_gym.bench import vec_env_throughput
+
+    figures = vec_env_throughput(env_ids=("QuadManip-Stance-v0",), n_envs=(1,), steps=1)
+    assert set(figures) == {"QuadManip-Stance-v0"}
+    assert set(figures["QuadManip-Stance-v0"]) == {"compiled", "reference"}
+    assert all(figures["QuadManip-Stance-v0"][path]["1"] > 0 for path in ("compiled", "reference"))
+
+
+def test_mujoco_settings_time_every_variant_with_slip_and_rendering(robot_config, controller_params):
+    from quadmanip_gym.bench import MUJOCO_VARIANTS, mujoco_settings
+
+    figures = mujoco_settings(robot_config, controller_params, duration=0.05)
+    assert set(figures) == set(MUJOCO_VARIANTS)
+    for scenarios in figures.values():
+        assert set(scenarios) == {"stance", "trot"}
+        for f in scenarios.values():
+            assert f["mj_step_us"] > 0 and f["max_slip_mm"] >= 0 and np.isfinite(f["ee_rms_mm"]) and not f["fell"]

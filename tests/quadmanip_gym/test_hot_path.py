@@ -1,0 +1,65 @@
+"""The compiled hot path gives the reference (NumPy) path's torques on states recorded in closed loop."""
+
+import numpy as np
+import pytest
+
+from controllers.gait import PAPER_GAITS, GaitParams
+from controllers.wbc import WholeBodyImpedanceController
+from quadmanip_gym.closed_loop import ClosedLoop
+from quadmanip_gym.scenarios import StepForce
+
+
+def record_states(robot, params, impedance, gait, ticks: int, every: int) -> list[dict]:
+    """The controller's inputs (and its anchor) at every `every`-th tick of a closed-loop run with a 50 N push."""
+    loop = ClosedLoop(robot, params, impedance, gait=gait)
+    loop.reset()
+    push = StepForce(magnitude=50.0, direction=(0.6, 0.8, 0.0), onset=0.1)
+    recorded, compute, calls = [], loop.controller.compute, [0]
+
+    def recording(q, v, ee_force, stance=(True,) * 4, swing_acc_des=None, refresh=True):
+        calls[0] += 1
+        if calls[0] % every == 0:
+            recorded.append(dict(q=q.copy(), v=v.copy(), ee_force=np.array(ee_force), stance=tuple(stance),
+                                 swing=None if swing_acc_des is None else np.array(swing_acc_des),
+                                 reference=loop.controller.reference))
+        return compute(q, v, ee_force, stance, swing_acc_des, refresh)
+
+    loop.controller.compute = recording
+    for _ in range(ticks * every):
+        loop.tick(push.force(loop.time))
+    assert not loop.events.fell
+    return recorded
+
+
+@pytest.mark.parametrize("gait", [None, "gp2"])
+def test_compiled_and_reference_torques_agree_on_recorded_states(robot, controller_params, nominal_impedance, gait):
+    gait = None if gait is None else GaitParams(duty_factor=PAPER_GAITS[gait][0], step_frequency=PAPER_GAITS[gait][1])
+    states = record_states(robot, controller_params, nominal_impedance, gait, ticks=60, every=10)
+    controllers = [
+        WholeBodyImpedanceController(robot.pin_model, robot.foot_radius,
+                                     controller_params.model_copy(update={"hot_path": path}), nominal_impedance,
+                                     robot.mj_model.actuator_ctrlrange[:, 1])
+        for path in ("reference", "compiled")
+    ]
+    for ctrl in controllers:
+        ctrl.reset(states[0]["q"], states[0]["v"])
+    patterns = set()
+    for state in states:
+        outputs = []
+        for ctrl in controllers:
+            ctrl._set_reference(state["reference"])
+            outputs.append(ctrl.compute(state["q"], state["v"], state["ee_force"], state["stance"], state["swing"]))
+        reference, compiled = outputs
+        assert reference.solve.ok and compiled.solve.ok and reference.fallback == compiled.fallback == ""
+        # To 1e-10 of the largest value: the QP's Hessian has a condition number near 1e10 (the 1e-6
+        # regularisation of u_dot under base rows of 1e4), so one last-bit difference in H, which the two paths'
+        # summation orders leave, moves the optimum by ~1e-9 N m (measured: at most 2.2e-9 N m on 140 N m).
+        for name in ("torques", "ground_forces", "base_force_applied"):
+            expected = getattr(reference, name)
+            np.testing.assert_allclose(getattr(compiled, name), expected, rtol=0, atol=1e-10 * np.abs(expected).max(),
+                                       err_msg=name)
+        np.testing.assert_allclose(compiled.base_force_desired, reference.base_force_desired, rtol=1e-12, atol=1e-12)
+        assert compiled.torque_saturated == reference.torque_saturated
+        patterns.add(state["stance"])
+    if gait is not None:
+        assert len(patterns) >= 2  # both diagonal pairs (and full stance) were among the states
