@@ -14,6 +14,7 @@ posture_damping: 20.0          # D_p [1/s]
 friction_coefficient: 0.7      # mu of the pyramids: a margin below the floor's 0.8
 min_normal_force: 5.0          # f_min [N]
 max_normal_force: 1500.0       # f_max [N]
+ee_spring_anchor: template      # template (the template's base state, integrated from the measured force) | base (the paper's: the actual base)
 arm_pseudo_inverse: kinematic  # kinematic | dynamically_consistent (the paper's; drives the light wrist too fast)
 pinv_damping: 0.05             # largest damping of the arm pseudo-inverse
 manipulability_threshold: 0.02 # below it the damping ramps up

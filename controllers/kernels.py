@@ -89,16 +89,20 @@ def references(v, q_arm, base_pos, base_rotation, ee_pos, ee_jac, arm_mass_matri
                arm_posture, gains, settings, ee_force, out):
     """The template's references (eqs. 5-9); twin of the controller's NumPy stage.
 
-    anchor: rows x_b^d, xd_b^d, x_be^d [m, m/s, world]; gains: rows K_b, D_b, K_e, D_e, M_e, K_r, D_r per
-    world axis; settings: posture K_p, D_p, largest pinv damping, manipulability threshold, 1 if kinematic.
+    anchor: rows x_b^d, xd_b^d, x_be^d, and the template base's position and velocity [m, m/s, world]; gains:
+    rows K_b, D_b, K_e, D_e, M_e, K_r, D_r per world axis; settings: posture K_p, D_p, largest pinv damping,
+    manipulability threshold, 1 if kinematic, 1 if the EE spring is anchored to the template's base.
     out: F_b^d (3), T_b^d (3), a_e^des (3), w x v_lin (3), J# (7 x 3, row-major), N qdd_a^p (7).
     """
     base_vel = _matvec(base_rotation, v[0:3])
     base_omega = _matvec(base_rotation, v[3:6])
     ee_vel = _matvec(ee_jac, v)
+    template_anchor = settings[5] > 0.5
     for i in range(3):
-        offset_err = (ee_pos[i] - base_pos[i]) - anchor[2, i]
-        spring = gains[2, i] * offset_err + gains[3, i] * (ee_vel[i] - base_vel[i])
+        spring_base_pos = anchor[3, i] if template_anchor else base_pos[i]
+        spring_base_vel = anchor[4, i] if template_anchor else base_vel[i]
+        offset_err = (ee_pos[i] - spring_base_pos) - anchor[2, i]
+        spring = gains[2, i] * offset_err + gains[3, i] * (ee_vel[i] - spring_base_vel)
         out[i] = gains[0, i] * (anchor[0, i] - base_pos[i]) + gains[1, i] * (anchor[1, i] - base_vel[i]) + spring
         out[6 + i] = (ee_force[i] - spring) / gains[4, i]
     error_rotation = np.zeros((3, 3))  # R^d R^T

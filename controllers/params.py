@@ -115,6 +115,10 @@ class ControllerParams(Strict):
     # motion that moves the EE) or "dynamically_consistent" (the paper's M_a: the least kinetic energy, which
     # without rotor inertias in the model drives the light wrist fastest and lets it drift).
     arm_pseudo_inverse: Literal["kinematic", "dynamically_consistent"]
+    # Where the EE spring (K_e, D_e) is anchored: "base", the actual base (the paper's x_be = x_e - x_b), or
+    # "template", the template's base state, which the controller integrates from the measured force (so that
+    # the EE renders the template in the world when the real base sways under the gait).
+    ee_spring_anchor: Literal["base", "template"]
     pinv_damping: NonNegativeFloat  # largest damping lambda of the arm pseudo-inverse
     manipulability_threshold: PositiveFloat  # below it the damping ramps up to pinv_damping
     joint_limit_horizon: PositiveFloat  # add eq. 21 bounds only when a limit is reachable within this time [s]

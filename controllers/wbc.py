@@ -2,8 +2,10 @@
 
 Each tick: refresh the dynamics at (q, v); compute the desired base wrench (eqs.
 5-6) and the EE's desired acceleration from the template (eq. 8, with the full
-floating-base EE Jacobian); update the QP ingredients; solve; return the joint
-torques of eq. 26. A failed solve falls back to a second solver with more
+floating-base EE Jacobian; the EE spring's other end is the template's base, which the
+controller integrates from the measured force, or the actual base as in the paper);
+update the QP ingredients of the tick's contact pattern; solve; return the joint
+torques of eq. 26. `hot_path` picks the compiled kernels or the NumPy reference. A failed solve falls back to a second solver with more
 regularisation, then to the same without the joint position-limit bounds (speed bounds
 kept), then without any joint bounds, then to holding the previous torques; every
 fallback is reported.
@@ -37,6 +39,7 @@ from controllers.qp import (
 )
 from controllers.solver import SolveResult, make_solver
 from controllers.state import INDEX
+from controllers.template import ImpedanceTemplate
 
 ALL_STANCE = (True, True, True, True)
 _EYE3 = np.eye(3)
@@ -133,6 +136,7 @@ class WholeBodyImpedanceController:
         self.layout: QPLayout | None = None  # its variable layout
         make_solver(params.solver), make_solver(params.fallback_solver)  # fail now on an unknown solver name
         self._gains = np.zeros((7, 3))  # K_b, D_b, K_e, D_e, M_e, K_r, D_r per world axis (the compiled stage's)
+        self.template: ImpedanceTemplate | None = None  # the template's own state, integrated from the measured force
         self.set_impedance(impedance)
         self.reference: ImpedanceReference | None = None
         self._last_torques = np.zeros(INDEX.nv - 6)
@@ -141,9 +145,11 @@ class WholeBodyImpedanceController:
         # The compiled references stage packs its inputs and outputs (one kernel argument costs ~0.3 us).
         n_arm = INDEX.arm_v.stop - INDEX.arm_v.start
         self._gains[5], self._gains[6] = self._kr, self._dr
+        self._template_anchor = params.ee_spring_anchor == "template"
         self._settings = np.array([params.posture_stiffness, params.posture_damping, params.pinv_damping,
-                                   params.manipulability_threshold, float(self._kinematic_pinv)])
-        self._anchor = np.zeros((3, 3))  # x_b^d, xd_b^d, x_be^d
+                                   params.manipulability_threshold, float(self._kinematic_pinv),
+                                   float(self._template_anchor)])
+        self._anchor = np.zeros((5, 3))  # x_b^d, xd_b^d, x_be^d, and the template base's position and velocity
         self._refs = np.zeros(12 + 4 * n_arm)
         self._ref_views = (self._refs[0:3], self._refs[3:6], self._refs[6:9], self._refs[9:12],
                            self._refs[12 : 12 + 3 * n_arm].reshape(n_arm, 3), self._refs[12 + 3 * n_arm :])
@@ -168,6 +174,9 @@ class WholeBodyImpedanceController:
             impedance.ee_mass, impedance.ee_stiffness, impedance.ee_damping))
         self.base_cost.mass = self._mb
         self._gains[:5] = self._kb, self._db, self._ke, self._de, self._me
+        state = None if self.template is None else self.template.state
+        self.template = ImpedanceTemplate(impedance, self.params.control_period)  # the new gains, the same state
+        self.template.reset(state)
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> ImpedanceReference:
         """Anchor the template at the current state and hold the current torques as the fallback.
@@ -187,6 +196,7 @@ class WholeBodyImpedanceController:
             arm_posture=q[INDEX.arm_q].copy(),
         ))
         self._last_torques = self.dyn.bias[INDEX.joints_v].copy()
+        self.template.reset()
         return self.reference
 
     def refresh(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -201,7 +211,7 @@ class WholeBodyImpedanceController:
 
     def _set_reference(self, reference: ImpedanceReference) -> None:
         self.reference = reference
-        self._anchor[:] = reference.base_pos, reference.base_vel, reference.ee_offset
+        self._anchor[:3] = reference.base_pos, reference.base_vel, reference.ee_offset
 
     def compute(
         self,
@@ -261,8 +271,11 @@ class WholeBodyImpedanceController:
     def _build(self, q, v, ee_force, stance, swing_acc_des) -> tuple[Tick, tuple[PatternQP, object, object]]:
         """This tick's references and its contact pattern's QP, filled (the assembly stage)."""
         swing = self._no_swing if swing_acc_des is None else np.ascontiguousarray(swing_acc_des, dtype=float).reshape(-1)
+        ee_force = np.ascontiguousarray(ee_force, dtype=float)
+        if self._template_anchor:
+            self.template.step(ee_force)  # the template at this tick: driven by the force measured up to now
         references = self._references_compiled if self.compiled else self._references
-        tick = references(q, v, np.ascontiguousarray(ee_force, dtype=float), swing)
+        tick = references(q, v, ee_force, swing)
         entry = self._pattern(stance)
         self.problem = entry[0].fill(tick)
         self.layout = entry[0].layout
@@ -273,8 +286,13 @@ class WholeBodyImpedanceController:
         dyn, ref, p = self.dyn, self.reference, self.params
         base_vel, base_omega = dyn.base_world_velocity(v)
         ee_vel = dyn.ee_jac @ v
-        offset_err = (dyn.ee_pos - dyn.base_pos) - ref.ee_offset  # x_be - x_be^d
-        offset_vel = ee_vel - base_vel  # xd_be - xd_be^d (the desired offset is constant)
+        if self._template_anchor:  # the EE spring's other end: the template's base, or the actual one
+            state = self.template.state
+            spring_base_pos, spring_base_vel = ref.base_pos + state[:, 0], ref.base_vel + state[:, 2]
+        else:
+            spring_base_pos, spring_base_vel = dyn.base_pos, base_vel
+        offset_err = (dyn.ee_pos - spring_base_pos) - ref.ee_offset  # x_be - x_be^d
+        offset_vel = ee_vel - spring_base_vel  # xd_be - xd_be^d (the desired offset is constant)
         spring_e = self._ke * offset_err + self._de * offset_vel  # the EE spring's pull on the base
         force_des = self._kb * (ref.base_pos - dyn.base_pos) + self._db * (ref.base_vel - base_vel) + spring_e
         rot_err = pin.log3(ref.base_rotation @ dyn.base_rotation.T)
@@ -292,6 +310,10 @@ class WholeBodyImpedanceController:
     def _references_compiled(self, q, v, ee_force, swing) -> Tick:
         """The compiled twin of `_references` (one kernel call)."""
         dyn, ref = self.dyn, self.reference
+        if self._template_anchor:
+            state = self.template.state
+            np.add(ref.base_pos, state[:, 0], out=self._anchor[3])
+            np.add(ref.base_vel, state[:, 2], out=self._anchor[4])
         kernels.references(v, q[INDEX.arm_q], dyn.base_pos, dyn.base_rotation, dyn.ee_pos, dyn.ee_jac,
                            dyn.mass_matrix[INDEX.arm_v, INDEX.arm_v], self._anchor, ref.base_rotation, ref.arm_posture,
                            self._gains, self._settings, ee_force, self._refs)

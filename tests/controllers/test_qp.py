@@ -21,9 +21,10 @@ from controllers.wbc import WholeBodyImpedanceController
 TWO_FEET = (True, False, False, True)  # a trot's diagonal pair: lf and rh in stance
 
 
-@pytest.fixture(params=["reference", "compiled"])
+@pytest.fixture(params=[("reference", "base"), ("compiled", "base"), ("reference", "template"), ("compiled", "template")])
 def controller(request, robot, controller_params, nominal_impedance, stand_state):
-    params = controller_params.model_copy(update={"hot_path": request.param})
+    hot_path, anchor = request.param
+    params = controller_params.model_copy(update={"hot_path": hot_path, "ee_spring_anchor": anchor})
     ctrl = WholeBodyImpedanceController(
         robot.pin_model, robot.foot_radius, params, nominal_impedance, robot.mj_model.actuator_ctrlrange[:, 1]
     )
@@ -51,6 +52,7 @@ def test_every_ingredient_fills_the_rows_of_its_formula(controller, stand_state)
     v = v + rng.normal(0, 0.2, v.size)
     ee_force = np.array([20.0, -5.0, 3.0])
     swing = rng.normal(0, 1.0, (4, 3))
+    controller.template.reset(rng.normal(0, 0.01, (3, 4)))  # the template away from rest (read if anchored to it)
     out = controller.compute(q, v, ee_force, stance=TWO_FEET, swing_acc_des=swing)
     assert out.solve.ok
     p, layout, dyn = controller.problem, controller.layout, controller.dyn
@@ -86,8 +88,13 @@ def test_every_ingredient_fills_the_rows_of_its_formula(controller, stand_state)
     w, ref, imp, prm = controller.params.weights, controller.reference, controller.impedance, controller.params
     R = dyn.base_rotation
     base_vel, omega, ee_vel = R @ v[:3], R @ v[3:6], Je @ v
-    spring = np.asarray(imp.ee_stiffness) * (dyn.ee_pos - dyn.base_pos - ref.ee_offset) \
-        + np.asarray(imp.ee_damping) * (ee_vel - base_vel)
+    if prm.ee_spring_anchor == "template":  # the EE spring's other end: the template's base at this tick
+        state = controller.template.state
+        spring_base_pos, spring_base_vel = ref.base_pos + state[:, 0], ref.base_vel + state[:, 2]
+    else:
+        spring_base_pos, spring_base_vel = dyn.base_pos, base_vel
+    spring = np.asarray(imp.ee_stiffness) * (dyn.ee_pos - spring_base_pos - ref.ee_offset) \
+        + np.asarray(imp.ee_damping) * (ee_vel - spring_base_vel)
     force_des = np.asarray(imp.base_stiffness) * (ref.base_pos - dyn.base_pos) \
         + np.asarray(imp.base_damping) * (ref.base_vel - base_vel) + spring
     torque_des = np.asarray(prm.orientation_stiffness) * pin.log3(ref.base_rotation @ R.T) \

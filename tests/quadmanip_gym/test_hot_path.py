@@ -21,7 +21,8 @@ def record_states(robot, params, impedance, gait, ticks: int, every: int) -> lis
         if calls[0] % every == 0:
             recorded.append(dict(q=q.copy(), v=v.copy(), ee_force=np.array(ee_force), stance=tuple(stance),
                                  swing=None if swing_acc_des is None else np.array(swing_acc_des),
-                                 reference=loop.controller.reference))
+                                 reference=loop.controller.reference,
+                                 template=loop.controller.template.state.copy()))
         return compute(q, v, ee_force, stance, swing_acc_des, refresh)
 
     loop.controller.compute = recording
@@ -31,9 +32,11 @@ def record_states(robot, params, impedance, gait, ticks: int, every: int) -> lis
     return recorded
 
 
-@pytest.mark.parametrize("gait", [None, "gp2"])
-def test_compiled_and_reference_torques_agree_on_recorded_states(robot, controller_params, nominal_impedance, gait):
+@pytest.mark.parametrize("gait, anchor", [(None, "base"), ("gp2", "base"), ("gp2", "template")])
+def test_compiled_and_reference_torques_agree_on_recorded_states(robot, controller_params, nominal_impedance, gait,
+                                                                 anchor):
     gait = None if gait is None else GaitParams(duty_factor=PAPER_GAITS[gait][0], step_frequency=PAPER_GAITS[gait][1])
+    controller_params = controller_params.model_copy(update={"ee_spring_anchor": anchor})
     states = record_states(robot, controller_params, nominal_impedance, gait, ticks=60, every=10)
     controllers = [
         WholeBodyImpedanceController(robot.pin_model, robot.foot_radius,
@@ -48,6 +51,7 @@ def test_compiled_and_reference_torques_agree_on_recorded_states(robot, controll
         outputs = []
         for ctrl in controllers:
             ctrl._set_reference(state["reference"])
+            ctrl.template.reset(state["template"])
             outputs.append(ctrl.compute(state["q"], state["v"], state["ee_force"], state["stance"], state["swing"]))
         reference, compiled = outputs
         assert reference.solve.ok and compiled.solve.ok and reference.fallback == compiled.fallback == ""

@@ -36,3 +36,28 @@ def test_walks_at_the_commanded_velocity(robot, controller_params, nominal_imped
     travelled = loop.sim.base_position()[0] - start[0]
     assert abs(travelled - 0.3 * loop.time) < 0.05  # keeps up with its moving template anchor
     assert np.linalg.norm(rec.base[:2]) < 0.05
+
+
+def test_the_ee_spring_on_the_template_base_keeps_the_ee_from_swinging_sideways(robot, controller_params):
+    """Issue 15: trotting, a push along x must not swing a light EE sideways or vertically. With the EE
+    spring tied to the template's base (the default) the cross-axis EE error is a fraction of the one with
+    the spring tied to the swaying actual base (the paper's)."""
+    from controllers.params import ImpedanceParams
+
+    impedance = ImpedanceParams(base_mass=92, base_stiffness=1000, base_damping=610,
+                                ee_mass=0.4, ee_stiffness=500, ee_damping=29)  # fig6
+    push = StepForce(magnitude=50.0, onset=0.3)
+    peaks = {}
+    for anchor in ("template", "base"):
+        params = controller_params.model_copy(update={"ee_spring_anchor": anchor})
+        loop = ClosedLoop(robot, params, impedance, gait=GaitParams(duty_factor=0.55, step_frequency=1.4),
+                          warmup=1.0)
+        loop.reset()
+        cross = []
+        for _ in range(round(2.0 / params.control_period)):
+            rec = loop.tick(push.force(loop.time))
+            cross.append(np.abs(rec.ee - rec.ee_ref)[1:])
+        assert not loop.events.fell and loop.events.qp_failures == 0
+        peaks[anchor] = np.max(cross, axis=0)  # [m] y and z
+    assert np.all(peaks["template"] < 0.02)  # measured 12 and 13 mm (the base anchor: 34 and 15 mm)
+    assert peaks["template"][0] < 0.6 * peaks["base"][0], peaks
