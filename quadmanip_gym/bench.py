@@ -149,7 +149,7 @@ MUJOCO_VARIANTS = {  # contact settings of configs/robot.yaml to time against sl
 
 def mujoco_settings(robot_config, params: ControllerParams, duration: float = 4.0, progress=None) -> dict:
     """What MuJoCo's step costs per contact setting, and what it does to foot slip and rendering: a stance and a
-    GP2 trot, each with a 50 N step along x after 0.5 s, per variant of `MUJOCO_VARIANTS`.
+    GP2 trot, each from a standing start with a 50 N step along x after 0.5 s, per variant of `MUJOCO_VARIANTS`.
 
     Per variant and scenario: mj_step time (median us), the largest sliding of a stance foot [mm] and the RMS
     3D distance of base and EE to the template [mm].
