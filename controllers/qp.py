@@ -24,6 +24,7 @@ task is one class.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import NamedTuple
 
 import numpy as np
@@ -112,13 +113,14 @@ class Tick(NamedTuple):
     null_posture_acc: np.ndarray  # N qdd_a^p of eq. 8 [rad/s^2]
 
 
-class Ingredient:
+class Ingredient(ABC):
     """The protocol every QP ingredient follows (see the module docstring)."""
 
     static = False
 
+    @abstractmethod
     def rows(self, layout: QPLayout) -> Rows:
-        raise NotImplementedError
+        """Its rows of each kind in this layout."""
 
     def setup(self, layout: QPLayout, block: Block) -> None:
         """Fill what depends on the contact pattern only (called once per pattern)."""
