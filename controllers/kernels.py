@@ -2,7 +2,9 @@
 
 Each kernel fills preallocated arrays in place and is the compiled twin of a NumPy
 method that stays the reference implementation (`hot_path: reference` in
-configs/controller.yaml); tests/controllers/test_kernels.py checks every pair equal.
+configs/controller.yaml). Tests check the pairs equal: tests/controllers/test_kernels.py (log3, stacking,
+dynamics), test_qp.py (every ingredient's rows against their formula on both paths, joint limits) and
+tests/quadmanip_gym/test_hot_path.py (whole ticks on recorded closed-loop states).
 Python calls a kernel once per ingredient, instead of ~130 small NumPy calls a tick.
 
 Kernels are compiled on first use and cached on disk by numba (`cache=True`), so
