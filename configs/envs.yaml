@@ -29,6 +29,13 @@ common:
     # paper gaits (df 0.55-0.65, fs 1.4-1.8) lie inside.
     duty_factor: [0.55, 0.7]         # trot only (centre 0.625)
     step_frequency: [1.4, 2.6]       # trot only [Hz] (centre 2.0)
+    # ... except its low-frequency, low-duty corner: under the suite's chirps (lateral, while walking)
+    # at the spec's gains, fs 1.4 Hz failed QPs at df 0.55, 0.6 (a fall), 0.625 (swings of 0.32-0.27 s)
+    # and not at 0.7 (0.21 s); df 0.55 at 1.8 Hz (0.25 s) failed one QP in 4 episodes (NOTES.md,
+    # session 8). So the duty factor is raised until a swing, (1 - df) / fs, lasts at most this
+    # (info["clamped"] says "duty_factor"): at 1.4 Hz df >= 0.69, at 1.8 Hz >= 0.60, above 2.05 Hz none.
+    # GP4 (0.65, 1.8 Hz: 0.19 s) is not clamped; GP1-GP3 are.
+    max_swing_duration: 0.22         # [s]
   # The template the user asks for (the spec), sampled per episode: masses and stiffnesses
   # log-uniformly, damping ratios uniformly. It includes the paper's values (base 92 kg, 1000 N/m,
   # critically damped; EE 0.4 / 4 / 10 kg, 500 N/m, critically damped). A spec can be pinned with

@@ -131,11 +131,13 @@ class ActionRanges(Strict):
     ee_damping_ratio_scale: PositivePair
     duty_factor: tuple[Annotated[float, Field(ge=0.5, lt=0.95)], Annotated[float, Field(ge=0.5, lt=0.95)]]
     step_frequency: tuple[Annotated[float, Field(gt=0.2, le=4.0)], Annotated[float, Field(gt=0.2, le=4.0)]]
+    max_swing_duration: Annotated[float, Field(gt=0.05, le=2.0, description="[s] trot: (1 - df) / fs at most this")]
 
     @model_validator(mode="after")
     def _ordered(self):
         for name in type(self).model_fields:
-            _ordered(getattr(self, name), name)
+            if name != "max_swing_duration":
+                _ordered(getattr(self, name), name)
         return self
 
 

@@ -40,6 +40,7 @@ from quadmanip_gym.rendering import RENDER_MODES, EnvRenderer
 from quadmanip_gym.robot import build_robot
 from quadmanip_gym.sampling import (
     check_options,
+    clamp_gait,
     clamp_to_renderable,
     impedance,
     push_magnitude,
@@ -177,6 +178,8 @@ class QuadManipEnv(gym.Env):
         the commanded values, the segment's length in ticks and the names of the clamped gains."""
         self._episode.action = action
         values, clamped = clamp_to_renderable(self.cfg, self.physical(action), self._episode.magnitude)
+        values, clamped_gait = clamp_gait(self.cfg, values)
+        clamped += clamped_gait
         self.loop.set_impedance(impedance(values))
         duration = self.cfg.segment_duration
         if self.trot:

@@ -66,6 +66,20 @@ def clamp_to_renderable(cfg: EnvConfig, gains: dict[str, float], magnitude: floa
     return out, clamped
 
 
+def clamp_gait(cfg: EnvConfig, values: dict[str, float]) -> tuple[dict[str, float], list[str]]:
+    """A trot's duty factor raised so that a swing (= a two-foot support phase), (1 - df) / fs, lasts at
+    most `actions.max_swing_duration` (measured: longer diagonal-support phases under lateral chirps
+    failed QPs and fell, NOTES.md session 8). Returns the values and ["duty_factor"] if it raised it."""
+    if "duty_factor" not in values:
+        return dict(values), []
+    out = dict(values)
+    min_df = 1.0 - cfg.actions.max_swing_duration * out["step_frequency"]
+    if out["duty_factor"] < min_df - 1e-12:
+        out["duty_factor"] = min(min_df, cfg.actions.duty_factor[1])
+        return out, ["duty_factor"]
+    return out, []
+
+
 def sample_spec(rng: np.random.Generator, cfg: EnvConfig) -> dict[str, float]:
     out = {}
     for key in SPEC_KEYS:

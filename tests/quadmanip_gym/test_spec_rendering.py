@@ -118,6 +118,21 @@ def test_a_pushs_magnitude_is_capped_at_what_the_spec_can_render():
     assert info["force_profile"]["magnitude"] == pytest.approx(cap) and cap < 60.0
 
 
+@pytest.mark.parametrize("gait, clamped_df", [("gp1", 1 - 0.22 * 1.4), ("gp3", 1 - 0.22 * 1.8), ("gp4", None)])
+def test_long_swings_are_clamped_by_raising_the_duty_factor(trot, gait, clamped_df):
+    from quadmanip_gym.baselines import FixedGainPolicy
+
+    trot.reset(seed=0)
+    _, _, _, _, info = trot.step(FixedGainPolicy(trot.unwrapped, gait)(None))
+    params = trot.unwrapped.loop.gait.params
+    swing = (1 - params.duty_factor) / params.step_frequency
+    assert swing <= trot.unwrapped.cfg.actions.max_swing_duration + 1e-12
+    if clamped_df is None:  # GP4's swing (0.19 s) is within the cap: its own gait, nothing clamped
+        assert params.duty_factor == pytest.approx(0.65) and "duty_factor" not in info["clamped"]
+    else:
+        assert params.duty_factor == pytest.approx(clamped_df) and "duty_factor" in info["clamped"]
+
+
 def test_gain_scales_are_one_at_zero_and_map_both_ways():
     from quadmanip_gym.config import load_env_config
     from quadmanip_gym.layout import to_action, to_physical
