@@ -29,12 +29,15 @@ common:
     # paper gaits (df 0.55-0.65, fs 1.4-1.8) lie inside.
     duty_factor: [0.55, 0.7]         # trot only (centre 0.625)
     step_frequency: [1.4, 2.6]       # trot only [Hz] (centre 2.0)
-    # ... except its low-frequency, low-duty corner: under the suite's chirps (lateral, while walking)
-    # at the spec's gains, fs 1.4 Hz failed QPs at df 0.55, 0.6 (a fall), 0.625 (swings of 0.32-0.27 s)
-    # and not at 0.7 (0.21 s); df 0.55 at 1.8 Hz (0.25 s) failed one QP in 4 episodes (NOTES.md,
-    # session 8). So the duty factor is raised until a swing, (1 - df) / fs, lasts at most this
-    # (info["clamped"] says "duty_factor"): at 1.4 Hz df >= 0.69, at 1.8 Hz >= 0.60, above 2.05 Hz none.
-    # GP4 (0.65, 1.8 Hz: 0.19 s) is not clamped; GP1-GP3 are.
+    # ... but under pushes, not all of it is safe: under the suite's chirps (walking, spec gains, 12 held-out
+    # seeds) fs 1.4 Hz failed QPs at every duty factor tried (df 0.55, 0.6 with a fall, 0.625, 0.65 = GP2,
+    # 0.69), and swings, (1 - df) / fs, of 0.25 s and longer failed at other frequencies; fs >= 1.6 Hz with
+    # swings <= 0.22 s did not (NOTES.md, session 8). So the mapping raises the step frequency to at least
+    # min_step_frequency, then the duty factor until a swing lasts at most max_swing_duration (info["clamped"]
+    # names what it raised): at 1.6 Hz df >= 0.65, at 1.8 Hz >= 0.60, above 2.05 Hz no clamp. GP4 (0.65,
+    # 1.8 Hz) is not clamped; GP1 and GP2 (1.4 Hz) become (0.65, 1.6 Hz), GP3 (0.55, 1.8 Hz) becomes 0.60.
+    # The box's ranges stay the actuators' feasible region (checkpoints record them).
+    min_step_frequency: 1.6          # [Hz]
     max_swing_duration: 0.22         # [s]
   # The template the user asks for (the spec), sampled per episode: masses and stiffnesses
   # log-uniformly, damping ratios uniformly. It includes the paper's values (base 92 kg, 1000 N/m,

@@ -54,6 +54,7 @@ class RobotConfig(Strict):
         tuple[Finite, ...], Field(min_length=7, max_length=7, description="working posture [rad], Gen3 joints 1-7")
     ]
     contact: ContactConfig
+    visual_meshes: bool = Field(description="draw HyQ with its own meshes (converted once, cached); looks only")
 
 
 def _format(err: ValidationError, source: str) -> str:
@@ -131,12 +132,13 @@ class ActionRanges(Strict):
     ee_damping_ratio_scale: PositivePair
     duty_factor: tuple[Annotated[float, Field(ge=0.5, lt=0.95)], Annotated[float, Field(ge=0.5, lt=0.95)]]
     step_frequency: tuple[Annotated[float, Field(gt=0.2, le=4.0)], Annotated[float, Field(gt=0.2, le=4.0)]]
+    min_step_frequency: Annotated[float, Field(gt=0.2, le=4.0, description="[Hz] trot: fs raised to this")]
     max_swing_duration: Annotated[float, Field(gt=0.05, le=2.0, description="[s] trot: (1 - df) / fs at most this")]
 
     @model_validator(mode="after")
     def _ordered(self):
         for name in type(self).model_fields:
-            if name != "max_swing_duration":
+            if name not in ("min_step_frequency", "max_swing_duration"):
                 _ordered(getattr(self, name), name)
         return self
 

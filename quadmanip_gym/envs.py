@@ -36,7 +36,7 @@ from quadmanip_gym import metrics, reward
 from quadmanip_gym.closed_loop import ClosedLoop
 from quadmanip_gym.config import ConfigError, EnvConfig, load, load_env_config, load_robot_config
 from quadmanip_gym.layout import GAIN_ACTIONS, OBSERVATION, SPEC_KEYS, action_names, to_physical
-from quadmanip_gym.rendering import RENDER_MODES, EnvRenderer
+from quadmanip_gym.rendering import RENDER_MODES, EnvRenderer, markers
 from quadmanip_gym.robot import build_robot
 from quadmanip_gym.sampling import (
     check_options,
@@ -64,8 +64,13 @@ class QuadManipEnv(gym.Env):
 
     Args:
         env_id: which section of `configs/envs.yaml` to use.
-        render_mode: None, "rgb_array" (headless, EGL) or "human" (MuJoCo's viewer; needs a display).
+        render_mode: None, "rgb_array" (a frame of the current state, headless via EGL), "rgb_array_list"
+            (every frame since the last render(), `render_fps` per simulated second) or "human" (MuJoCo's
+            viewer, synced at `render_fps`; needs a display). Frames carry markers (`quadmanip_gym.rendering`).
+        render_fps: frames per simulated second (rgb_array_list, human); also `metadata["render_fps"]`.
+        render_realtime: human mode paces the run to real time (False: as fast as it goes).
         rerun: None, "spawn", "connect" / "connect:URL", or "save:PATH.rrd": stream to Rerun.
+        rerun_every: with `rerun`, stream every this many episodes (1: all; each costs ~0.9 MB).
         config: an EnvConfig, or None for the shipped one; keyword `overrides` replace its keys.
         controller_overrides: keys of `configs/controller.yaml` to replace, e.g. {"hot_path": "reference"}.
     """
@@ -74,9 +79,11 @@ class QuadManipEnv(gym.Env):
 
     def __init__(self, env_id: str = "QuadManip-Stance-v0", render_mode: str | None = None, rerun: str | None = None,
                  config: EnvConfig | None = None, robot_config: str = "robot", controller_config: str = "controller",
-                 controller_overrides: dict | None = None, **overrides):
+                 controller_overrides: dict | None = None, render_fps: float = 30.0, render_realtime: bool = True,
+                 rerun_every: int = 1, **overrides):
         if render_mode not in (None, *RENDER_MODES):
-            raise ValueError(f"{env_id}: render_mode {render_mode!r} is not one of None, 'rgb_array', 'human'")
+            raise ValueError(f"{env_id}: render_mode {render_mode!r} is not one of None, "
+                             f"{', '.join(map(repr, RENDER_MODES))}")
         if config is not None and overrides:
             raise ConfigError(f"{env_id}: pass either config or keyword overrides, not both")
         self.env_id = env_id
@@ -92,12 +99,13 @@ class QuadManipEnv(gym.Env):
         gait = _paper_gait("gp2") if self.trot else None
         self.loop = ClosedLoop(robot, self.params, impedance(PAPER_SPEC), settle=self.cfg.settle, gait=gait,
                                warmup=self.cfg.trot_warmup)
-        self._renderer = EnvRenderer(self.loop.sim, render_mode)
+        self._renderer = EnvRenderer(self.loop.sim, render_mode, fps=render_fps, realtime=render_realtime)
+        self.metadata = {**self.metadata, "render_fps": self._renderer.fps}
         self._logger = None
         if rerun:
             from quadmanip_gym.rerun_log import RerunLogger
 
-            self._logger = RerunLogger(robot, rerun, app_id=env_id)
+            self._logger = RerunLogger(robot, rerun, app_id=env_id, episodes_every=rerun_every)
         self.spec_gains = dict(PAPER_SPEC)  # this episode's spec (`spec` is Gymnasium's EnvSpec)
         self._episode = None  # set by reset
 
@@ -141,6 +149,8 @@ class QuadManipEnv(gym.Env):
         self._episode = _Episode(self, force, command)
         if self._logger is not None:
             self._logger.new_episode()
+        zero = np.zeros(3)
+        self._renderer.restart(self.loop.time, markers(self.loop.sim, force.force(self.loop.time), zero, zero))
         return self._observation(), {"spec": dict(self.spec_gains), "force_profile": force.model_dump(),
                                      "command_velocity": command.tolist(),
                                      "error_scale_m": list(self._episode.scale)}
@@ -155,8 +165,6 @@ class QuadManipEnv(gym.Env):
         info = self._score(rows, reason, before, values, clipped) | {"clamped": clamped}
         terminated = bool(reason)
         truncated = (not terminated) and self.loop.time >= self.cfg.episode_duration - 1e-9
-        if self.render_mode == "human":
-            self.render()
         return self._observation(), info["reward"], terminated, truncated, info
 
     # ----- the stages of a step -----
@@ -201,8 +209,14 @@ class QuadManipEnv(gym.Env):
                 rows[n - 1] = np.concatenate((rec.base, rec.ee, rec.base_ref, rec.ee_ref, spec_base, spec_ee,
                                               rec.ee_force))
                 ep.last_record = rec
-                if self._logger is not None:
-                    self._logger.log_tick(loop, rec)
+                frame_due = self._renderer.due(loop.time)  # always False with no render mode
+                if frame_due or self._logger is not None:
+                    # Markers and Rerun's targets are the *spec's* template, the one the reward measures against.
+                    offsets = (spec_base - rec.base, spec_ee - rec.ee)
+                    if frame_due:
+                        self._renderer.capture(loop.time, markers(loop.sim, ep.force.force(rec.t), *offsets))
+                    if self._logger is not None:
+                        self._logger.log_tick(loop, rec, offsets)
                 if loop.events.fell:
                     reason = f"fall: {loop.events.fall_reason}"
                     break

@@ -67,17 +67,19 @@ def clamp_to_renderable(cfg: EnvConfig, gains: dict[str, float], magnitude: floa
 
 
 def clamp_gait(cfg: EnvConfig, values: dict[str, float]) -> tuple[dict[str, float], list[str]]:
-    """A trot's duty factor raised so that a swing (= a two-foot support phase), (1 - df) / fs, lasts at
-    most `actions.max_swing_duration` (measured: longer diagonal-support phases under lateral chirps
-    failed QPs and fell, NOTES.md session 8). Returns the values and ["duty_factor"] if it raised it."""
+    """A trot's gait raised out of the box's unsafe corner (measured under the suite's chirps, NOTES.md
+    session 8): the step frequency to at least `actions.min_step_frequency`, then the duty factor until a
+    swing (= a two-foot support phase), (1 - df) / fs, lasts at most `actions.max_swing_duration`.
+    Returns the values and the names it raised."""
     if "duty_factor" not in values:
         return dict(values), []
-    out = dict(values)
-    min_df = 1.0 - cfg.actions.max_swing_duration * out["step_frequency"]
+    a, out, clamped = cfg.actions, dict(values), []
+    if out["step_frequency"] < a.min_step_frequency:
+        out["step_frequency"], clamped = a.min_step_frequency, ["step_frequency"]
+    min_df = 1.0 - a.max_swing_duration * out["step_frequency"]
     if out["duty_factor"] < min_df - 1e-12:
-        out["duty_factor"] = min(min_df, cfg.actions.duty_factor[1])
-        return out, ["duty_factor"]
-    return out, []
+        out["duty_factor"], clamped = min(min_df, a.duty_factor[1]), clamped + ["duty_factor"]
+    return out, clamped
 
 
 def sample_spec(rng: np.random.Generator, cfg: EnvConfig) -> dict[str, float]:

@@ -107,12 +107,12 @@ def test_zero_action_is_the_spec_and_the_gait_box_centre():
 def test_baseline_policy_asks_for_the_spec():
     env = make("QuadManip-Trot-v0")
     obs, info = env.reset(seed=5)
-    policy = FixedGainPolicy(env.unwrapped, "gp2")
+    policy = FixedGainPolicy(env.unwrapped, "gp4")
     _, _, _, _, step_info = env.step(policy(obs))
     p = step_info["parameters"]
     assert p["ee_mass"] == pytest.approx(info["spec"]["ee_mass"], rel=1e-5)
     assert p["base_stiffness"] == pytest.approx(info["spec"]["base_stiffness"], rel=1e-5)
-    assert p["duty_factor"] == pytest.approx(0.65) and p["step_frequency"] == pytest.approx(1.4)
+    assert p["duty_factor"] == pytest.approx(0.65) and p["step_frequency"] == pytest.approx(1.8)
     assert step_info["spec_deviation"] == pytest.approx(0.0, abs=1e-5)
     env.close()
 

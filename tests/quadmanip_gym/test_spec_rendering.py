@@ -118,19 +118,22 @@ def test_a_pushs_magnitude_is_capped_at_what_the_spec_can_render():
     assert info["force_profile"]["magnitude"] == pytest.approx(cap) and cap < 60.0
 
 
-@pytest.mark.parametrize("gait, clamped_df", [("gp1", 1 - 0.22 * 1.4), ("gp3", 1 - 0.22 * 1.8), ("gp4", None)])
-def test_long_swings_are_clamped_by_raising_the_duty_factor(trot, gait, clamped_df):
+@pytest.mark.parametrize("gait, run_as, clamped", [
+    ("gp1", (1 - 0.22 * 1.6, 1.6), ["step_frequency", "duty_factor"]),
+    ("gp2", (0.65, 1.6), ["step_frequency"]),  # 1 - 0.22 x 1.6 = 0.648: its duty factor is already enough
+    ("gp3", (1 - 0.22 * 1.8, 1.8), ["duty_factor"]),
+    ("gp4", (0.65, 1.8), []),  # a swing of 0.19 s at 1.8 Hz: its own gait
+])
+def test_the_unsafe_gait_corner_is_clamped_and_reported(trot, gait, run_as, clamped):
     from quadmanip_gym.baselines import FixedGainPolicy
 
     trot.reset(seed=0)
     _, _, _, _, info = trot.step(FixedGainPolicy(trot.unwrapped, gait)(None))
     params = trot.unwrapped.loop.gait.params
-    swing = (1 - params.duty_factor) / params.step_frequency
-    assert swing <= trot.unwrapped.cfg.actions.max_swing_duration + 1e-12
-    if clamped_df is None:  # GP4's swing (0.19 s) is within the cap: its own gait, nothing clamped
-        assert params.duty_factor == pytest.approx(0.65) and "duty_factor" not in info["clamped"]
-    else:
-        assert params.duty_factor == pytest.approx(clamped_df) and "duty_factor" in info["clamped"]
+    assert (params.duty_factor, params.step_frequency) == pytest.approx(run_as)
+    assert (info["parameters"]["duty_factor"], info["parameters"]["step_frequency"]) == pytest.approx(run_as)
+    assert (1 - params.duty_factor) / params.step_frequency <= trot.unwrapped.cfg.actions.max_swing_duration + 1e-12
+    assert info["clamped"] == clamped
 
 
 def test_gain_scales_are_one_at_zero_and_map_both_ways():
