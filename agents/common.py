@@ -61,17 +61,20 @@ def _worker_env(env_id: str, env_kwargs: dict | None) -> gym.Env:
     return make_env(env_id, env_kwargs)
 
 
-def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict | None = None):
-    """n_envs Monitor-wrapped envs (subprocesses if more than one), seeded for training."""
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict | None = None,
+                 first_env_kwargs: dict | None = None):
+    """n_envs Monitor-wrapped envs (subprocesses if more than one), seeded for training; the first env also
+    gets `first_env_kwargs` (e.g. a Rerun recording, so that one file has one writer)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     if not 0 <= seed < TRAIN_SEED_STRIDE:
         raise ValueError(f"seed must be in [0, {TRAIN_SEED_STRIDE}), got {seed}")
+    kwargs = [{**(env_kwargs or {}), **(first_env_kwargs or {} if i == 0 else {})} for i in range(n_envs)]
     if n_envs > 1:
-        fns = [(lambda: _worker_env(env_id, env_kwargs)) for _ in range(n_envs)]
+        fns = [(lambda k=k: _worker_env(env_id, k)) for k in kwargs]
         venv = SubprocVecEnv(fns, start_method="spawn")
     else:
-        venv = DummyVecEnv([lambda: make_env(env_id, env_kwargs)])
+        venv = DummyVecEnv([lambda: make_env(env_id, kwargs[0])])
     venv.seed(seed * TRAIN_SEED_STRIDE)
     return venv
 

@@ -151,10 +151,13 @@ def train(
     env_kwargs: dict | None = None,
     progress: bool = True,
     hyperparameters: dict | None = None,
+    rerun: str | None = None,
+    rerun_every: int = 50,
 ) -> TrainResult:
     """Train (or resume, from `out`) until `timesteps` env steps in total; Ctrl-C saves before stopping.
 
     `hyperparameters` override the config's entries for the algorithm (e.g. n_steps for a smoke run).
+    `rerun` ("save:PATH.rrd", "spawn", ...) streams every `rerun_every`-th episode of the first env.
     """
     import torch
     from stable_baselines3 import PPO, SAC
@@ -174,7 +177,8 @@ def train(
     n_envs = n_envs or cfg.n_envs
     torch.set_num_threads(1)
     folder.mkdir(parents=True, exist_ok=True)
-    venv = make_vec_env(env_id, n_envs, seed, env_kwargs)
+    venv = make_vec_env(env_id, n_envs, seed, env_kwargs,
+                        {"rerun": rerun, "rerun_every": rerun_every} if rerun else None)
     ranges = action_ranges(load_env_config(env_id, **(env_kwargs or {})))
     cls = {"ppo": PPO, "sac": SAC}[algo]
     if resume:

@@ -13,3 +13,7 @@ contact:
   cone: elliptic         # elliptic friction cone ...
   impratio: 10.0         # ... with a stiff tangential response
   noslip_iterations: 10  # post-solve no-slip pass: stance feet creep < 1 mm/s
+# Looks only: HyQ drawn with its own meshes (example-robot-data's .dae, converted to .stl once by trimesh and
+# cached under ~/.cache/quadmanip_gym). Collision and inertia stay on the primitives; a test holds the
+# trajectory equal with and without. false: capsules and a box (also what Rerun shows).
+visual_meshes: true

@@ -200,6 +200,7 @@ def cmd_demo(args) -> int:
     from quadmanip_gym.config import load
     from quadmanip_gym.experiments import PaperConfig
     from quadmanip_gym.plots import demo_figure
+    from quadmanip_gym.rendering import EnvRenderer, markers, write_video
     from quadmanip_gym.rerun_log import RerunLogger
     from quadmanip_gym.scenarios import StepForce
 
@@ -215,13 +216,22 @@ def cmd_demo(args) -> int:
     push = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=1.0)
     ticks = round(args.duration / params.control_period)
     records = []
+    video = EnvRenderer(loop.sim, "rgb_array_list" if args.video else None, fps=args.fps)
+    zero = np.zeros(3)
+    video.restart(loop.time, markers(loop.sim, push.force(loop.time), zero, zero))
     for _ in tqdm(range(ticks), unit="tick", desc="demo (trot, 50 N step)", miniters=100):
         rec = loop.tick(push.force(loop.time))
         logger.log_tick(loop, rec)
+        if video.due(loop.time):
+            video.capture(loop.time, markers(loop.sim, push.force(rec.t), rec.base_ref - rec.base, rec.ee_ref - rec.ee))
         records.append(rec)
         if loop.events.fell:
             break
     logger.close()
+    if args.video:
+        write_video(video.render(), args.video, args.fps)
+        video.close()
+        print(f"wrote {args.video} ({args.fps:g} frames per simulated second, real time)")
     t = np.array([r.t for r in records])
     blocks = {name: np.array([getattr(r, name) for r in records]) for name in ("base", "base_ref", "ee", "ee_ref")}
     figure = demo_figure(t, blocks, out / "demo.png")
@@ -262,7 +272,7 @@ def cmd_train(args) -> int:
 
     result = train(args.env, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
                    out=args.resume or args.out, config=args.config, resume=bool(args.resume),
-                   env_kwargs=_json_kwargs(args.env_kwargs))
+                   env_kwargs=_json_kwargs(args.env_kwargs), rerun=args.rerun, rerun_every=args.rerun_every)
     state = "interrupted, saved" if result.interrupted else "done"
     print(f"{state}: {result.timesteps} steps, {result.simulated_seconds:.0f} simulated s in "
           f"{result.wall_seconds:.0f} s wall -> {result.folder}")
@@ -323,6 +333,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--config", default="agents", help="hyperparameters (default: shipped agents.yaml)")
     tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR (same step count, statistics, RNG)")
     tr.add_argument("--env-kwargs", help='JSON overrides of the env config, e.g. \'{"episode_duration": 3}\'')
+    tr.add_argument("--rerun", help="stream the first env to Rerun: spawn | connect[:URL] | save:PATH.rrd")
+    tr.add_argument("--rerun-every", type=int, default=50,
+                    help="with --rerun, log every Nth episode (default 50; ~0.9 MB of file per logged episode)")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")
@@ -343,6 +356,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     demo.add_argument("--rerun", help="spawn | connect[:URL] | save:PATH.rrd (default: save:OUT/demo.rrd)")
     demo.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    demo.add_argument("--video", metavar="PATH.mp4", help="also write a real-time video with the markers")
+    demo.add_argument("--fps", type=float, default=30.0, help="video frames per simulated second (default 30)")
     demo.set_defaults(func=cmd_demo)
 
     rob = sub.add_parser("robustness", help="trot robustness: every GP and seed, in place and walking")

@@ -14,6 +14,17 @@ import mujoco
 import numpy as np
 
 from controllers.state import ARM_DOF, INDEX
+from quadmanip_gym.rendering import (
+    BASE_MARKER_LIFT,
+    BASE_TARGET_RADIUS,
+    BASE_TARGET_RGBA,
+    EE_TARGET_RADIUS,
+    EE_TARGET_RGBA,
+    GROUND_FORCE_RGBA,
+    GROUND_FORCE_SCALE,
+    PUSH_RGBA,
+    PUSH_SCALE,
+)
 from quadmanip_gym.robot import FOOT_SITES, Robot
 
 AXES = "xyz"
@@ -27,16 +38,22 @@ class RerunLogger:
         mode: "spawn", "connect[:URL]" or "save:PATH".
         app_id: the recording's application id.
         every: log every this many control ticks (10: 100 Hz at 1 kHz control).
+        episodes_every: log every this many episodes (1: all). A logged 4 s Stance episode costs about
+            0.65 MB of memory and 0.9 MB of file (measured, NOTES.md session 6), so long runs log a few.
     """
 
-    def __init__(self, robot: Robot, mode: str, app_id: str = "quadmanip", every: int = 10):
+    def __init__(self, robot: Robot, mode: str, app_id: str = "quadmanip", every: int = 10, episodes_every: int = 1):
         import rerun as rr
         import rerun.blueprint as rrb
 
         self._rr = rr
-        self.every = int(every)
+        self.every, self.episodes_every = int(every), int(episodes_every)
         if self.every < 1:
             raise ValueError(f"every must be >= 1 tick, got {every}")
+        if self.episodes_every < 1:
+            raise ValueError(f"episodes_every must be >= 1 episode, got {episodes_every}")
+        self.episode = 0  # episodes started (new_episode), the first one included
+        self.logging = True
         self.rec = rr.RecordingStream(app_id)
         kind, _, target = mode.partition(":")
         if kind == "save":
@@ -98,7 +115,7 @@ class RerunLogger:
                                            colors=[[200, 210, 220]]), static=True)
         for g in range(m.ngeom):
             body = int(m.geom_bodyid[g])
-            if body == 0:
+            if body == 0 or m.geom_group[g] > 2:  # the world, or a primitive hidden under a visual mesh
                 continue
             path = f"{self._paths[body]}/geom_{g}"
             size, pos = m.geom_size[g], m.geom_pos[g].copy()
@@ -117,6 +134,12 @@ class RerunLogger:
                                       quaternions=[quat], colors=[color])
             elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
                 shape = rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], centers=[pos], colors=[color], fill_mode="solid")
+            elif kind == mujoco.mjtGeom.mjGEOM_MESH:  # MuJoCo's compiled vertices, in the geom's frame
+                mesh = int(m.geom_dataid[g])
+                v0, f0 = m.mesh_vertadr[mesh], m.mesh_faceadr[mesh]
+                rec.log(path, rr.Transform3D(translation=pos, quaternion=quat), static=True)
+                shape = rr.Mesh3D(vertex_positions=m.mesh_vert[v0 : v0 + m.mesh_vertnum[mesh]],
+                                  triangle_indices=m.mesh_face[f0 : f0 + m.mesh_facenum[mesh]], albedo_factor=color)
             else:
                 continue
             rec.log(path, shape, static=True)
@@ -132,12 +155,20 @@ class RerunLogger:
                     rec.log(f"/plots/{part}/{a}/{name}", rr.SeriesLines(colors=[color], names=[name]), static=True)
 
     def new_episode(self) -> None:
-        """Mark an episode boundary (time restarts per episode on the `sim_time` timeline)."""
+        """Mark an episode boundary (time restarts per episode on the `sim_time` timeline); only every
+        `episodes_every`-th episode is logged."""
         self._flush()
-        self.rec.log("/events", self._rr.TextLog("episode start"))
+        self.episode += 1
+        self.logging = (self.episode - 1) % self.episodes_every == 0
+        if self.logging:
+            self.rec.log("/events", self._rr.TextLog(f"episode {self.episode} start"))
 
-    def log_tick(self, loop, record) -> None:
-        """Log one control tick of a ClosedLoop (decimated; buffered and sent in columns)."""
+    def log_tick(self, loop, record, offsets=None) -> None:
+        """Log one control tick of a ClosedLoop (decimated; buffered and sent in columns). The template's
+        targets are drawn at the robot's points moved by `offsets` = (base, EE) template displacement minus
+        the robot's (default: the record's own template)."""
+        if not self.logging:
+            return
         self._tick += 1
         if self._tick % self.every:
             return
@@ -153,11 +184,22 @@ class RerunLogger:
         if len(buf["t"]) % 5 == 1:  # arrows at a fifth of the rate: they are drawn, not plotted
             rr = self._rr
             self.rec.set_time("sim_time", duration=float(record.t))
-            self.rec.log("/world/ee_force", rr.Arrows3D(origins=[dyn.ee_pos], vectors=[record.ee_force * 0.005],
-                                                        colors=[[230, 120, 0]]))
-            self.rec.log("/world/ground_forces", rr.Arrows3D(origins=dyn.foot_pos,
-                                                             vectors=record.control.ground_forces * 0.001,
-                                                             colors=[[40, 170, 60]]))
+            self.rec.log("/world/ee_force", rr.Arrows3D(origins=[dyn.ee_pos - record.ee_force * PUSH_SCALE],
+                                                        vectors=[record.ee_force * PUSH_SCALE],
+                                                        colors=[_rgb(PUSH_RGBA)]))
+            sim = loop.sim
+            self.rec.log("/world/ground_forces", rr.Arrows3D(origins=sim.foot_positions(),
+                                                             vectors=sim.foot_contact_forces() * GROUND_FORCE_SCALE,
+                                                             colors=[_rgb(GROUND_FORCE_RGBA)]))
+            base_offset, ee_offset = offsets if offsets is not None else (record.base_ref - record.base,
+                                                                          record.ee_ref - record.ee)
+            self.rec.log("/world/targets/ee", rr.Ellipsoids3D(centers=[sim.ee_position() + ee_offset],
+                                                              half_sizes=[[EE_TARGET_RADIUS] * 3],
+                                                              colors=[_rgb(EE_TARGET_RGBA)], fill_mode="solid"))
+            lifted = sim.base_position() + [0.0, 0.0, BASE_MARKER_LIFT]  # as in the frames (rendering.py)
+            self.rec.log("/world/targets/base", rr.Ellipsoids3D(
+                centers=[lifted + base_offset, lifted], half_sizes=[[BASE_TARGET_RADIUS] * 3, [0.3 * BASE_TARGET_RADIUS] * 3],
+                colors=[_rgb(BASE_TARGET_RGBA), _rgb((*BASE_TARGET_RGBA[:3], 1.0))], fill_mode="solid"))
         if record.control.fallback:
             solve = record.control.solve
             self.rec.set_time("sim_time", duration=float(record.t))
@@ -189,3 +231,8 @@ class RerunLogger:
         self._flush()
         self.rec.flush()
         self.rec.disconnect()
+
+
+def _rgb(rgba) -> list[int]:
+    """A marker colour as Rerun's 0-255 RGBA."""
+    return [round(255 * c) for c in rgba]

@@ -3,13 +3,16 @@
 One code path: `build_spec` writes an `mujoco.MjSpec` from the HyQ URDF shipped
 by example-robot-data (masses, inertias, joint placements and limits) and the
 Gen3 parameter table in `assets/kinova_gen3.yaml`; its MJCF text is compiled by
-MuJoCo and parsed by pinocchio's MJCF reader. Geometry is primitive (boxes,
-capsules, a sphere per foot) because the HyQ meshes are .dae, which MuJoCo does
-not load.
+MuJoCo and parsed by pinocchio's MJCF reader. Collision geometry is primitive
+(boxes, capsules, a sphere per foot). HyQ's meshes ship as .dae, which MuJoCo does
+not load: with `visual_meshes` they are converted to .stl once (trimesh's collada
+reader) and drawn as visual-only geoms (no contact, no mass; the primitives they
+cover move to a hidden geom group). The Gen3 stays primitive: no meshes offline.
 """
 
 from __future__ import annotations
 
+import os
 import tempfile
 from dataclasses import dataclass
 from functools import cached_property
@@ -41,15 +44,67 @@ _ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 2, 1  # collide with the floor, not with ea
 _TOOL_MASS = 1e-6  # [kg] the ideal tool flange that carries the wrist F/T sensor
 _ARM_RGBA = (0.6, 0.6, 0.65, 1.0)
 _LEG_RGBA = (0.25, 0.25, 0.3, 1.0)
+_MESH_RGBA = {"trunk": (0.55, 0.56, 0.6, 1.0), "hipassembly": (0.7, 0.35, 0.2, 1.0),
+              "upperleg": (0.3, 0.3, 0.34, 1.0), "lowerleg": (0.7, 0.7, 0.74, 1.0)}
+_HIDDEN_GROUP = 3  # MuJoCo's viewer and renderer draw geom groups 0-2 by default
+
+
+def _hyq_urdf() -> Path:
+    import example_robot_data as erd
+    from example_robot_data.robots_loader import HyQLoader
+
+    return Path(erd.getModelPath(HyQLoader.path)).resolve() / HyQLoader.path / "robots" / HyQLoader.urdf_filename
 
 
 def hyq_urdf_model() -> pin.Model:
     """HyQ's kinematics and inertias as pinocchio parses its URDF (no geometry)."""
-    import example_robot_data as erd
-    from example_robot_data.robots_loader import HyQLoader
+    return pin.buildModelFromUrdf(str(_hyq_urdf()), pin.JointModelFreeFlyer())
 
-    urdf = Path(erd.getModelPath(HyQLoader.path)) / HyQLoader.path / "robots" / HyQLoader.urdf_filename
-    return pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+
+def mesh_cache() -> Path:
+    """Where converted meshes are kept ($XDG_CACHE_HOME or ~/.cache, then quadmanip_gym/meshes)."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadmanip_gym" / "meshes"
+
+
+def hyq_visual_meshes(model: pin.Model) -> list[tuple[int, Path, pin.SE3]]:
+    """(joint index, .stl path, placement in the joint's frame) of each HyQ visual mesh; converts a
+    .dae to .stl on first use (trimesh + pycollada), then reads the cache."""
+    import trimesh
+
+    urdf = _hyq_urdf()
+    # The URDF names meshes package://example-robot-data/...: the package directory is two levels above robots/.
+    visuals = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=[str(urdf.parents[4])])
+    out, cache = [], mesh_cache()
+    for obj in visuals.geometryObjects:
+        source = Path(obj.meshPath)
+        if source.suffix.lower() != ".dae":
+            continue  # the URDF's primitive visuals (a foot sphere, an IMU box): ours are drawn already
+        if not np.allclose(obj.meshScale, 1.0):
+            raise ValueError(f"{source.name}: mesh scale {obj.meshScale} is not handled (expected 1 1 1)")
+        target = cache / f"hyq_{source.stem}.stl"
+        if not target.exists():
+            cache.mkdir(parents=True, exist_ok=True)
+            mesh = trimesh.load(source, force="mesh")
+            tmp = target.with_suffix(f".{os.getpid()}.tmp")  # written whole, then renamed: safe for parallel builds
+            mesh.export(tmp, file_type="stl")
+            tmp.replace(target)
+        out.append((obj.parentJoint, target, obj.placement))
+    return out
+
+
+def _add_visual_meshes(spec, bodies: dict, model: pin.Model) -> None:
+    """HyQ's meshes as visual-only geoms on their bodies; the primitives they replace are hidden."""
+    for body in bodies.values():
+        for geom in body.geoms:
+            if geom.type in (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CAPSULE):
+                geom.group = _HIDDEN_GROUP  # still collides; just not drawn
+    for joint, path, placement in hyq_visual_meshes(model):
+        name = path.stem
+        if spec.mesh(name) is None:
+            spec.add_mesh(name=name, file=str(path))
+        bodies[joint].add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, pos=list(placement.translation),
+                               quat=_quat_wxyz(placement.rotation), contype=0, conaffinity=0, group=1,
+                               rgba=list(_MESH_RGBA.get(name.removeprefix("hyq_"), _LEG_RGBA)))
 
 
 def gen3_table() -> dict:
@@ -142,6 +197,8 @@ def _add_hyq(spec, trunk, cfg: RobotConfig, velocity_limits: list[float]) -> flo
             conaffinity=_ROBOT_CONAFFINITY,
         )
         body.add_site(name=f"{leg}_foot", pos=list(foot))
+    if cfg.visual_meshes:
+        _add_visual_meshes(spec, bodies, urdf)
     return foot_radius
 
 
@@ -184,6 +241,24 @@ def _add_gen3(spec, trunk, cfg: RobotConfig, velocity_limits: list[float]) -> No
         spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=EE_SITE)
 
 
+def _add_floor(spec, cfg: RobotConfig) -> None:
+    """A plane with a 0.25 m checker a person can read motion on, a sky, a shadow-casting sun (looks only)."""
+    spec.add_texture(name="floor", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+                     rgb1=[0.82, 0.85, 0.88], rgb2=[0.64, 0.68, 0.72], width=512, height=512,
+                     mark=mujoco.mjtMark.mjMARK_EDGE, markrgb=[0.45, 0.48, 0.52])
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.62, 0.76, 0.9], rgb2=[0.96, 0.97, 1.0], width=256, height=1536)
+    material = spec.add_material(name="floor", texrepeat=[2, 2], texuniform=True)
+    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "floor"
+    spec.visual.quality.shadowsize = 2048  # (4096 costs llvmpipe, the software GL here, 2x per frame)
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+                            friction=[cfg.friction, 0.005, 0.0001], material="floor")
+    spec.worldbody.add_light(pos=[1, -1, 4], dir=[-0.3, 0.3, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                             castshadow=True)
+    spec.worldbody.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                             castshadow=False, diffuse=[0.3, 0.3, 0.3])  # fill light, so shadows are not black
+
+
 def build_spec(cfg: RobotConfig) -> mujoco.MjSpec:
     """The MuJoCo spec of HyQ + Gen3 on a floor, with torque motors and a standing keyframe."""
     spec = mujoco.MjSpec()
@@ -194,14 +269,7 @@ def build_spec(cfg: RobotConfig) -> mujoco.MjSpec:
     spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{cfg.contact.cone.upper()}")
     spec.option.impratio = cfg.contact.impratio
     spec.option.noslip_iterations = cfg.contact.noslip_iterations
-    spec.worldbody.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[0, 0, 0.05],
-        friction=[cfg.friction, 0.005, 0.0001],
-        rgba=[0.8, 0.85, 0.9, 1.0],
-    )
-    spec.worldbody.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    _add_floor(spec, cfg)
     trunk = spec.worldbody.add_body(name=BASE_BODY)
     trunk.add_freejoint(name="root")
     velocity_limits: list[float] = []

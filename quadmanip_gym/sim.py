@@ -122,6 +122,23 @@ class Simulation:
                 touching.add(g1)
         return np.array([g in touching for g in self.foot_geom_ids])
 
+    def foot_contact_forces(self) -> np.ndarray:
+        """(4, 3) force the floor applies to each foot [N, world], legs lf, lh, rf, rh (zero off the ground)."""
+        out, wrench = np.zeros((4, 3)), np.zeros(6)
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            for leg, geom in enumerate(self.foot_geom_ids):
+                if geom in (c.geom1, c.geom2) and self.floor_geom_id in (c.geom1, c.geom2):
+                    mujoco.mj_contactForce(self.model, d, i, wrench)  # in the contact frame, on geom2 by geom1
+                    force = c.frame.reshape(3, 3).T @ wrench[:3]
+                    out[leg] += force if c.geom2 == geom else -force
+        return out
+
+    def ee_position(self) -> np.ndarray:
+        """EE point [m, world] of the last forward pass."""
+        return self._ee_site_pos.copy()
+
     def base_position(self) -> np.ndarray:
         """Base (trunk frame origin) position [m, world] of the current state."""
         return self.data.qpos[INDEX.base_pos_q].copy()

@@ -91,3 +91,26 @@ def test_mujoco_and_pinocchio_agree(robot, seed):
         jac = pin.getFrameJacobian(pm, pd, fid, pin.LOCAL_WORLD_ALIGNED)
         close(jacp @ t, jac[:3])
         close(jacr @ t, jac[3:])
+
+
+def test_visual_meshes_change_the_looks_not_the_physics(robot, robot_config, controller_params, nominal_impedance):
+    from quadmanip_gym.closed_loop import ClosedLoop
+    from quadmanip_gym.robot import build_robot
+
+    m = robot.mj_model
+    meshes = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH]
+    assert m.nmesh == 4 and len(meshes) == 13  # trunk + 4 legs x (hip, upper, lower)
+    assert all(m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0 and m.geom_group[g] <= 2 for g in meshes)
+    hidden = [g for g in range(m.ngeom) if m.geom_group[g] > 2]
+    assert hidden and all(m.geom_contype[g] != 0 for g in hidden)  # the primitives under the meshes still collide
+    plain = build_robot(robot_config.model_copy(update={"visual_meshes": False}))
+    assert plain.mj_model.nmesh == 0
+    push = np.array([30.0, -20.0, 10.0])
+    states = []
+    for r in (robot, plain):
+        loop = ClosedLoop(r, controller_params, nominal_impedance, settle=0.1)
+        loop.reset()
+        for _ in range(300):
+            loop.tick(push)
+        states.append(np.r_[loop.sim.data.qpos, loop.sim.data.qvel])
+    np.testing.assert_array_equal(states[0], states[1])
