@@ -140,8 +140,8 @@ _REPLY_TIMEOUT_S = 10.0  # [s] longer than one env step with its reset takes a w
 
 
 def train(
-    env_id: str,
-    algo: str = "ppo",
+    env_id: str | None,
+    algo: str | None = None,
     timesteps: int = 10_000,
     n_envs: int | None = None,
     seed: int = 0,
@@ -164,12 +164,20 @@ def train(
     from stable_baselines3.common.vec_env import VecNormalize
 
     folder = Path(out)
-    cfg = load_agent_config(env_id, config)
     meta = None
-    if resume:
+    if resume:  # the run's own settings; a given one that contradicts the checkpoint is refused
         meta = read_meta(folder)
-        algo, seed, n_envs = meta["algo"], meta["seed"], meta["n_envs"]  # the run's own settings
+        for name, given in (("env", env_id), ("algo", algo)):
+            recorded = meta["env_id" if name == "env" else name]
+            if given is not None and given != recorded:
+                raise ValueError(f"--{name} {given} contradicts the checkpoint in {folder}, trained with {recorded}; "
+                                 f"leave --{name} out to resume it")
+        env_id, algo, seed, n_envs = meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"]
         env_kwargs = meta.get("env_kwargs") or env_kwargs
+    elif env_id is None:
+        raise ValueError("an env id is needed to start a run (only --resume reads it from the checkpoint)")
+    algo = algo or "ppo"
+    cfg = load_agent_config(env_id, config)
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
     if timesteps < 1:

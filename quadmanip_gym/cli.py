@@ -270,7 +270,8 @@ def cmd_train(args) -> int:
     """Train (or resume) an SB3 tuner; Ctrl-C saves a checkpoint."""
     from agents.train import train
 
-    result = train(args.env, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
+    env_id = args.env if args.env or args.resume else "QuadManip-Trot-v0"
+    result = train(env_id, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
                    out=args.resume or args.out, config=args.config, resume=bool(args.resume),
                    env_kwargs=_json_kwargs(args.env_kwargs), rerun=args.rerun, rerun_every=args.rerun_every)
     state = "interrupted, saved" if result.interrupted else "done"
@@ -324,8 +325,8 @@ def build_parser() -> argparse.ArgumentParser:
     from quadmanip_gym import ENV_IDS
 
     tr = sub.add_parser("train", help="train an SB3 tuner (PPO default) over an env")
-    tr.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
-    tr.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    tr.add_argument("--env", choices=ENV_IDS, help="default QuadManip-Trot-v0 (with --resume: the checkpoint's)")
+    tr.add_argument("--algo", choices=("ppo", "sac"), help="default ppo (with --resume: the checkpoint's)")
     tr.add_argument("--timesteps", type=int, default=20_000, help="env steps in total (default 20000)")
     tr.add_argument("--n-envs", type=int, help="parallel envs (default: configs/agents.yaml)")
     tr.add_argument("--seed", type=int, default=0, help="in [0, 1000)")

@@ -63,6 +63,23 @@ def test_resume_continues_the_step_count(trained, tmp_path):
     assert read_meta(folder)["simulated_seconds"] > read_meta(trained)["simulated_seconds"]
 
 
+def test_resume_reads_env_and_algorithm_from_the_checkpoint_and_refuses_contradictions(trained, tmp_path, capsys):
+    import shutil
+
+    from quadmanip_gym.cli import main
+
+    folder = tmp_path / "run"
+    shutil.copytree(trained, folder)
+    before = read_meta(folder)["num_timesteps"]
+    assert main(["train", "--resume", str(folder), "--timesteps", str(before + 32)]) == 0  # no --env: a Stance run
+    assert read_meta(folder)["num_timesteps"] == before + 32 and read_meta(folder)["env_id"] == "QuadManip-Stance-v0"
+    for flag, value, recorded in (("--env", "QuadManip-Trot-v0", "QuadManip-Stance-v0"), ("--algo", "sac", "ppo")):
+        assert main(["train", "--resume", str(folder), flag, value, "--timesteps", str(before + 64)]) == 2
+        err = capsys.readouterr().err
+        assert f"{flag} {value} contradicts the checkpoint" in err and recorded in err
+    assert read_meta(folder)["num_timesteps"] == before + 32  # refused before training
+
+
 def test_sac_resume_keeps_its_replay_buffer(tmp_path):
     from stable_baselines3 import SAC
 
