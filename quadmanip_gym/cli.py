@@ -336,7 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--env-kwargs", help='JSON overrides of the env config, e.g. \'{"episode_duration": 3}\'')
     tr.add_argument("--rerun", help="stream the first env to Rerun: spawn | connect[:URL] | save:PATH.rrd")
     tr.add_argument("--rerun-every", type=int, default=50,
-                    help="with --rerun, log every Nth episode (default 50; ~0.9 MB of file per logged episode)")
+                    help="with --rerun, log every Nth episode (default 50; ~1.6 MB of file per logged 4 s episode)")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")

@@ -70,7 +70,7 @@ class QuadManipEnv(gym.Env):
         render_fps: frames per simulated second (rgb_array_list, human); also `metadata["render_fps"]`.
         render_realtime: human mode paces the run to real time (False: as fast as it goes).
         rerun: None, "spawn", "connect" / "connect:URL", or "save:PATH.rrd": stream to Rerun.
-        rerun_every: with `rerun`, stream every this many episodes (1: all; each costs ~0.9 MB).
+        rerun_every: with `rerun`, stream every this many episodes (1: all; a 4 s episode costs ~1.6 MB).
         config: an EnvConfig, or None for the shipped one; keyword `overrides` replace its keys.
         controller_overrides: keys of `configs/controller.yaml` to replace, e.g. {"hot_path": "reference"}.
     """
@@ -149,8 +149,9 @@ class QuadManipEnv(gym.Env):
         self._episode = _Episode(self, force, command)
         if self._logger is not None:
             self._logger.new_episode()
-        zero = np.zeros(3)
-        self._renderer.restart(self.loop.time, markers(self.loop.sim, force.force(self.loop.time), zero, zero))
+        if self.render_mode is not None:
+            zero = np.zeros(3)
+            self._renderer.restart(self.loop.time, markers(self.loop.sim, force.force(self.loop.time), zero, zero))
         return self._observation(), {"spec": dict(self.spec_gains), "force_profile": force.model_dump(),
                                      "command_velocity": command.tolist(),
                                      "error_scale_m": list(self._episode.scale)}
