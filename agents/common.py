@@ -14,7 +14,7 @@ from pydantic import Field
 
 import quadmanip_gym  # noqa: F401  (registers the env ids)
 from controllers.params import Strict
-from quadmanip_gym.config import load_section
+from quadmanip_gym.config import UserError, load_section
 
 # Seeds: training env k of run seed s resets from s * 1000 + k; evaluation episodes use 10**6 + i;
 # Optuna trials 2 * 10**6 + trial * 100 + episode. The three never meet.
@@ -68,7 +68,7 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict | None = 
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     if not 0 <= seed < TRAIN_SEED_STRIDE:
-        raise ValueError(f"seed must be in [0, {TRAIN_SEED_STRIDE}), got {seed}")
+        raise UserError(f"seed must be in [0, {TRAIN_SEED_STRIDE}), got {seed}")
     kwargs = [{**(env_kwargs or {}), **(first_env_kwargs or {} if i == 0 else {})} for i in range(n_envs)]
     if n_envs > 1:
         fns = [(lambda k=k: _worker_env(env_id, k)) for k in kwargs]
@@ -88,7 +88,7 @@ def write_meta(folder: Path, meta: dict) -> None:
 def read_meta(folder: Path) -> dict:
     path = Path(folder) / "meta.json"
     if not path.is_file():
-        raise FileNotFoundError(f"{folder} is not a quadmanip checkpoint (no meta.json)")
+        raise UserError(f"{folder} is not a quadmanip checkpoint (no meta.json)")
     return json.loads(path.read_text())
 
 
@@ -101,13 +101,13 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, r
     from quadmanip_gym.layout import LAYOUT
 
     if meta["env_id"] != env_id:
-        raise ValueError(f"checkpoint was trained on {meta['env_id']}, not {env_id}")
+        raise UserError(f"checkpoint was trained on {meta['env_id']}, not {env_id}")
     if meta.get("layout") != LAYOUT:
-        raise ValueError(f"checkpoint has observation/action layout {meta.get('layout')!r}; this version uses {LAYOUT!r} "
+        raise UserError(f"checkpoint has observation/action layout {meta.get('layout')!r}; this version uses {LAYOUT!r} "
                          f"(v3: the spec is the whole template, actions are gain scales of it, the reward is measured "
                          f"against it): retrain")
     if tuple(meta["observation_shape"]) != tuple(observation_shape) or tuple(meta["action_shape"]) != tuple(action_shape):
-        raise ValueError(
+        raise UserError(
             f"checkpoint layout obs {tuple(meta['observation_shape'])}, action {tuple(meta['action_shape'])} does not "
             f"match {env_id}'s obs {tuple(observation_shape)}, action {tuple(action_shape)}"
         )
@@ -115,7 +115,7 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, r
     if trained != ranges:
         what = "records no action ranges (made before they were recorded)" if trained is None else (
             f"was trained with action ranges {trained}")
-        raise ValueError(f"checkpoint {what}; this env's are {ranges} (configs/envs.yaml): retrain, or use the same ranges")
+        raise UserError(f"checkpoint {what}; this env's are {ranges} (configs/envs.yaml): retrain, or use the same ranges")
 
 
 def save_rng(folder: Path, venv) -> None:

@@ -19,7 +19,7 @@ from agents.optuna_baseline import fixed_policy, optimize_parallel
 from controllers.gait import PAPER_GAITS
 from quadmanip_gym.baselines import FixedGainPolicy, RandomPolicy, run_episode
 from quadmanip_gym.campaign import run_jobs
-from quadmanip_gym.config import ConfigError, merge, read_yaml
+from quadmanip_gym.config import ConfigError, UserError, merge, read_yaml
 from quadmanip_gym.envs import QuadManipEnv, action_ranges
 
 SHIPPED = Path(__file__).parent / "tuners"
@@ -164,21 +164,21 @@ def evaluate(
 ) -> dict:
     """Compare the policies on `episodes` held-out episodes per context; writes tables, JSON and a plot into `out`."""
     if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+        raise UserError(f"episodes must be >= 1, got {episodes}")
+    folder = Path(model) if model is not None else SHIPPED / env_id
+    if model is not None and not (folder / "meta.json").exists():
+        raise UserError(f"no tuner checkpoint at {folder} (no meta.json)")
     chosen = load_suite(env_id, contexts if contexts is not None else (None if suite else ["train_like"]))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = QuadManipEnv(env_id, **(env_kwargs or {}))
     trot = env.trot
-    folder = Path(model) if model is not None else SHIPPED / env_id
     meta = None
     specs: dict[str, object] = {}  # policy name -> what builds it (picklable, for worker processes)
     if (folder / "meta.json").exists():
         meta = read_meta(folder)
         check_for_env(meta, env)
         specs["tuner"] = str(folder)
-    elif model is not None:
-        raise FileNotFoundError(f"no tuner checkpoint at {folder} (no meta.json)")
     else:
         print(f"no tuner ships for {env_id}: evaluating the baselines only (pass --model DIR for a trained one)")
     env.close()

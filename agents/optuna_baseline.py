@@ -17,6 +17,7 @@ import numpy as np
 
 from agents.common import OPTUNA_SEED_BASE
 from quadmanip_gym.baselines import FixedActionPolicy, FixedGainPolicy, run_episode
+from quadmanip_gym.config import UserError
 from quadmanip_gym.envs import QuadManipEnv
 from quadmanip_gym.layout import action_names
 
@@ -94,7 +95,7 @@ def optimize(
 
 def _check_budget(budget_seconds: float) -> None:
     if not (isinstance(budget_seconds, (int, float)) and math.isfinite(budget_seconds) and budget_seconds > 0):
-        raise ValueError(f"the Optuna budget must be a finite number of simulated seconds > 0, got {budget_seconds!r}")
+        raise UserError(f"the Optuna budget must be a finite number of simulated seconds > 0, got {budget_seconds!r}")
 
 
 def _worker(kwargs: dict) -> None:
@@ -127,7 +128,7 @@ def optimize_parallel(n_jobs: int, storage: str, progress=None, **kwargs) -> dic
         return optimize(storage=storage, progress=progress, **kwargs)
     _check_budget(kwargs["budget_seconds"])  # here, not only in the workers: before any process starts
     if storage is None:
-        raise ValueError("n_jobs > 1 needs a shared --storage (e.g. journal:study.log)")
+        raise UserError("n_jobs > 1 needs a shared --storage (e.g. journal:study.log)")
     import multiprocessing as mp
 
     seed = kwargs.pop("seed", 0)

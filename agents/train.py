@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from quadmanip_gym.config import ConfigError, load_env_config
+from quadmanip_gym.config import ConfigError, UserError, load_env_config
 from quadmanip_gym.envs import action_ranges
 from quadmanip_gym.layout import LAYOUT, action_names
 from agents.common import (
@@ -170,18 +170,18 @@ def train(
         for name, given in (("env", env_id), ("algo", algo)):
             recorded = meta["env_id" if name == "env" else name]
             if given is not None and given != recorded:
-                raise ValueError(f"--{name} {given} contradicts the checkpoint in {folder}, trained with {recorded}; "
+                raise UserError(f"--{name} {given} contradicts the checkpoint in {folder}, trained with {recorded}; "
                                  f"leave --{name} out to resume it")
         env_id, algo, seed, n_envs = meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"]
         env_kwargs = meta.get("env_kwargs") or env_kwargs
     elif env_id is None:
-        raise ValueError("an env id is needed to start a run (only --resume reads it from the checkpoint)")
+        raise UserError("an env id is needed to start a run (only --resume reads it from the checkpoint)")
     algo = algo or "ppo"
     cfg = load_agent_config(env_id, config)
     if algo not in ALGOS:
-        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+        raise UserError(f"algo must be one of {ALGOS}, got {algo!r}")
     if timesteps < 1:
-        raise ValueError(f"timesteps must be >= 1, got {timesteps}")
+        raise UserError(f"timesteps must be >= 1, got {timesteps}")
     n_envs = n_envs or cfg.n_envs
     torch.set_num_threads(1)
     folder.mkdir(parents=True, exist_ok=True)

@@ -5,13 +5,15 @@ from __future__ import annotations
 from concurrent.futures import ProcessPoolExecutor
 from typing import Callable, Iterable
 
+from quadmanip_gym.config import UserError
+
 
 def run_jobs(function: Callable, jobs: Iterable, n_jobs: int = 1, progress: Callable | None = None,
              weight: Callable | None = None) -> list:
     """`[function(job) for job in jobs]`, in `n_jobs` processes if > 1 (`function` must be a module-level
     function, the jobs picklable); `progress(weight(job))` (default 1) after each job."""
     if n_jobs < 1:
-        raise ValueError(f"n_jobs must be >= 1, got {n_jobs}")
+        raise UserError(f"n_jobs must be >= 1, got {n_jobs}")
     jobs = list(jobs)
     results = []
 

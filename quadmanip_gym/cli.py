@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
-from quadmanip_gym.config import ConfigError
+from quadmanip_gym.config import UserError
 
 
 def _robot(args):
@@ -262,7 +263,7 @@ def _json_kwargs(text: str | None) -> dict:
         return {}
     value = json.loads(text)
     if not isinstance(value, dict):
-        raise ValueError(f"--env-kwargs must be a JSON object, got {text!r}")
+        raise UserError(f"--env-kwargs must be a JSON object, got {text!r}")
     return value
 
 
@@ -286,7 +287,7 @@ def cmd_evaluate(args) -> int:
 
     from agents.evaluate import evaluate
 
-    with tqdm(desc="evaluate") as bar:
+    with tqdm(desc="evaluate", delay=1.0) as bar:  # (delay: a refused input prints only its error)
         def progress(stage, amount):  # Optuna: simulated seconds; the suite: episodes
             bar.set_postfix(stage=stage)
             bar.update(amount)
@@ -300,6 +301,24 @@ def cmd_evaluate(args) -> int:
     print(markdown(doc))
     print(f"wrote {args.out}/evaluation.md, evaluation.json, suite.png")
     return 0
+
+
+def _positive(kind: type):
+    """An argparse type: a number of `kind` > 0 (argparse prints the flag and the bad value in one line)."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a{'n integer' if kind is int else ' number'}") from None
+        if not math.isfinite(value) or value <= 0:
+            raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+        return value
+
+    return parse
+
+
+positive_int, positive_float = _positive(int), _positive(float)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -327,53 +346,53 @@ def build_parser() -> argparse.ArgumentParser:
     tr = sub.add_parser("train", help="train an SB3 tuner (PPO default) over an env")
     tr.add_argument("--env", choices=ENV_IDS, help="default QuadManip-Trot-v0 (with --resume: the checkpoint's)")
     tr.add_argument("--algo", choices=("ppo", "sac"), help="default ppo (with --resume: the checkpoint's)")
-    tr.add_argument("--timesteps", type=int, default=20_000, help="env steps in total (default 20000)")
-    tr.add_argument("--n-envs", type=int, help="parallel envs (default: configs/agents.yaml)")
+    tr.add_argument("--timesteps", type=positive_int, default=20_000, help="env steps in total (default 20000)")
+    tr.add_argument("--n-envs", type=positive_int, help="parallel envs (default: configs/agents.yaml)")
     tr.add_argument("--seed", type=int, default=0, help="in [0, 1000)")
     tr.add_argument("--out", default="out/train", help="checkpoint folder")
     tr.add_argument("--config", default="agents", help="hyperparameters (default: shipped agents.yaml)")
     tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR (same step count, statistics, RNG)")
     tr.add_argument("--env-kwargs", help='JSON overrides of the env config, e.g. \'{"episode_duration": 3}\'')
     tr.add_argument("--rerun", help="stream the first env to Rerun: spawn | connect[:URL] | save:PATH.rrd")
-    tr.add_argument("--rerun-every", type=int, default=50,
+    tr.add_argument("--rerun-every", type=positive_int, default=50,
                     help="with --rerun, log every Nth episode (default 50; ~1.6 MB of file per logged 4 s episode)")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")
     ev.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
     ev.add_argument("--model", help="checkpoint folder (default: the shipped tuner)")
-    ev.add_argument("--episodes", type=int, default=10, help="held-out episodes per context (default 10)")
+    ev.add_argument("--episodes", type=positive_int, default=10, help="held-out episodes per context (default 10)")
     ev.add_argument("--suite", action="store_true", help="every context of configs/suite.yaml (default: train_like)")
     ev.add_argument("--contexts", help="comma-separated context names (a subset of the suite)")
     ev.add_argument("--json", help="also write the JSON here")
     ev.add_argument("--out", default="out/evaluate")
-    ev.add_argument("--optuna-budget", type=float, help="simulated seconds for Optuna (default: the tuner's)")
+    ev.add_argument("--optuna-budget", type=positive_float, help="simulated seconds for Optuna (default: the tuner's)")
     ev.add_argument("--storage", help="Optuna storage: journal:FILE or an RDB URL (shared by processes)")
-    ev.add_argument("--n-jobs", type=int, default=1, help="Optuna processes sharing --storage")
+    ev.add_argument("--n-jobs", type=positive_int, default=1, help="Optuna processes sharing --storage")
     ev.add_argument("--env-kwargs", help="JSON overrides of the env config")
     ev.set_defaults(func=cmd_evaluate)
 
     demo = sub.add_parser("demo", help="trot in place, 50 N EE step, nominal gains: Rerun recording, plot, table")
     demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     demo.add_argument("--rerun", help="spawn | connect[:URL] | save:PATH.rrd (default: save:OUT/demo.rrd)")
-    demo.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    demo.add_argument("--duration", type=positive_float, default=10.0, help="simulated seconds (default 10)")
     demo.add_argument("--video", metavar="PATH.mp4", help="also write a real-time video with the markers")
-    demo.add_argument("--fps", type=float, default=30.0, help="video frames per simulated second (default 30)")
+    demo.add_argument("--fps", type=positive_float, default=30.0, help="video frames per simulated second (default 30)")
     demo.set_defaults(func=cmd_demo)
 
     rob = sub.add_parser("robustness", help="trot robustness: every GP and seed, in place and walking")
-    rob.add_argument("--seeds", type=int, default=5)
+    rob.add_argument("--seeds", type=positive_int, default=5)
     rob.add_argument("--in-place", type=float, default=60.0, help="seconds of trot in place (default 60)")
     rob.add_argument("--walking", type=float, default=20.0, help="seconds of walking forward (default 20)")
     rob.add_argument("--speed", type=float, default=0.3, help="forward command [m/s] (default 0.3)")
-    rob.add_argument("--n-jobs", type=int, default=1, help="processes (default 1; the same rows either way)")
+    rob.add_argument("--n-jobs", type=positive_int, default=1, help="processes (default 1; the same rows either way)")
     rob.add_argument("--out", default="out/robustness")
     rob.set_defaults(func=cmd_robustness)
 
     saf = sub.add_parser("safety", help="every corner of an env's action box and the random policy: falls, QP failures")
     saf.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
-    saf.add_argument("--episodes", type=int, default=50, help="episodes at the corners (in turn) and of random")
-    saf.add_argument("--n-jobs", type=int, default=1, help="worker processes")
+    saf.add_argument("--episodes", type=positive_int, default=50, help="episodes at the corners (in turn) and of random")
+    saf.add_argument("--n-jobs", type=positive_int, default=1, help="worker processes")
     saf.add_argument("--out", default="out/safety")
     saf.add_argument("--env-kwargs", help="JSON overrides of the env config")
     saf.set_defaults(func=cmd_safety)
@@ -381,15 +400,15 @@ def build_parser() -> argparse.ArgumentParser:
     gaits = sub.add_parser("gaits", help="which trot gaits stay within the joint speed limits (a grid)")
     gaits.add_argument("--df", default="0.5:0.8:0.05", help="duty factors, start:stop:step or a,b,c")
     gaits.add_argument("--fs", default="1.0:2.6:0.2", help="step frequencies [Hz], start:stop:step or a,b,c")
-    gaits.add_argument("--duration", type=float, default=4.0, help="simulated seconds per run (default 4)")
-    gaits.add_argument("--n-jobs", type=int, default=1, help="processes (default 1)")
+    gaits.add_argument("--duration", type=positive_float, default=4.0, help="simulated seconds per run (default 4)")
+    gaits.add_argument("--n-jobs", type=positive_int, default=1, help="processes (default 1)")
     gaits.add_argument("--out", default="out/gaits")
     gaits.set_defaults(func=cmd_gaits)
 
     bench = sub.add_parser("bench", help="controller and closed-loop speed, against a naive baseline")
     bench.add_argument("--json", help="also write the figures to this JSON file")
-    bench.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
-    bench.add_argument("--env-steps", type=int, default=12,
+    bench.add_argument("--duration", type=positive_float, default=10.0, help="simulated seconds (default 10)")
+    bench.add_argument("--env-steps", type=positive_int, default=12,
                        help="env steps per env for each vector-env throughput figure (default 12; 0 skips them)")
     bench.add_argument("--mujoco-settings", action="store_true",
                        help="also time MuJoCo's step per contact setting against foot slip and rendering error")
@@ -407,7 +426,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, ValueError) as err:
+    except UserError as err:  # a bug (any other exception) keeps its traceback
         print(f"quadmanip: error: {err}", file=sys.stderr)
         return 2
 

@@ -21,7 +21,12 @@ Vec3 = tuple[Finite, Finite, Finite]
 ModelT = TypeVar("ModelT", bound=Strict)
 
 
-class ConfigError(ValueError):
+class UserError(ValueError):
+    """Bad input from a user: a file, a flag, an option, a checkpoint. The CLI prints it as one line;
+    anything else that goes wrong is a bug and keeps its traceback."""
+
+
+class ConfigError(UserError):
     """A config value is missing, unknown or out of its valid range."""
 
 
@@ -85,7 +90,10 @@ def read_yaml(name_or_path: str | Path) -> dict:
         if not shipped.is_file():
             raise ConfigError(f"no config file {name_or_path!s} (neither a path nor a shipped config)")
         text = shipped.read_text()
-    data = yaml.safe_load(text) or {}
+    try:
+        data = yaml.safe_load(text) or {}
+    except yaml.YAMLError as err:  # malformed, or a tag safe_load refuses (e.g. !!python/object)
+        raise ConfigError(f"config {name_or_path!s} is not safe, readable YAML: {' '.join(str(err).split())}") from err
     if not isinstance(data, dict):
         raise ConfigError(f"config {name_or_path!s} must be a mapping, got {type(data).__name__}")
     return data

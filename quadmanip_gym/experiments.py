@@ -21,6 +21,7 @@ from quadmanip_gym import metrics
 from quadmanip_gym.metrics import AXES
 from quadmanip_gym.campaign import run_jobs
 from quadmanip_gym.closed_loop import ClosedLoop
+from quadmanip_gym.config import UserError
 from quadmanip_gym.robot import Robot
 from quadmanip_gym.scenarios import ChirpForce, ForceProfile, StepForce
 
@@ -73,7 +74,7 @@ def select_runs(config: PaperConfig, ids: list[str]) -> list[str]:
             wanted.append(name)
         else:
             valid = sorted(figures | set(FIGURE_SOURCES) | set(config.runs))
-            raise ValueError(f"unknown experiment {name!r}; valid: {', '.join(valid)}")
+            raise UserError(f"unknown experiment {name!r}; valid: {', '.join(valid)}")
     return list(dict.fromkeys(wanted))
 
 

@@ -10,6 +10,8 @@ every condition, the legs' demand stays within their limits and the limited run 
 
 from __future__ import annotations
 
+from quadmanip_gym.config import UserError
+
 from typing import NamedTuple
 
 import numpy as np
@@ -140,6 +142,6 @@ def grid(values: str) -> np.ndarray:
     if ":" in values:
         start, stop, step = (float(x) for x in values.split(":"))
         if step <= 0 or stop < start:
-            raise ValueError(f"grid {values!r}: need start <= stop and step > 0")
+            raise UserError(f"grid {values!r}: need start <= stop and step > 0")
         return np.round(np.arange(start, stop + 0.5 * step, step), 6)
     return np.array([float(x) for x in values.split(",")])

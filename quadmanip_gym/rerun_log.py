@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from controllers.state import ARM_DOF, INDEX
+from quadmanip_gym.config import UserError
 from quadmanip_gym.rendering import (
     BASE_MARKER_LIFT,
     BASE_TARGET_RADIUS,
@@ -58,7 +59,7 @@ class RerunLogger:
         kind, _, target = mode.partition(":")
         if kind == "save":
             if not target:
-                raise ValueError("rerun mode 'save' needs a path: save:PATH.rrd")
+                raise UserError("rerun mode 'save' needs a path: save:PATH.rrd")
             Path(target).parent.mkdir(parents=True, exist_ok=True)
             self.rec.save(target)
         elif kind == "spawn":
@@ -66,7 +67,7 @@ class RerunLogger:
         elif kind == "connect":
             self.rec.connect_grpc(target) if target else self.rec.connect_grpc()
         else:
-            raise ValueError(f"rerun mode {mode!r}: use 'spawn', 'connect', 'connect:URL' or 'save:PATH.rrd'")
+            raise UserError(f"rerun mode {mode!r}: use 'spawn', 'connect', 'connect:URL' or 'save:PATH.rrd'")
         self.model = robot.mj_model
         # Constant lines drawn in each arm joint's panel: +-qd_max, and q_min / q_max where the joint has a range.
         speed_limits = robot.velocity_limits[INDEX.arm_v.start - 6 : INDEX.arm_v.stop - 6]  # ctrl order

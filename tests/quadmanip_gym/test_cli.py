@@ -2,6 +2,7 @@
 
 import mujoco
 import numpy as np
+import pytest
 
 from quadmanip_gym.cli import main
 
@@ -30,6 +31,42 @@ def test_bad_config_is_a_clear_error(tmp_path, capsys):
     assert main(["--robot-config", str(bad), "model", "info"]) == 2
     err = capsys.readouterr().err
     assert "friction" in err and "greater than 0" in err
+
+
+@pytest.mark.parametrize("argv, names", [
+    (["evaluate", "--model", "no/such/folder", "--episodes", "1"], ["no/such/folder", "no meta.json"]),
+    (["train", "--env-kwargs", "[1, 2]"], ["--env-kwargs", "JSON object"]),
+    (["--robot-config", "UNSAFE", "model", "info"], ["not safe, readable YAML", "python/object"]),
+])
+def test_user_errors_are_one_line_naming_the_input(tmp_path, capsys, argv, names):
+    if "UNSAFE" in argv:
+        unsafe = tmp_path / "robot.yaml"
+        unsafe.write_text("friction: !!python/object/apply:os.system ['echo pwned']\n")
+        argv = [str(unsafe) if a == "UNSAFE" else a for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("quadmanip: error:"), err
+    assert all(n in err for n in names), err
+
+
+@pytest.mark.parametrize("flag", ["--episodes 0", "--n-jobs -2", "--optuna-budget nan", "--episodes two"])
+def test_bad_numeric_flags_are_refused_by_the_parser(capsys, flag):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["evaluate", *flag.split()])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert flag.split()[0] in err and flag.split()[1] in err
+
+
+def test_a_bug_keeps_its_traceback(monkeypatch):
+    import quadmanip_gym.cli as cli
+
+    def broken(args):
+        raise ValueError("a bug deep inside NumPy")
+
+    monkeypatch.setattr(cli, "cmd_model_info", broken)
+    with pytest.raises(ValueError, match="a bug deep inside"):  # not swallowed into a one-line message
+        main(["model", "info"])
 
 
 TINY_PAPER = """
