@@ -1,4 +1,4 @@
-# The paper's experiments (NOTES.md section 6), run by `quadmanip reproduce`.
+# The paper's experiments (its figures 2-8), run by `quadmanip reproduce`.
 # Gains per axis (x, y, z alike): masses kg, stiffness N/m, damping N s/m, the paper's values.
 # Each run starts at rest after `settle` seconds under the controller; the force starts at its onset.
 settle: 0.5                      # [s] controller holds the stance before t = 0

@@ -42,7 +42,7 @@ Damping3 = _positive3("diagonal damping [N s/m] per world axis, > 0")
 
 
 class ImpedanceParams(Strict):
-    """The template of NOTES.md section 2: base tied to the world, EE tied to the base."""
+    """The template (eqs. 2-3): base tied to the world, EE tied to the base."""
 
     base_mass: Mass3
     base_stiffness: Stiffness3

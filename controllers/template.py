@@ -2,7 +2,7 @@
 
 The base mass M_b is tied to the world by (K_b, D_b), the end-effector mass M_e
 is tied to the base by (K_e, D_e), and the external force F_e acts on M_e
-(NOTES.md section 2, the paper's eqs. 2-3). The state is expressed as
+(the paper's eqs. 2-3). The state is expressed as
 displacements from the desired positions, in the world frame:
 
     x_b = base position - desired base position          [m]

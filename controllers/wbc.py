@@ -1,4 +1,4 @@
-"""The whole-body impedance controller (NOTES.md sections 3-4): references, QP, torques.
+"""The whole-body impedance controller (eqs. 4-26): references, QP, torques.
 
 Each tick: refresh the dynamics at (q, v); compute the desired base wrench (eqs.
 5-6) and the EE's desired acceleration from the template (eq. 8, with the full

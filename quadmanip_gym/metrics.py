@@ -1,6 +1,6 @@
 """Impedance rendering metrics: the robot against the template driven by the same measured force.
 
-Rendering error = simulated minus reference displacement (NOTES.md section 2).
+Rendering error = simulated minus reference displacement (the template of eqs. 2-3, `controllers`).
 NRMSE = RMSE / max |reference displacement|, per axis.
 """
 
