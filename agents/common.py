@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import pickle
 import random
+import warnings
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -92,11 +93,13 @@ def read_meta(folder: Path) -> dict:
     return json.loads(path.read_text())
 
 
-def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, ranges: dict) -> None:
-    """Refuse a checkpoint made for another env id, observation / action layout or action ranges.
+def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, ranges: dict,
+                     clamp: dict | None = None) -> None:
+    """Refuse a checkpoint made for another env id, observation / action layout, action ranges or gait clamp.
 
     `ranges`: the env's `quadmanip_gym.envs.action_ranges`; an action of the same shape means
     other gains under other ranges, so a policy trained on one set would act wrongly on another.
+    `clamp`: the env's `gait_clamp`; a checkpoint from before clamps were recorded is accepted with a warning.
     """
     from quadmanip_gym.layout import LAYOUT
 
@@ -116,6 +119,13 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, r
         what = "records no action ranges (made before they were recorded)" if trained is None else (
             f"was trained with action ranges {trained}")
         raise UserError(f"checkpoint {what}; this env's are {ranges} (configs/envs.yaml): retrain, or use the same ranges")
+    recorded = meta.get("gait_clamp")
+    if recorded is None and clamp:
+        warnings.warn(f"checkpoint records no gait clamp (made before session 8); this env clamps the gait at {clamp}",
+                      stacklevel=2)
+    elif recorded is not None and recorded != (clamp or {}):
+        raise UserError(f"checkpoint was trained with the gait clamp {recorded}; this env's is {clamp} "
+                        f"(configs/envs.yaml actions): retrain, or use the same clamp")
 
 
 def save_rng(folder: Path, venv) -> None:

@@ -20,7 +20,7 @@ from controllers.gait import PAPER_GAITS
 from quadmanip_gym.baselines import FixedGainPolicy, RandomPolicy, run_episode
 from quadmanip_gym.campaign import run_jobs
 from quadmanip_gym.config import ConfigError, UserError, merge, read_yaml
-from quadmanip_gym.envs import QuadManipEnv, action_ranges
+from quadmanip_gym.envs import QuadManipEnv, action_ranges, gait_clamp
 
 SHIPPED = Path(__file__).parent / "tuners"
 METRICS = ("reward_mean", "reward_std", "render_err_mean", "track_err_mean", "energy_mean", "spec_dev_mean", "falls",
@@ -42,7 +42,8 @@ def load_suite(env_id: str, names: list[str] | None = None, path: str | Path = "
 
 def check_for_env(meta: dict, env: QuadManipEnv) -> None:
     """Refuse a checkpoint that was not trained for this env (id, layout, action ranges)."""
-    check_compatible(meta, env.env_id, env.observation_space.shape, env.action_space.shape, action_ranges(env.cfg))
+    check_compatible(meta, env.env_id, env.observation_space.shape, env.action_space.shape, action_ranges(env.cfg),
+                     gait_clamp(env.cfg))
 
 
 class TunerPolicy:

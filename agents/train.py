@@ -21,7 +21,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from quadmanip_gym.config import ConfigError, UserError, load_env_config
-from quadmanip_gym.envs import action_ranges
+from quadmanip_gym.envs import action_ranges, gait_clamp
 from quadmanip_gym.layout import LAYOUT, action_names
 from agents.common import (
     ALGOS,
@@ -187,10 +187,11 @@ def train(
     folder.mkdir(parents=True, exist_ok=True)
     venv = make_vec_env(env_id, n_envs, seed, env_kwargs,
                         {"rerun": rerun, "rerun_every": rerun_every} if rerun else None)
-    ranges = action_ranges(load_env_config(env_id, **(env_kwargs or {})))
+    env_cfg = load_env_config(env_id, **(env_kwargs or {}))
+    ranges, clamp = action_ranges(env_cfg), gait_clamp(env_cfg)
     cls = {"ppo": PPO, "sac": SAC}[algo]
     if resume:
-        check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape, ranges)
+        check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape, ranges, clamp)
         if (folder / "vecnormalize.pkl").exists():
             venv = VecNormalize.load(str(folder / "vecnormalize.pkl"), venv)
         model = cls.load(folder / "model.zip", env=venv, device="cpu")
@@ -220,7 +221,7 @@ def train(
             "env_id": env_id, "algo": algo, "seed": seed, "num_timesteps": int(model.num_timesteps),
             "simulated_seconds": simulated_seconds, "observation_shape": list(venv.observation_space.shape),
             "action_shape": list(venv.action_space.shape), "n_envs": n_envs, "env_kwargs": env_kwargs or {},
-            "layout": LAYOUT, "action_ranges": ranges,
+            "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp,
         })
 
     remaining = timesteps - int(model.num_timesteps)

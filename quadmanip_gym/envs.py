@@ -59,6 +59,13 @@ def action_ranges(cfg: EnvConfig) -> dict[str, list[float]]:
     return {name: [float(x) for x in getattr(cfg.actions, name)] for name in action_names(cfg.mode == "trot")}
 
 
+def gait_clamp(cfg: EnvConfig) -> dict[str, float]:
+    """The trot's clamp of the gait box (`sampling.clamp_gait`), as checkpoints record it ({} in stance)."""
+    a = cfg.actions
+    return {"min_step_frequency": a.min_step_frequency, "max_swing_duration": a.max_swing_duration} if (
+        cfg.mode == "trot") else {}
+
+
 class QuadManipEnv(gym.Env):
     """HyQ + Gen3 under the whole-body impedance controller; the agent chooses gains (and gait).
 

@@ -95,6 +95,23 @@ def test_sac_resume_keeps_its_replay_buffer(tmp_path):
     assert SAC.load(tmp_path / "model.zip").learning_starts == 16 + 56  # refills before updating again
 
 
+def test_the_gait_clamp_is_recorded_and_checked(trained):
+    from quadmanip_gym.envs import gait_clamp
+
+    meta = read_meta(trained)
+    assert meta["gait_clamp"] == {}  # a Stance run: no gait
+    ranges = action_ranges(load_env_config("QuadManip-Trot-v0"))
+    clamp = gait_clamp(load_env_config("QuadManip-Trot-v0"))
+    assert clamp == {"min_step_frequency": 1.6, "max_swing_duration": 0.22}
+    trot = {**meta, "env_id": "QuadManip-Trot-v0", "action_shape": [8], "action_ranges": ranges, "gait_clamp": clamp}
+    check_compatible(trot, "QuadManip-Trot-v0", (43,), (8,), ranges, clamp)  # the same clamp: accepted
+    with pytest.raises(ValueError, match=r"gait clamp .*'max_swing_duration': 0.22.*'max_swing_duration': 0.25"):
+        check_compatible(trot, "QuadManip-Trot-v0", (43,), (8,), ranges, {**clamp, "max_swing_duration": 0.25})
+    older = {k: v for k, v in trot.items() if k != "gait_clamp"}  # e.g. trot-sac-s7, made before it was recorded
+    with pytest.warns(UserWarning, match="records no gait clamp"):
+        check_compatible(older, "QuadManip-Trot-v0", (43,), (8,), ranges, clamp)
+
+
 def test_wrong_env_checkpoint_is_refused(trained):
     meta = read_meta(trained)
     ranges = action_ranges(load_env_config("QuadManip-Stance-v0"))
