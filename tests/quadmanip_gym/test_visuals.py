@@ -162,15 +162,18 @@ def test_rerun_logs_every_nth_episode(make_env, tmp_path):
     assert [t for t in texts if t.endswith("start")] == ["episode 1 start", "episode 3 start"]
 
 
-def test_the_demo_writes_a_real_time_video(tmp_path):
+def test_the_demo_writes_a_real_time_video_with_the_markers(tmp_path):
+    import imageio.v3 as iio
     import imageio_ffmpeg
 
     from quadmanip_gym.cli import main
 
-    video = tmp_path / "demo.mp4"
-    assert main(["demo", "--duration", "0.5", "--fps", "10", "--video", str(video), "--out", str(tmp_path)]) == 0
+    video = tmp_path / "demo.mp4"  # the demo's push starts at 1 s: 1.2 s shows it
+    assert main(["demo", "--duration", "1.2", "--fps", "10", "--video", str(video), "--out", str(tmp_path)]) == 0
     frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(video))
-    assert abs(seconds - 0.5) <= 1 / 10 + 1e-6
+    assert abs(seconds - 1.2) <= 1 / 10 + 1e-6
+    last = colour_pixels(iio.imread(video, index=frames - 1))  # after the video codec
+    assert all(last[name] > 40 for name in ("push", "ee_target", "base_target")), last
 
 
 @pytest.mark.skipif(not os.environ.get("DISPLAY"), reason="human mode needs a display (none here: no DISPLAY)")
