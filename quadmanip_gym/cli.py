@@ -303,22 +303,23 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
-def _positive(kind: type):
-    """An argparse type: a number of `kind` > 0 (argparse prints the flag and the bad value in one line)."""
+def _positive(kind: type, zero: bool = False):
+    """An argparse type: a number of `kind` > 0 (>= 0 with `zero`); argparse prints the flag and the bad
+    value in one line."""
 
     def parse(text: str):
         try:
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a{'n integer' if kind is int else ' number'}") from None
-        if not math.isfinite(value) or value <= 0:
-            raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+        if not math.isfinite(value) or value < 0 or (value == 0 and not zero):
+            raise argparse.ArgumentTypeError(f"must be {'>=' if zero else '>'} 0, got {text}")
         return value
 
     return parse
 
 
-positive_int, positive_float = _positive(int), _positive(float)
+positive_int, positive_float, count = _positive(int), _positive(float), _positive(int, zero=True)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -408,7 +409,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="controller and closed-loop speed, against a naive baseline")
     bench.add_argument("--json", help="also write the figures to this JSON file")
     bench.add_argument("--duration", type=positive_float, default=10.0, help="simulated seconds (default 10)")
-    bench.add_argument("--env-steps", type=positive_int, default=12,
+    bench.add_argument("--env-steps", type=count, default=12,
                        help="env steps per env for each vector-env throughput figure (default 12; 0 skips them)")
     bench.add_argument("--mujoco-settings", action="store_true",
                        help="also time MuJoCo's step per contact setting against foot slip and rendering error")
