@@ -274,12 +274,13 @@ def plot(doc: dict, path: Path) -> None:
     width = 0.8 / len(policies)
     fig, axes = plt.subplots(2, 1, figsize=(max(7, 1.1 * len(contexts) + 3), 6), sharex=True)
     x = np.arange(len(contexts))
+    colours = plt.get_cmap("tab10").colors  # one per policy (the default cycle gave the tuner's green to gp3 too)
     for k, name in enumerate(policies):
         rows = [doc["contexts"][c]["policies"][name] for c in contexts]
         for ax, key in zip(axes, ("reward_mean", "render_err_mean")):
             values = [-r[key] if key == "reward_mean" else r[key] for r in rows]
             ax.bar(x + (k - (len(policies) - 1) / 2) * width, values, width, label=name,
-                   color="tab:green" if name == "tuner" else None)
+                   color=colours[k % len(colours)])
     axes[0].set_ylabel("cost (-reward)")
     axes[0].set_yscale("log")
     axes[1].set_ylabel("render err (vs spec)")
