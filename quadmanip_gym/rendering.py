@@ -56,6 +56,20 @@ def markers(sim, push: np.ndarray, base_offset: np.ndarray, ee_offset: np.ndarra
                    sim.foot_contact_forces())
 
 
+def marker_shapes(m: Markers) -> tuple[list, list]:
+    """What every view draws: spheres (centre, radius, rgba) of the EE target, the trunk target and the
+    trunk origin, and arrows (start, vector, width, rgba) of the push, then the four ground forces."""
+    lift = np.array([0.0, 0.0, BASE_MARKER_LIFT])
+    spheres = [(m.ee_target, EE_TARGET_RADIUS, EE_TARGET_RGBA),
+               (m.base_target + lift, BASE_TARGET_RADIUS, BASE_TARGET_RGBA),
+               (m.base + lift, 0.3 * BASE_TARGET_RADIUS, (*BASE_TARGET_RGBA[:3], 1.0))]
+    # The push is drawn ending at the EE, as if a hand pushed it there.
+    arrows = [(m.ee - PUSH_SCALE * m.push, PUSH_SCALE * m.push, 0.02, PUSH_RGBA)]
+    arrows += [(foot, GROUND_FORCE_SCALE * force, 0.012, GROUND_FORCE_RGBA)
+               for foot, force in zip(m.feet, m.ground_forces)]
+    return spheres, arrows
+
+
 def add_markers(scene, m: Markers) -> None:
     """Append the markers to a `mujoco.MjvScene` (as many as fit in its `maxgeom`)."""
     import mujoco
@@ -71,22 +85,16 @@ def add_markers(scene, m: Markers) -> None:
         scene.ngeom += 1
         return geom
 
-    def arrow(start, vector, width, rgba):
+    spheres, arrows = marker_shapes(m)
+    for centre, radius, rgba in spheres:
+        new_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [radius] * 3, centre, rgba)
+    for start, vector, width, rgba in arrows:
         if np.linalg.norm(vector) < 1e-3:
-            return
+            continue
         geom = new_geom(mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), rgba)
         if geom is not None:
-            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, width, np.asarray(start, float),
-                                 np.asarray(start, float) + vector)
-
-    new_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [EE_TARGET_RADIUS] * 3, m.ee_target, EE_TARGET_RGBA)
-    lift = np.array([0.0, 0.0, BASE_MARKER_LIFT])
-    new_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [BASE_TARGET_RADIUS] * 3, m.base_target + lift, BASE_TARGET_RGBA)
-    new_geom(mujoco.mjtGeom.mjGEOM_SPHERE, [0.3 * BASE_TARGET_RADIUS] * 3, m.base + lift, (*BASE_TARGET_RGBA[:3], 1.0))
-    # The push is drawn ending at the EE, as if a hand pushed it there.
-    arrow(m.ee - PUSH_SCALE * m.push, PUSH_SCALE * m.push, 0.02, PUSH_RGBA)
-    for foot, force in zip(m.feet, m.ground_forces):
-        arrow(foot, GROUND_FORCE_SCALE * force, 0.012, GROUND_FORCE_RGBA)
+            start = np.asarray(start, float)
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, width, start, start + vector)
 
 
 def _track(camera, body_id: int) -> None:

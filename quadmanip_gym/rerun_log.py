@@ -15,17 +15,7 @@ import numpy as np
 
 from controllers.state import ARM_DOF, INDEX
 from quadmanip_gym.config import UserError
-from quadmanip_gym.rendering import (
-    BASE_MARKER_LIFT,
-    BASE_TARGET_RADIUS,
-    BASE_TARGET_RGBA,
-    EE_TARGET_RADIUS,
-    EE_TARGET_RGBA,
-    GROUND_FORCE_RGBA,
-    GROUND_FORCE_SCALE,
-    PUSH_RGBA,
-    PUSH_SCALE,
-)
+from quadmanip_gym.rendering import marker_shapes, markers
 from quadmanip_gym.robot import FOOT_SITES, Robot
 
 AXES = "xyz"
@@ -173,7 +163,7 @@ class RerunLogger:
         self._tick += 1
         if self._tick % self.every:
             return
-        d, dyn, buf = loop.sim.data, loop.controller.dyn, self._buffer
+        d, buf = loop.sim.data, self._buffer
         buf["t"].append(float(record.t))
         buf["pos"].append(d.xpos[1:].copy())
         buf["quat"].append(d.xquat[1:, [1, 2, 3, 0]].copy())  # MuJoCo w,x,y,z -> Rerun x,y,z,w
@@ -185,22 +175,16 @@ class RerunLogger:
         if len(buf["t"]) % 5 == 1:  # arrows at a fifth of the rate: they are drawn, not plotted
             rr = self._rr
             self.rec.set_time("sim_time", duration=float(record.t))
-            self.rec.log("/world/ee_force", rr.Arrows3D(origins=[dyn.ee_pos - record.ee_force * PUSH_SCALE],
-                                                        vectors=[record.ee_force * PUSH_SCALE],
-                                                        colors=[_rgb(PUSH_RGBA)]))
-            sim = loop.sim
-            self.rec.log("/world/ground_forces", rr.Arrows3D(origins=sim.foot_positions(),
-                                                             vectors=sim.foot_contact_forces() * GROUND_FORCE_SCALE,
-                                                             colors=[_rgb(GROUND_FORCE_RGBA)]))
             base_offset, ee_offset = offsets if offsets is not None else (record.base_ref - record.base,
                                                                           record.ee_ref - record.ee)
-            self.rec.log("/world/targets/ee", rr.Ellipsoids3D(centers=[sim.ee_position() + ee_offset],
-                                                              half_sizes=[[EE_TARGET_RADIUS] * 3],
-                                                              colors=[_rgb(EE_TARGET_RGBA)], fill_mode="solid"))
-            lifted = sim.base_position() + [0.0, 0.0, BASE_MARKER_LIFT]  # as in the frames (rendering.py)
-            self.rec.log("/world/targets/base", rr.Ellipsoids3D(
-                centers=[lifted + base_offset, lifted], half_sizes=[[BASE_TARGET_RADIUS] * 3, [0.3 * BASE_TARGET_RADIUS] * 3],
-                colors=[_rgb(BASE_TARGET_RGBA), _rgb((*BASE_TARGET_RGBA[:3], 1.0))], fill_mode="solid"))
+            spheres, arrows = marker_shapes(markers(loop.sim, record.ee_force, base_offset, ee_offset))
+            for path, shapes in (("/world/targets/ee", spheres[:1]), ("/world/targets/base", spheres[1:])):
+                self.rec.log(path, rr.Ellipsoids3D(centers=[c for c, _, _ in shapes],
+                                                   half_sizes=[[r] * 3 for _, r, _ in shapes],
+                                                   colors=[_rgb(c) for _, _, c in shapes], fill_mode="solid"))
+            for path, shapes in (("/world/ee_force", arrows[:1]), ("/world/ground_forces", arrows[1:])):
+                self.rec.log(path, rr.Arrows3D(origins=[a[0] for a in shapes], vectors=[a[1] for a in shapes],
+                                               colors=[_rgb(a[3]) for a in shapes]))
         if record.control.fallback:
             solve = record.control.solve
             self.rec.set_time("sim_time", duration=float(record.t))
