@@ -110,7 +110,7 @@ class EnvRenderer:
     """Renders a simulation in one of `RENDER_MODES` (nothing is built until the first frame).
 
     The loop that steps the simulation asks `due(t)` every tick and, when it is, hands the markers to
-    `capture`; with no render mode `due` is always False, so an unrendered run pays one comparison.
+    `capture`; with no render mode `due` is always False, so an unrendered run pays one method call a tick.
     """
 
     def __init__(self, sim, mode: str | None, fps: float = 30.0, realtime: bool = True):

@@ -72,7 +72,8 @@ def hyq_visual_meshes(model: pin.Model) -> list[tuple[int, Path, pin.SE3]]:
     import trimesh
 
     urdf = _hyq_urdf()
-    # The URDF names meshes package://example-robot-data/...: the package directory is two levels above robots/.
+    # The URDF names meshes package://example-robot-data/...; pinocchio wants the folder that holds
+    # example-robot-data/ (urdf = <that>/example-robot-data/robots/hyq_description/robots/hyq*.urdf).
     visuals = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=[str(urdf.parents[4])])
     out, cache = [], mesh_cache()
     for obj in visuals.geometryObjects:
