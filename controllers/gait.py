@@ -22,8 +22,10 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field
 
+from controllers import kernels
 from controllers.dynamics import RobotDynamics
 from controllers.params import FootPlacement, Strict
+from controllers.state import yaw_angle, yaw_matrix
 
 PHASE_OFFSETS = np.array([0.0, 0.5, 0.5, 0.0])  # lf, lh, rf, rh: LF+RH, then RF+LH
 # The paper's gait parameters {duty factor, step frequency [Hz]}.
@@ -119,10 +121,12 @@ class TrotGait:
             pattern's centre under the centre of mass, so that two diagonal feet carry the
             weight without a tipping moment [m].
         swing_stiffness, swing_damping: Cartesian PD of the swing task [1/s^2, 1/s].
+        compiled: the swing feet's accelerations from one kernel (controllers.kernels.swing_accelerations)
+            instead of NumPy per foot (the reference implementation).
     """
 
     def __init__(self, params: GaitParams, placement: FootPlacement, nominal_feet: np.ndarray,
-                 swing_stiffness: float, swing_damping: float):
+                 swing_stiffness: float, swing_damping: float, compiled: bool = False):
         self.params = params
         self.placement = placement
         pattern = np.array(nominal_feet, dtype=float)
@@ -136,6 +140,12 @@ class TrotGait:
         self.swing_start = np.zeros(4)
         self._t_offset = 0.0
         self._planned = (True, True, True, True)  # the schedule's stance at the previous tick
+        self.compiled = compiled
+        self._swinging, self._elapsed = np.zeros(4, dtype=bool), np.zeros(4)  # buffers of the compiled path
+        self._foot_pos, self._acc = np.zeros((4, 3)), np.zeros((4, 3))
+        if compiled:  # compile (or load from numba's disk cache) now, not at the first swing
+            kernels.swing_accelerations(self._swinging, self._elapsed, self.liftoff, self.foothold, 0.0, 1.0, 0.0,
+                                        0.0, 0.0, self._foot_pos, np.zeros((12, 1)), np.zeros(1), self._acc)
 
     def set_params(self, params: GaitParams, t: float) -> None:
         """Change duty factor or step frequency at time t, keeping each leg's phase continuous."""
@@ -179,6 +189,8 @@ class TrotGait:
         planned = (first, second, second, first)  # lf, lh, rf, rh
         previous, self._planned = self._planned, planned
         acc = None
+        swinging = self._swinging
+        swinging[:] = False
         for leg in range(4):
             if self.in_stance[leg]:
                 if not (previous[leg] and not planned[leg]):  # lift off on the schedule's stance -> swing edge
@@ -188,6 +200,9 @@ class TrotGait:
             s = elapsed / p.swing_duration
             if (touching[leg] and s > 0.5) or (s > 1.0 and elapsed - p.swing_duration > fp.max_touchdown_delay):
                 self.in_stance[leg] = True  # touched down (early or on time), or late and out of time
+                continue
+            if self.compiled:
+                swinging[leg], self._elapsed[leg], self._foot_pos[leg] = True, elapsed, dyn.foot_position(leg)
                 continue
             if s <= 1.0:
                 ref_pos, ref_vel, ref_acc = swing_reference(
@@ -200,6 +215,11 @@ class TrotGait:
             if acc is None:
                 acc = np.zeros((4, 3))
             acc[leg] = ref_acc + self.kp * (ref_pos - pos) + self.kd * (ref_vel - vel)
+        if self.compiled and swinging.any():
+            kernels.swing_accelerations(swinging, self._elapsed, self.liftoff, self.foothold, fp.swing_height,
+                                        p.swing_duration, fp.touchdown_speed, self.kp, self.kd, self._foot_pos,
+                                        dyn.foot_jac, v, self._acc)
+            acc = self._acc
         return (bool(self.in_stance[0]), bool(self.in_stance[1]), bool(self.in_stance[2]), bool(self.in_stance[3])), acc
 
     def _lift_off(self, leg: int, t: float, dyn: RobotDynamics, v: np.ndarray, command_vel: np.ndarray, lean) -> None:
@@ -209,7 +229,7 @@ class TrotGait:
         self.liftoff[leg] = dyn.foot_position(leg)
         rotation = dyn.base_rotation
         base_vel = rotation @ v[:3]
-        self.foothold[leg] = self._foothold(leg, dyn.com, base_vel, float(np.arctan2(rotation[1, 0], rotation[0, 0])),
+        self.foothold[leg] = self._foothold(leg, dyn.com, base_vel, yaw_angle(rotation),
                                             command_vel)
         if lean is not None:
             self.foothold[leg, :2] += lean[:2]
@@ -218,9 +238,7 @@ class TrotGait:
     def _foothold(self, leg: int, com, base_vel, base_yaw: float, command_vel) -> np.ndarray:
         """Raibert: the stance pattern around the centre of mass at touch-down, plus v T_stance / 2 and k (v - v_cmd)."""
         p = self.params
-        c, s = np.cos(base_yaw), np.sin(base_yaw)
-        yaw = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        hip_at_touchdown = com + yaw @ self.pattern[leg] + command_vel * p.swing_duration
+        hip_at_touchdown = com + yaw_matrix(base_yaw) @ self.pattern[leg] + command_vel * p.swing_duration
         velocity = np.array([base_vel[0], base_vel[1], 0.0])
         command = np.array([command_vel[0], command_vel[1], 0.0])
         return hip_at_touchdown + velocity * p.stance_duration / 2 + self.placement.raibert_gain * (velocity - command)

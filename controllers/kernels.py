@@ -306,3 +306,47 @@ def solution_outputs(x, G, offset, tau_max, saturation, stance_rows, force_colum
         applied[i] = base_mass[i] * (base_rotation[i, 0] * (x[0] + coriolis[0]) + base_rotation[i, 1] * (x[1] + coriolis[1])
                                      + base_rotation[i, 2] * (x[2] + coriolis[2]))
     return saturated
+
+
+@_jit
+def swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, foot_pos,
+                        foot_jac, v, acc):
+    """The swing feet's desired contact-point accelerations (4, 3) [m/s^2, world], zero on the other feet: the
+    PD of controllers.gait.TrotGait.update around `swing_reference` (late touch-down: descending at
+    `touchdown_speed` below the foothold), at `elapsed` seconds into each swing."""
+    acc[:, :] = 0.0
+    rate = 1.0 / duration
+    ref_pos, ref_vel, ref_acc = np.empty(3), np.empty(3), np.empty(3)
+    for leg in range(4):
+        if not swinging[leg]:
+            continue
+        s = elapsed[leg] / duration
+        if s <= 1.0:
+            s = max(s, 0.0)
+            b = 10 * s**3 - 15 * s**4 + 6 * s**5  # _blend and _bump of controllers.gait
+            db = 30 * s**2 - 60 * s**3 + 30 * s**4
+            ddb = 60 * s - 180 * s**2 + 120 * s**3
+            h = 64 * s**3 * (1 - s) ** 3
+            dh = 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s)
+            ddh = 192 * (2 * s * (1 - s) ** 2 * (1 - 2 * s) - 2 * s**2 * (1 - s) * (1 - 2 * s) - 2 * s**2 * (1 - s) ** 2)
+            vel_scale, acc_scale = db * rate, ddb * rate * rate
+            for i in range(3):
+                d = foothold[leg, i] - liftoff[leg, i]
+                ref_pos[i] = liftoff[leg, i] + d * b
+                ref_vel[i] = d * vel_scale
+                ref_acc[i] = d * acc_scale
+            ref_pos[2] += height * h
+            ref_vel[2] += height * dh * rate
+            ref_acc[2] += height * ddh * rate * rate
+        else:
+            ref_pos[:] = foothold[leg]
+            ref_pos[2] -= touchdown_speed * (elapsed[leg] - duration)
+            ref_vel[:] = 0.0
+            ref_vel[2] = -touchdown_speed
+            ref_acc[:] = 0.0
+        for i in range(3):
+            vel = 0.0
+            row = 3 * leg + i
+            for j in range(v.size):
+                vel += foot_jac[row, j] * v[j]
+            acc[leg, i] = ref_acc[i] + kp * (ref_pos[i] - foot_pos[leg, i]) + kd * (ref_vel[i] - vel)

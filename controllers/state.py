@@ -13,6 +13,7 @@ Two things differ:
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 LEGS = ("lf", "lh", "rf", "rh")
 LEG_JOINTS = ("haa", "hfe", "kfe")
@@ -46,15 +47,24 @@ INDEX = IndexMap()
 
 
 def quat_wxyz_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = quat_wxyz / np.linalg.norm(quat_wxyz)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    """Rotation matrix of a quaternion (w, x, y, z), normalised first (pinocchio's conversion).
+
+    The project's one rotation helper off the hot path; the simulator's per-tick conversion of its own
+    state stays MuJoCo's in-place `mju_quat2Mat` (quadmanip_gym.sim: 2 us against 5.5 us here).
+    """
+    w, x, y, z = np.asarray(quat_wxyz, dtype=float)
+    return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+
+
+def yaw_angle(rotation: np.ndarray) -> float:
+    """Heading [rad] of a rotation matrix: the angle of its x axis in the world's horizontal plane."""
+    return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
+
+
+def yaw_matrix(yaw: float) -> np.ndarray:
+    """The rotation by `yaw` [rad] about the world's z axis."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def mujoco_to_pinocchio(

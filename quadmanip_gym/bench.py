@@ -66,12 +66,15 @@ def interleaved_runs(robot: Robot, params: ControllerParams, impedance: Impedanc
     for start in range(0, ticks, CHUNK):
         for path in PATHS:
             run, loop = runs[path], runs[path]["loop"]
-            begin = time.perf_counter()
-            for k in range(start, min(start + CHUNK, ticks)):
-                rec = loop.tick(step.force(loop.time))
-                run["timings"][k] = rec.control.timing
-                if sample_every and path == "compiled" and k % sample_every == 0:
+            sample = sample_every if path == "compiled" else 0
+
+            def on_tick(k: int, rec, run=run, loop=loop, start=start, sample=sample) -> None:
+                run["timings"][start + k] = rec.control.timing
+                if sample and (start + k) % sample == 0:
                     run["samples"].append((loop.controller.problem.copy(), rec.control.solve.x))
+
+            begin = time.perf_counter()
+            loop.run(min(CHUNK, ticks - start), step, on_tick, stop_on_fall=False)
             run["wall"] += time.perf_counter() - begin
             if progress is not None:
                 progress(min(start + CHUNK, ticks) - start)
@@ -177,10 +180,12 @@ def mujoco_settings(robot_config, params: ControllerParams, duration: float = 4.
 
             loop.sim.step = timed_step  # the one MuJoCo step of each tick, timed alone
             base_err, ee_err = np.empty(ticks), np.empty(ticks)
-            for k in range(ticks):
-                rec = loop.tick(step_force.force(loop.time))
+
+            def on_tick(k: int, rec, base_err=base_err, ee_err=ee_err) -> None:
                 base_err[k] = np.linalg.norm(rec.base - rec.base_ref)
                 ee_err[k] = np.linalg.norm(rec.ee - rec.ee_ref)
+
+            loop.run(ticks, step_force, on_tick, stop_on_fall=False)
             out[name][scenario] = {
                 "mj_step_us": float(np.median(step_us)),
                 "max_slip_mm": 1e3 * float(np.linalg.norm(loop.slip, axis=1).max()),
@@ -264,8 +269,7 @@ def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
                 simulated += info["segment_seconds"]
                 ticks = round(info["segment_seconds"] / loop.params.control_period)
                 start = time.perf_counter()
-                for _ in range(ticks):
-                    loop.tick(force.force(loop.time))
+                loop.run(ticks, force)
                 bare_walls.append(time.perf_counter() - start)
                 if terminated or truncated:
                     break

@@ -1,4 +1,4 @@
-"""The `quadmanip` command line: one entry point, one subcommand per job."""
+"""The `quadmanip` command line: one subcommand per job; `train` and `evaluate` are added by agents.cli."""
 
 from __future__ import annotations
 
@@ -32,7 +32,8 @@ def cmd_reproduce(args) -> int:
     from tqdm import tqdm
 
     from quadmanip_gym.config import load
-    from quadmanip_gym.experiments import PaperConfig, run_experiments, select_runs, write_outputs
+    from quadmanip_gym.experiments import run_experiments, write_outputs
+    from quadmanip_gym.paper import PaperConfig, select_runs
 
     robot, params = _robot(args), _controller_params(args)
     config = load(PaperConfig, args.paper_config)
@@ -126,7 +127,7 @@ def cmd_robustness(args) -> int:
     from tqdm import tqdm
 
     from controllers.gait import PAPER_GAITS
-    from quadmanip_gym.experiments import robustness, robustness_summary
+    from quadmanip_gym.robustness import robustness, robustness_summary
 
     robot, params = _robot(args), _controller_params(args)
     per_seed = round((args.in_place + args.walking) / params.control_period)
@@ -177,7 +178,7 @@ def cmd_safety(args) -> int:
 
     with tqdm(total=2 * args.episodes, unit="episode", desc="safety") as bar:
         doc = box_safety(args.env, episodes=args.episodes, n_jobs=args.n_jobs,
-                         env_kwargs=_json_kwargs(args.env_kwargs), progress=bar.update)
+                         env_kwargs=json_kwargs(args.env_kwargs), progress=bar.update)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "safety.json").write_text(json.dumps(doc, indent=2))
@@ -189,74 +190,13 @@ def cmd_safety(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    """Trot in place with a 50 N EE step at the paper's nominal gains (GP2) for 10 s, after the paper runs' 2 s
-    of warm-up trot (so t = 0 is mid-trot, not the first steps); Rerun, a plot, a table."""
-    import numpy as np
-    from tqdm import tqdm
+    from quadmanip_gym.demo import run_demo
 
-    from controllers.gait import PAPER_GAITS, GaitParams
-    from controllers.params import ImpedanceParams
-    from quadmanip_gym import metrics
-    from quadmanip_gym.closed_loop import ClosedLoop
-    from quadmanip_gym.config import load
-    from quadmanip_gym.experiments import PaperConfig
-    from quadmanip_gym.plots import demo_figure
-    from quadmanip_gym.rendering import EnvRenderer, markers, write_video
-    from quadmanip_gym.rerun_log import RerunLogger
-    from quadmanip_gym.scenarios import StepForce
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    robot, params = _robot(args), _controller_params(args)
-    df, fs = PAPER_GAITS["gp2"]
-    warmup = load(PaperConfig, "paper").trot_warmup
-    loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(), gait=GaitParams(duty_factor=df, step_frequency=fs),
-                      warmup=warmup)
-    logger = RerunLogger(robot, args.rerun or f"save:{out / 'demo.rrd'}", app_id="quadmanip-demo")
-    loop.reset()
-    push = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=1.0)
-    ticks = round(args.duration / params.control_period)
-    records = []
-    video = EnvRenderer(loop.sim, "rgb_array_list" if args.video else None, fps=args.fps)
-    zero = np.zeros(3)
-    video.restart(loop.time, markers(loop.sim, push.force(loop.time), zero, zero))
-    for _ in tqdm(range(ticks), unit="tick", desc="demo (trot, 50 N step)", miniters=100):
-        rec = loop.tick(push.force(loop.time))
-        logger.log_tick(loop, rec)
-        if video.due(loop.time):
-            video.capture(loop.time, markers(loop.sim, push.force(rec.t), rec.base_ref - rec.base, rec.ee_ref - rec.ee))
-        records.append(rec)
-        if loop.events.fell:
-            break
-    logger.close()
-    if args.video:
-        write_video(video.render(), args.video, args.fps)
-        video.close()
-        print(f"wrote {args.video} ({args.fps:g} frames per simulated second, real time)")
-    t = np.array([r.t for r in records])
-    blocks = {name: np.array([getattr(r, name) for r in records]) for name in ("base", "base_ref", "ee", "ee_ref")}
-    figure = demo_figure(t, blocks, out / "demo.png")
-    print(f"rendering error (robot vs template), trot in place GP2 after {warmup:g} s of warm-up, 50 N step along x "
-          "at t = 1 s:")
-    print("(NRMSE: RMSE / the peak of the template's displacement magnitude, the same scale for every axis)")
-    print(f"{'':6s} {'axis':4s} {'RMSE [mm]':>10s} {'peak [mm]':>10s} {'NRMSE':>8s}")
-    for part in ("base", "ee"):
-        errors = metrics.rendering_errors(blocks[part], blocks[f"{part}_ref"])
-        for axis, e in errors.items():
-            nrmse = "n/a" if not np.isfinite(e["nrmse"]) else f"{100 * e['nrmse']:.2f} %"
-            print(f"{part:6s} {axis:4s} {1e3 * e['rmse']:10.2f} {1e3 * e['peak_error']:10.2f} {nrmse:>8s}")
-    events, energy = loop.events.as_dict(), loop.energy()
-    print(f"actuators: {events['velocity_limit_hits']} ticks over a joint speed limit; peak |qd| / qd_max legs "
-          f"{events['peak_speed_ratio']['legs']:.2f}, arm {max(events['peak_speed_ratio']['arm']):.2f}; mechanical "
-          f"work {energy['energy_J']:.0f} J (legs {energy['legs_J']:.0f}, arm {energy['arm_J']:.0f}), mean power "
-          f"{energy['mean_power_W']:.1f} W")
-    print(f"events: {events}")
-    where = args.rerun or f"save:{out / 'demo.rrd'}"
-    print(f"wrote {figure}; Rerun: {where}" + ("  (open it with: rerun " + where[5:] + ")" if where.startswith("save:") else ""))
-    return 1 if loop.events.fell else 0
+    return run_demo(_robot(args), _controller_params(args), Path(args.out), args.duration, args.rerun, args.video,
+                    args.fps)
 
 
-def _json_kwargs(text: str | None) -> dict:
+def json_kwargs(text: str | None) -> dict:
     import json
 
     if not text:
@@ -265,42 +205,6 @@ def _json_kwargs(text: str | None) -> dict:
     if not isinstance(value, dict):
         raise UserError(f"--env-kwargs must be a JSON object, got {text!r}")
     return value
-
-
-def cmd_train(args) -> int:
-    """Train (or resume) an SB3 tuner; Ctrl-C saves a checkpoint."""
-    from agents.train import train
-
-    env_id = args.env if args.env or args.resume else "QuadManip-Trot-v0"
-    result = train(env_id, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
-                   out=args.resume or args.out, config=args.config, resume=bool(args.resume),
-                   env_kwargs=_json_kwargs(args.env_kwargs), rerun=args.rerun, rerun_every=args.rerun_every)
-    state = "interrupted, saved" if result.interrupted else "done"
-    print(f"{state}: {result.timesteps} steps, {result.simulated_seconds:.0f} simulated s in "
-          f"{result.wall_seconds:.0f} s wall -> {result.folder}")
-    return 0
-
-
-def cmd_evaluate(args) -> int:
-    """Tuner vs GP1-GP4, random and Optuna on held-out episodes."""
-    from tqdm import tqdm
-
-    from agents.evaluate import evaluate
-
-    with tqdm(desc="evaluate", delay=1.0) as bar:  # (delay: a refused input prints only its error)
-        def progress(stage, amount):  # Optuna: simulated seconds; the suite: episodes
-            bar.set_postfix(stage=stage)
-            bar.update(amount)
-
-        doc = evaluate(args.env, model=args.model, episodes=args.episodes, out=args.out, json_path=args.json,
-                       optuna_budget=args.optuna_budget, storage=args.storage, n_jobs=args.n_jobs,
-                       env_kwargs=_json_kwargs(args.env_kwargs), suite=args.suite,
-                       contexts=args.contexts.split(",") if args.contexts else None, progress=progress)
-    from agents.evaluate import markdown
-
-    print(markdown(doc))
-    print(f"wrote {args.out}/evaluation.md, evaluation.json, suite.png")
-    return 0
 
 
 def _positive(kind: type, zero: bool = False):
@@ -322,7 +226,9 @@ def _positive(kind: type, zero: bool = False):
 positive_int, positive_float, count = _positive(int), _positive(float), _positive(int, zero=True)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]:
+    """The parser of this package's subcommands, and its subparsers (where agents.cli adds `train` and
+    `evaluate`)."""
     parser = argparse.ArgumentParser(prog="quadmanip", description=__doc__)
     parser.add_argument(
         "--robot-config", default="robot", help="robot config: a YAML path or a shipped name (default: robot)"
@@ -343,35 +249,6 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=cmd_reproduce)
 
     from quadmanip_gym import ENV_IDS
-
-    tr = sub.add_parser("train", help="train an SB3 tuner (PPO default) over an env")
-    tr.add_argument("--env", choices=ENV_IDS, help="default QuadManip-Trot-v0 (with --resume: the checkpoint's)")
-    tr.add_argument("--algo", choices=("ppo", "sac"), help="default ppo (with --resume: the checkpoint's)")
-    tr.add_argument("--timesteps", type=positive_int, default=20_000, help="env steps in total (default 20000)")
-    tr.add_argument("--n-envs", type=positive_int, help="parallel envs (default: configs/agents.yaml)")
-    tr.add_argument("--seed", type=int, default=0, help="in [0, 1000)")
-    tr.add_argument("--out", default="out/train", help="checkpoint folder")
-    tr.add_argument("--config", default="agents", help="hyperparameters (default: shipped agents.yaml)")
-    tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR (same step count, statistics, RNG)")
-    tr.add_argument("--env-kwargs", help='JSON overrides of the env config, e.g. \'{"episode_duration": 3}\'')
-    tr.add_argument("--rerun", help="stream the first env to Rerun: spawn | connect[:URL] | save:PATH.rrd")
-    tr.add_argument("--rerun-every", type=positive_int, default=50,
-                    help="with --rerun, log every Nth episode (default 50; ~1.6 MB of file per logged 4 s episode)")
-    tr.set_defaults(func=cmd_train)
-
-    ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")
-    ev.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
-    ev.add_argument("--model", help="checkpoint folder (default: the shipped tuner)")
-    ev.add_argument("--episodes", type=positive_int, default=10, help="held-out episodes per context (default 10)")
-    ev.add_argument("--suite", action="store_true", help="every context of configs/suite.yaml (default: train_like)")
-    ev.add_argument("--contexts", help="comma-separated context names (a subset of the suite)")
-    ev.add_argument("--json", help="also write the JSON here")
-    ev.add_argument("--out", default="out/evaluate")
-    ev.add_argument("--optuna-budget", type=positive_float, help="simulated seconds for Optuna (default: the tuner's)")
-    ev.add_argument("--storage", help="Optuna storage: journal:FILE or an RDB URL (shared by processes)")
-    ev.add_argument("--n-jobs", type=positive_int, default=1, help="Optuna processes sharing --storage")
-    ev.add_argument("--env-kwargs", help="JSON overrides of the env config")
-    ev.set_defaults(func=cmd_evaluate)
 
     demo = sub.add_parser("demo", help="trot in place, 50 N EE step, nominal gains: Rerun recording, plot, table")
     demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
@@ -420,16 +297,22 @@ def build_parser() -> argparse.ArgumentParser:
     export = model.add_parser("export", help="write the MJCF")
     export.add_argument("--out", required=True, help="output .xml path")
     export.set_defaults(func=cmd_model_export)
-    return parser
+    return parser, sub
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
+    """Parse and run one subcommand: a user error is one line on stderr and exit status 2."""
+    args = parser.parse_args(argv)
     try:
         return args.func(args)
     except UserError as err:  # a bug (any other exception) keeps its traceback
         print(f"quadmanip: error: {err}", file=sys.stderr)
         return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The simulator's commands only (the `quadmanip` script is agents.cli.main: these and the tuner's)."""
+    return run(build_parser()[0], argv)
 
 
 if __name__ == "__main__":

@@ -11,13 +11,14 @@ and the record of tick k pairs the robot's x_k with the template's state at t_k.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
+import numba
 import numpy as np
 
 from controllers.gait import GaitParams, TrotGait, push_lean
 from controllers.params import ControllerParams, ImpedanceParams
-from controllers.state import INDEX
+from controllers.state import INDEX, yaw_angle, yaw_matrix
 from controllers.template import ImpedanceTemplate
 from controllers.wbc import ALL_STANCE, ControlOutput, WholeBodyImpedanceController
 from quadmanip_gym import metrics
@@ -26,6 +27,7 @@ from quadmanip_gym.sim import Simulation
 
 FALL_HEIGHT = 0.30  # [m] base height below which the robot has fallen
 FALL_TILT = 0.6  # [rad] base tilt beyond which the robot has fallen
+PROGRESS_EVERY = 100  # ticks between two progress reports of `ClosedLoop.run`
 N_LEG_JOINTS = INDEX.legs_v.stop - INDEX.legs_v.start  # the first actuated joints, in ctrl order
 
 
@@ -59,13 +61,10 @@ class Events:
 
         Mechanical power counts every joint's |tau qd| (no joint gives energy back): |tau| . |qd|.
         """
-        speed = np.abs(joint_speed)
-        ratio = speed * inverse_limits
-        np.maximum(self.peak_speed_ratio, ratio, out=self.peak_speed_ratio)
-        self.velocity_limit_hits += bool(ratio.max() > 1.0)
-        effort = np.abs(torques)
-        self.energy_legs += float(effort[:N_LEG_JOINTS] @ speed[:N_LEG_JOINTS]) * dt
-        self.energy_arm += float(effort[N_LEG_JOINTS:] @ speed[N_LEG_JOINTS:]) * dt
+        over, legs, arm = _tally_actuators(torques, joint_speed, inverse_limits, self.peak_speed_ratio)
+        self.velocity_limit_hits += over
+        self.energy_legs += legs * dt
+        self.energy_arm += arm * dt
 
     @property
     def energy(self) -> float:
@@ -88,13 +87,22 @@ class Events:
         }
 
 
-def _yaw(rotation: np.ndarray) -> float:
-    return float(np.arctan2(rotation[1, 0], rotation[0, 0]))
-
-
-def _yaw_matrix(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+@numba.njit(cache=True, nogil=True)
+def _tally_actuators(torques, joint_speed, inverse_limits, peak_speed_ratio):
+    """(any joint over its speed limit, |tau| . |qd| of the leg joints, of the arm joints); raises
+    `peak_speed_ratio` to |qd| / qd_max where that is higher (one call a tick instead of ten NumPy calls)."""
+    over, legs, arm = False, 0.0, 0.0
+    for i in range(joint_speed.size):
+        speed = abs(joint_speed[i])
+        ratio = speed * inverse_limits[i]
+        if ratio > peak_speed_ratio[i]:
+            peak_speed_ratio[i] = ratio
+        over = over or ratio > 1.0
+        if i < N_LEG_JOINTS:
+            legs += abs(torques[i]) * speed
+        else:
+            arm += abs(torques[i]) * speed
+    return over, legs, arm
 
 
 class TickRecord(NamedTuple):
@@ -162,6 +170,7 @@ class ClosedLoop:
         self._slip = np.zeros(12)
         self._masks: dict[tuple[bool, ...], np.ndarray] = {}
         self._cos_fall_tilt = float(np.cos(FALL_TILT))
+        self.measured_force = np.zeros(3)  # [N, world] the wrist sensor's reading after the last tick
 
     @property
     def time(self) -> float:
@@ -182,10 +191,11 @@ class ClosedLoop:
         self._ground_height = float(self.feet_at_start[:, 2].mean())  # [m] a flat floor
         if self.gait_params is not None:
             dyn = self.controller.dyn
-            yaw = _yaw(dyn.base_rotation)
-            nominal = (self.feet_at_start - dyn.base_pos) @ _yaw_matrix(yaw)  # rows: R_yaw^T (p - p_b)
+            yaw = yaw_angle(dyn.base_rotation)
+            nominal = (self.feet_at_start - dyn.base_pos) @ yaw_matrix(yaw)  # rows: R_yaw^T (p - p_b)
             p = self.params
-            self.gait = TrotGait(self.gait_params, p.foot_placement, nominal, p.swing_stiffness, p.swing_damping)
+            self.gait = TrotGait(self.gait_params, p.foot_placement, nominal, p.swing_stiffness, p.swing_damping,
+                                 compiled=p.hot_path == "compiled")
             self.gait.reset(0.0)
         self.t0 = self.sim.time
         if self.gait is not None and self.warmup > 0:
@@ -259,10 +269,38 @@ class ClosedLoop:
         self._slip += (dyn.foot_jac @ v) * self._mask_dt(planted)
         base = dyn.base_pos - ref.base_pos
         ee = dyn.ee_pos - ref.base_pos - ref.ee_offset
-        self.template.step(self.sim.measured_ee_force())
+        self.measured_force = self.sim.measured_ee_force()  # F_k, what acted during this tick
+        self.template.step(self.measured_force)
         self.events.record(out)
         self._check_fall()
         return TickRecord(t, measured, base, base_ref, ee, ee_ref, out)
+
+    def run(self, ticks: int, force=None, on_tick: Callable[[int, TickRecord], None] | None = None,
+            progress: Callable[[int], None] | None = None, stop_on_fall: bool = True) -> int:
+        """The one loop of every experiment, env step, benchmark and demo: up to `ticks` ticks with the push
+        `force.force(t)` at the EE (a force profile of quadmanip_gym.scenarios; None: no push).
+
+        After each tick `on_tick(k, record)` (k from 0); `progress(n)` every PROGRESS_EVERY ticks and for the
+        rest at the end. Stops after the tick of a fall (its reason: `events.fall_reason`) unless
+        `stop_on_fall` is False; a simulator divergence raises SimulationDiverged from the tick that diverged.
+        Returns the ticks done.
+        """
+        no_push = np.zeros(3)
+        done = 0
+        try:
+            for k in range(ticks):
+                record = self.tick(no_push if force is None else force.force(self.time))
+                done = k + 1
+                if on_tick is not None:
+                    on_tick(k, record)
+                if progress is not None and done % PROGRESS_EVERY == 0:
+                    progress(PROGRESS_EVERY)
+                if stop_on_fall and self.events.fell:
+                    break
+        finally:
+            if progress is not None and done % PROGRESS_EVERY:
+                progress(done % PROGRESS_EVERY)
+        return done
 
     def energy(self) -> dict:
         """The actuators' mechanical work since t = 0 (metrics.energy_figures), split into legs and arm."""

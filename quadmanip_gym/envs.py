@@ -206,35 +206,36 @@ class QuadManipEnv(gym.Env):
 
     def _run_segment(self, ticks: int, before: "_Counters") -> tuple[np.ndarray, str]:
         """Run the loop for `ticks` (or until a fall or a divergence): per tick a row (reward.N_COLUMNS)."""
-        ep, loop = self._episode, self.loop
+        ep, loop, renderer, logger = self._episode, self.loop, self._renderer, self._logger
         rows = np.empty((ticks, reward.N_COLUMNS))
-        reason, n = "", 0
+        filled = 0
+
+        def on_tick(k: int, rec) -> None:
+            nonlocal filled
+            spec_base, spec_ee = ep.spec_template.base_displacement, ep.spec_template.ee_displacement  # at t_k
+            ep.spec_template.step(loop.measured_force)  # the force the loop's template saw
+            rows[k] = np.concatenate((rec.base, rec.ee, rec.base_ref, rec.ee_ref, spec_base, spec_ee, rec.ee_force))
+            ep.last_record, filled = rec, k + 1
+            frame_due = renderer.mode is not None and renderer.due(loop.time)
+            if frame_due or logger is not None:
+                # Markers and Rerun's targets are the *spec's* template, the one the reward measures against.
+                offsets = (spec_base - rec.base, spec_ee - rec.ee)
+                if frame_due:
+                    renderer.capture(loop.time, markers(loop.sim, ep.force.force(rec.t), *offsets))
+                if logger is not None:
+                    logger.log_tick(loop, rec, offsets)
+
+        reason = ""
         try:
-            for n in range(1, ticks + 1):
-                spec_base, spec_ee = ep.spec_template.base_displacement, ep.spec_template.ee_displacement
-                rec = loop.tick(ep.force.force(loop.time))
-                ep.spec_template.step(loop.sim.measured_ee_force())  # the force the loop's template saw
-                rows[n - 1] = np.concatenate((rec.base, rec.ee, rec.base_ref, rec.ee_ref, spec_base, spec_ee,
-                                              rec.ee_force))
-                ep.last_record = rec
-                frame_due = self._renderer.due(loop.time)  # always False with no render mode
-                if frame_due or self._logger is not None:
-                    # Markers and Rerun's targets are the *spec's* template, the one the reward measures against.
-                    offsets = (spec_base - rec.base, spec_ee - rec.ee)
-                    if frame_due:
-                        self._renderer.capture(loop.time, markers(loop.sim, ep.force.force(rec.t), *offsets))
-                    if self._logger is not None:
-                        self._logger.log_tick(loop, rec, offsets)
-                if loop.events.fell:
-                    reason = f"fall: {loop.events.fall_reason}"
-                    break
+            loop.run(ticks, ep.force, on_tick)
         except SimulationDiverged as err:
             reason = f"simulator divergence: {err}"
-            n -= 1
+        if not reason and loop.events.fell:
+            reason = f"fall: {loop.events.fall_reason}"
         held = loop.events.held_torques - before.held
         if not reason and held > self.cfg.max_failures_per_segment:
             reason = f"repeated QP failure: {held} ticks held the previous torques in one segment"
-        return rows[:n], reason
+        return rows[:filled], reason
 
     def _score(self, rows: np.ndarray, reason: str, before: "_Counters", values: dict, clipped: bool) -> dict:
         ep, events = self._episode, self.loop.events

@@ -48,12 +48,11 @@ def trot_run(robot: Robot, params: ControllerParams, gait: GaitParams, condition
     loop.reset()
     push = StepForce(magnitude=condition.push, direction=(1.0, 0.0, 0.0), onset=PUSH_ONSET)
     squared = np.zeros(2)  # sum over ticks of |robot - template|^2 for base and EE [m^2]
-    ticks = 0
-    for ticks in range(1, round(duration / params.control_period) + 1):
-        rec = loop.tick(push.force(loop.time))
-        squared += (np.sum((rec.base - rec.base_ref) ** 2), np.sum((rec.ee - rec.ee_ref) ** 2))
-        if loop.events.fell:
-            break
+
+    def on_tick(k: int, rec) -> None:
+        squared[:] += (np.sum((rec.base - rec.base_ref) ** 2), np.sum((rec.ee - rec.ee_ref) ** 2))
+
+    ticks = loop.run(round(duration / params.control_period), push, on_tick)
     base_rms, ee_rms = 1e3 * np.sqrt(squared / max(ticks, 1))
     e = loop.events.as_dict()
     return {"fell": e["fell"], "fall_reason": e["fall_reason"], "qp_failures": e["qp_failures"],

@@ -13,7 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from controllers.state import ARM_DOF, INDEX
+from controllers.state import ARM_DOF, INDEX, quat_wxyz_to_matrix
 from quadmanip_gym.config import UserError
 from quadmanip_gym.rendering import marker_shapes, markers
 from quadmanip_gym.robot import FOOT_SITES, Robot
@@ -118,9 +118,7 @@ class RerunLogger:
                 shape = rr.Boxes3D(half_sizes=[size], centers=[pos], quaternions=[quat], colors=[color],
                                    fill_mode="solid")
             elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-                rot = np.zeros(9)
-                mujoco.mju_quat2Mat(rot, quat_wxyz)
-                start = pos - rot.reshape(3, 3)[:, 2] * size[1]  # Rerun's capsule grows along +z from its origin
+                start = pos - quat_wxyz_to_matrix(quat_wxyz)[:, 2] * size[1]  # Rerun's capsule grows along +z from its origin
                 shape = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[start],
                                       quaternions=[quat], colors=[color])
             elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:

@@ -32,6 +32,9 @@ class Simulation:
         self.foot_site_ids = [self.model.site(s).id for s in FOOT_SITES]
         self.foot_geom_ids = [self.model.geom(s).id for s in FOOT_SITES]
         self.floor_geom_id = self.model.geom("floor").id
+        self._leg_of_geom = [4] * self.model.ngeom  # geom id -> leg index of a foot sphere, 4 for any other geom
+        for leg, geom in enumerate(self.foot_geom_ids):
+            self._leg_of_geom[geom] = leg
         sensor = self.model.sensor(FORCE_SENSOR)
         self._ctrl_lo, self._ctrl_hi = self.model.actuator_ctrlrange.T.copy()
         # Views into MjData (its buffers never move): the hot path reads these, not fresh attribute views.
@@ -111,16 +114,14 @@ class Simulation:
 
     def foot_contacts(self) -> np.ndarray:
         """(4,) bool: is each foot sphere touching the floor."""
-        n = self.data.ncon
-        contact = self.data.contact
-        floor = self.floor_geom_id
-        touching = set()
-        for g1, g2 in zip(contact.geom1[:n].tolist(), contact.geom2[:n].tolist()):
+        floor, leg_of = self.floor_geom_id, self._leg_of_geom
+        touching = [False] * 5  # the fifth: any other geom
+        for g1, g2 in self.data.contact.geom[: self.data.ncon].tolist():
             if g1 == floor:
-                touching.add(g2)
+                touching[leg_of[g2]] = True
             elif g2 == floor:
-                touching.add(g1)
-        return np.array([g in touching for g in self.foot_geom_ids])
+                touching[leg_of[g1]] = True
+        return np.array(touching[:4])
 
     def foot_contact_forces(self) -> np.ndarray:
         """(4, 3) force the floor applies to each foot [N, world], legs lf, lh, rf, rh (zero off the ground)."""

@@ -39,3 +39,45 @@ def stand_state(robot):
     from controllers.state import mujoco_to_pinocchio
 
     return mujoco_to_pinocchio(*robot.stand_state())
+
+
+@pytest.fixture(scope="session")
+def paper_config():
+    """The paper's experiments (configs/paper.yaml)."""
+    from quadmanip_gym.config import load
+    from quadmanip_gym.paper import PaperConfig
+
+    return load(PaperConfig, "paper")
+
+
+@pytest.fixture
+def make_env():
+    """`make_env(env_id, **kwargs)`: gym.make for this test; every env made is closed after it, also when an
+    assert fails (closing twice is harmless)."""
+    import gymnasium as gym
+
+    import quadmanip_gym  # noqa: F401  (registers the ids)
+
+    envs = []
+
+    def make(env_id, **kwargs):
+        envs.append(gym.make(env_id, **kwargs))
+        return envs[-1]
+
+    yield make
+    for env in envs:
+        env.close()
+
+
+@pytest.fixture
+def make_controller(robot, controller_params, nominal_impedance):
+    """`make_controller(impedance=None, **param_overrides)`: a whole-body controller of the robot, the shipped
+    controller settings with the overrides, the nominal template unless another is given."""
+    from controllers.wbc import WholeBodyImpedanceController
+
+    def make(impedance=None, **overrides):
+        return WholeBodyImpedanceController(robot.pin_model, robot.foot_radius,
+                                            controller_params.model_copy(update=overrides),
+                                            impedance or nominal_impedance, robot.mj_model.actuator_ctrlrange[:, 1])
+
+    return make

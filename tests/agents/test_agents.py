@@ -12,7 +12,7 @@ from agents.evaluate import TunerPolicy, _run, evaluate
 from agents.optuna_baseline import optimize, optimize_parallel, storage_from
 from agents.train import train
 from quadmanip_gym.config import load_env_config
-from quadmanip_gym.envs import QuadManipEnv, action_ranges
+from quadmanip_gym.envs import action_ranges
 
 TINY = {"episode_duration": 0.6, "settle": 0.1, "trot_warmup": 0.1, "segment_duration": 0.2}
 SMOKE = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
@@ -41,15 +41,14 @@ def trained(training):
     return training.folder
 
 
-def test_the_saved_tuner_acts_as_the_model_as_trained(training):
-    env = QuadManipEnv("QuadManip-Stance-v0", **TINY)
+def test_the_saved_tuner_acts_as_the_model_as_trained(training, make_env):
+    env = make_env("QuadManip-Stance-v0", **TINY).unwrapped
     loaded = TunerPolicy(training.folder, env)
     obs, _ = env.reset(seed=0)
     for _ in range(3):
         np.testing.assert_allclose(loaded(obs), training.policy(obs), rtol=0, atol=1e-6)
         assert np.any(loaded(obs) != 0)  # a real action, not a default
         obs, *_ = env.step(loaded(obs))
-    env.close()
 
 
 def test_resume_continues_the_step_count(trained, tmp_path):
@@ -66,7 +65,7 @@ def test_resume_continues_the_step_count(trained, tmp_path):
 def test_resume_reads_env_and_algorithm_from_the_checkpoint_and_refuses_contradictions(trained, tmp_path, capsys):
     import shutil
 
-    from quadmanip_gym.cli import main
+    from agents.cli import main
 
     folder = tmp_path / "run"
     shutil.copytree(trained, folder)
@@ -112,7 +111,7 @@ def test_the_gait_clamp_is_recorded_and_checked(trained):
         check_compatible(older, "QuadManip-Trot-v0", (43,), (8,), ranges, clamp)
 
 
-def test_wrong_env_checkpoint_is_refused(trained):
+def test_wrong_env_checkpoint_is_refused(trained, make_env):
     meta = read_meta(trained)
     ranges = action_ranges(load_env_config("QuadManip-Stance-v0"))
     check_compatible(meta, "QuadManip-Stance-v0", (43,), (6,), ranges)  # its own env: accepted
@@ -123,10 +122,9 @@ def test_wrong_env_checkpoint_is_refused(trained):
     other = action_ranges(load_env_config("QuadManip-Stance-v0", actions={**ranges, "ee_mass_scale": [0.8, 1.25]}))
     with pytest.raises(ValueError, match=r"action ranges .*'ee_mass_scale': \[0.8, 1.25\]"):
         check_compatible(meta, "QuadManip-Stance-v0", (43,), (6,), other)  # same shapes, other gains
-    env = QuadManipEnv("QuadManip-Trot-v0", **TINY)
+    env = make_env("QuadManip-Trot-v0", **TINY).unwrapped
     with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0"):
         TunerPolicy(trained, env)  # the evaluation path refuses it too
-    env.close()
 
 
 def test_evaluate_writes_every_policy(trained, tmp_path):

@@ -6,6 +6,7 @@ import pytest
 
 from controllers import kernels
 from controllers.dynamics import RobotDynamics
+from controllers.gait import swing_reference
 from controllers.qp import gram
 
 
@@ -45,3 +46,28 @@ def test_compiled_dynamics_equal_the_numpy_ones(robot, stand_state):
     for name in ("foot_jac", "foot_drift", "ee_jac", "ee_drift", "ee_pos", "mass_matrix", "bias"):
         np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name), rtol=1e-13, atol=1e-13,
                                    err_msg=name)
+
+
+@pytest.mark.parametrize("s", [0.0, 0.1, 0.5, 0.93, 1.0, 1.2])
+def test_swing_accelerations_equal_the_numpy_swing_pd(s):
+    rng = np.random.default_rng(5)
+    liftoff, foothold = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
+    foot_pos, foot_jac, v = rng.normal(size=(4, 3)), rng.normal(size=(12, 25)), rng.normal(size=25)
+    height, duration, speed, kp, kd = 0.08, 0.25, 0.3, 400.0, 40.0
+    swinging = np.array([True, False, False, True])
+    elapsed = np.full(4, s * duration)
+    acc = np.full((4, 3), np.nan)
+    kernels.swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, speed, kp, kd, foot_pos,
+                                foot_jac, v, acc)
+    for leg in range(4):
+        if not swinging[leg]:
+            np.testing.assert_array_equal(acc[leg], 0.0)
+            continue
+        if s <= 1.0:
+            ref_pos, ref_vel, ref_acc = swing_reference(liftoff[leg], foothold[leg], height, s, duration)
+        else:  # late touch-down: straight down below the foothold at `speed`
+            ref_pos = foothold[leg] - [0.0, 0.0, speed * (elapsed[leg] - duration)]
+            ref_vel, ref_acc = np.array([0.0, 0.0, -speed]), np.zeros(3)
+        vel = foot_jac[3 * leg : 3 * leg + 3] @ v
+        expected = ref_acc + kp * (ref_pos - foot_pos[leg]) + kd * (ref_vel - vel)
+        np.testing.assert_allclose(acc[leg], expected, rtol=1e-12, atol=1e-9)

@@ -16,18 +16,14 @@ from controllers.qp import (
 )
 from controllers.solver import make_solver
 from controllers.state import INDEX
-from controllers.wbc import WholeBodyImpedanceController
 
 TWO_FEET = (True, False, False, True)  # a trot's diagonal pair: lf and rh in stance
 
 
 @pytest.fixture(params=[("reference", "base"), ("compiled", "base"), ("reference", "template"), ("compiled", "template")])
-def controller(request, robot, controller_params, nominal_impedance, stand_state):
+def controller(request, make_controller, stand_state):
     hot_path, anchor = request.param
-    params = controller_params.model_copy(update={"hot_path": hot_path, "ee_spring_anchor": anchor})
-    ctrl = WholeBodyImpedanceController(
-        robot.pin_model, robot.foot_radius, params, nominal_impedance, robot.mj_model.actuator_ctrlrange[:, 1]
-    )
+    ctrl = make_controller(hot_path=hot_path, ee_spring_anchor=anchor)
     ctrl.reset(*stand_state)
     return ctrl
 

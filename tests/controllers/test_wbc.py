@@ -6,15 +6,13 @@ import pytest
 
 from controllers.params import ControllerParams
 from controllers.state import INDEX, mujoco_to_pinocchio, quat_wxyz_to_matrix
-from controllers.wbc import WholeBodyImpedanceController
 from quadmanip_gym.config import ConfigError, load
 from quadmanip_gym.robot import FOOT_SITES
 
 
 @pytest.mark.parametrize("hot_path", ["reference", "compiled"])
-def test_torques_equal_mujoco_inverse_dynamics(robot, controller_params, nominal_impedance, hot_path):
+def test_torques_equal_mujoco_inverse_dynamics(robot, make_controller, hot_path):
     """tau of eq. 26 at the optimum, fed back through mj_inverse with the QP's forces, balances exactly."""
-    controller_params = controller_params.model_copy(update={"hot_path": hot_path})
     m = mujoco.MjModel.from_xml_string(robot.xml)  # a private copy: contacts get disabled below
     d = mujoco.MjData(m)
     qpos, _ = robot.stand_state()
@@ -22,9 +20,7 @@ def test_torques_equal_mujoco_inverse_dynamics(robot, controller_params, nominal
     qpos[INDEX.joints_q] += rng.normal(0, 0.02, 19)
     qvel = rng.normal(0, 0.1, m.nv)
     q, v = mujoco_to_pinocchio(qpos, qvel)
-    ctrl = WholeBodyImpedanceController(
-        robot.pin_model, robot.foot_radius, controller_params, nominal_impedance, m.actuator_ctrlrange[:, 1]
-    )
+    ctrl = make_controller(hot_path=hot_path)
     ctrl.reset(q, v)
     ee_force = np.array([30.0, -10.0, 5.0])
     out = ctrl.compute(q, v, ee_force)
@@ -52,10 +48,8 @@ def test_torques_equal_mujoco_inverse_dynamics(robot, controller_params, nominal
     np.testing.assert_allclose(generalized[:6], 0.0, atol=1e-6 * scale)  # the base rows: physical consistency
 
 
-def test_compute_before_reset_is_an_error(robot, controller_params, nominal_impedance, stand_state):
-    ctrl = WholeBodyImpedanceController(
-        robot.pin_model, robot.foot_radius, controller_params, nominal_impedance, robot.mj_model.actuator_ctrlrange[:, 1]
-    )
+def test_compute_before_reset_is_an_error(make_controller, stand_state):
+    ctrl = make_controller()
     with pytest.raises(RuntimeError, match="reset"):
         ctrl.compute(*stand_state, np.zeros(3))
 
@@ -87,14 +81,11 @@ def test_controllers_never_import_the_simulator(tmp_path):
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-def test_a_joint_running_into_its_limit_relaxes_the_limit_bounds_not_the_torques(robot, controller_params,
-                                                                                 nominal_impedance, stand_state):
+def test_a_joint_running_into_its_limit_relaxes_the_limit_bounds_not_the_torques(robot, make_controller, stand_state):
     """Eq. 21 asks a joint at its limit to stop within one tick; with torque limits that can be
     infeasible (the Trot env's soft EE under 60 N did it). The fallback then drops the position-limit
     bounds, keeps the torque limits, and says so."""
-    ctrl = WholeBodyImpedanceController(
-        robot.pin_model, robot.foot_radius, controller_params, nominal_impedance, robot.mj_model.actuator_ctrlrange[:, 1]
-    )
+    ctrl = make_controller()
     q, v = stand_state
     joint = robot.pin_model.joints[robot.pin_model.getJointId("gen3_joint_4")]
     q, v = q.copy(), v.copy()

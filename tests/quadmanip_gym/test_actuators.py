@@ -7,8 +7,7 @@ import pytest
 from controllers.state import INDEX
 from quadmanip_gym import metrics
 from quadmanip_gym.closed_loop import Events
-from quadmanip_gym.config import load
-from quadmanip_gym.experiments import PaperConfig, evaluate, simulate
+from quadmanip_gym.experiments import run_metrics, simulate
 from quadmanip_gym.robot import gen3_table, hyq_urdf_model
 
 
@@ -44,8 +43,8 @@ def test_energy_and_speed_hits_on_a_hand_made_case():
 
 
 @pytest.fixture(scope="module")
-def fig5_low():
-    run = load(PaperConfig, "paper").runs["fig5-low"]
+def fig5_low(paper_config):
+    run = paper_config.runs["fig5-low"]
     return run.model_copy(update={"duration": 1.5})
 
 
@@ -55,7 +54,7 @@ def test_the_qp_keeps_a_soft_ee_within_the_gen3_speed_limits(robot, controller_p
     simulated joints never exceed a limit, without them they do (so the check can fail)."""
     params = controller_params.model_copy(update={"joint_speed_limits": limits})
     table, loop, timings = simulate(robot, params, fig5_low, settle=0.5)
-    result = evaluate("fig5-low", fig5_low, table, loop, timings)
+    result = run_metrics("fig5-low", fig5_low, table, loop, timings)
     e = result.events
     assert not e["fell"] and e["qp_failures"] == 0
     if limits:

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from quadmanip_gym.cli import main
+from agents.cli import main
 
 
 def test_model_export_writes_a_loadable_model(tmp_path, capsys):
@@ -140,3 +140,24 @@ def test_mujoco_settings_time_every_variant_with_slip_and_rendering(robot_config
         assert set(scenarios) == {"stance", "trot"}
         for f in scenarios.values():
             assert f["mj_step_us"] > 0 and f["max_slip_mm"] >= 0 and np.isfinite(f["ee_rms_mm"]) and not f["fell"]
+
+
+def test_the_simulator_never_imports_the_tuner():
+    """quadmanip_gym works with agents unimportable: every module imports, its CLI runs, and `train` is agents'."""
+    import pkgutil
+    import subprocess
+    import sys
+
+    import quadmanip_gym
+
+    modules = [f"quadmanip_gym.{m.name}" for m in pkgutil.iter_modules(quadmanip_gym.__path__)]
+    code = (
+        "import importlib, sys; sys.modules['agents'] = None\n"
+        f"for name in {modules!r}: importlib.import_module(name)\n"
+        "from quadmanip_gym.cli import main\n"
+        "assert main(['model', 'info']) == 0\n"
+        "try:\n    main(['train'])\nexcept SystemExit as e:\n    assert e.code == 2\nelse:\n    raise AssertionError\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "invalid choice: 'train'" in out.stderr

@@ -13,59 +13,57 @@ IDS = quadmanip_gym.ENV_IDS
 SHORT = {"episode_duration": 1.2, "settle": 0.2, "trot_warmup": 0.3}  # CI-sized episodes
 
 
-def make(env_id, **kwargs):
-    return gym.make(env_id, **(SHORT | kwargs))
+@pytest.fixture
+def make_env(make_env):
+    """The shared fixture with CI-sized episodes."""
+    return lambda env_id, **kwargs: make_env(env_id, **(SHORT | kwargs))
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_gymnasium_check_env(env_id):
+def test_gymnasium_check_env(make_env, env_id):
     from gymnasium.utils.env_checker import check_env
 
-    env = make(env_id)
+    env = make_env(env_id)
     check_env(env.unwrapped, skip_render_check=True)
-    env.close()
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_sb3_check_env(env_id):
+def test_sb3_check_env(make_env, env_id):
     from stable_baselines3.common.env_checker import check_env
 
-    env = make(env_id)
+    env = make_env(env_id)
     check_env(env.unwrapped, warn=True)
-    env.close()
 
 
-def rollout(env_id, seed, steps=2):
-    env = make(env_id)
+def rollout(make_env, env_id, seed, steps=2):
+    env = make_env(env_id)
     obs, _ = env.reset(seed=seed)
     env.action_space.seed(seed)
     out = [obs]
     for _ in range(steps):
         obs, reward, *_ = env.step(env.action_space.sample())
         out += [obs, np.array([reward])]
-    env.close()
     return np.concatenate(out)
 
 
 @pytest.mark.parametrize("env_id", ["QuadManip-Trot-v0", "QuadManip-ForceDisturbance-v0"])
-def test_same_seed_same_trajectory(env_id):
-    a, b = rollout(env_id, 7), rollout(env_id, 7)
+def test_same_seed_same_trajectory(make_env, env_id):
+    a, b = rollout(make_env, env_id, 7), rollout(make_env, env_id, 7)
     np.testing.assert_array_equal(a, b)
-    assert not np.array_equal(a, rollout(env_id, 8))
+    assert not np.array_equal(a, rollout(make_env, env_id, 8))
 
 
-def test_nan_action_is_rejected_with_its_entry():
-    env = make("QuadManip-Stance-v0")
+def test_nan_action_is_rejected_with_its_entry(make_env):
+    env = make_env("QuadManip-Stance-v0")
     env.reset(seed=0)
     action = np.zeros(6)
     action[4] = np.nan
     with pytest.raises(ValueError, match=r"QuadManip-Stance-v0: action entry 4 \(ee_stiffness_scale\) is nan"):
         env.step(action)
-    env.close()
 
 
-def test_out_of_range_action_is_clipped_and_flagged():
-    env = make("QuadManip-Stance-v0")
+def test_out_of_range_action_is_clipped_and_flagged(make_env):
+    env = make_env("QuadManip-Stance-v0")
     _, reset_info = env.reset(seed=0)
     _, _, _, _, info = env.step(np.full(6, 3.0))
     assert info["action_clipped"]
@@ -74,11 +72,10 @@ def test_out_of_range_action_is_clipped_and_flagged():
     assert info["parameters"]["ee_mass"] == pytest.approx(top * reset_info["spec"]["ee_mass"])
     _, _, _, _, info = env.step(np.zeros(6))
     assert not info["action_clipped"]
-    env.close()
 
 
-def test_reward_terms_sum_to_the_reward():
-    env = make("QuadManip-Trot-v0")
+def test_reward_terms_sum_to_the_reward(make_env):
+    env = make_env("QuadManip-Trot-v0")
     env.reset(seed=3, options={"command": [0.0, 0.0]})  # in place: no cost of transport
     for _ in range(2):
         _, reward, _, _, info = env.step(env.action_space.sample())
@@ -89,11 +86,10 @@ def test_reward_terms_sum_to_the_reward():
         assert info["energy_J"] > 0 and terms["energy"] == pytest.approx(-env.unwrapped.cfg.reward.energy * info["energy_J"])
         assert info["mechanical_power_W"] == pytest.approx(info["energy_J"] / info["segment_seconds"])
         assert info["velocity_limit_hits"] == 0 and info["cost_of_transport"] is None  # trotting in place
-    env.close()
 
 
-def test_zero_action_is_the_spec_and_the_gait_box_centre():
-    env = make("QuadManip-Trot-v0")
+def test_zero_action_is_the_spec_and_the_gait_box_centre(make_env):
+    env = make_env("QuadManip-Trot-v0")
     _, info = env.reset(seed=2)
     _, _, _, _, step = env.step(np.zeros(8))
     p = step["parameters"]
@@ -101,11 +97,10 @@ def test_zero_action_is_the_spec_and_the_gait_box_centre():
         assert p[key] == pytest.approx(value, rel=1e-9)
     assert (p["duty_factor"], p["step_frequency"]) == pytest.approx((0.625, 2.0))
     assert step["spec_deviation"] == pytest.approx(0.0, abs=1e-12)
-    env.close()
 
 
-def test_baseline_policy_asks_for_the_spec():
-    env = make("QuadManip-Trot-v0")
+def test_baseline_policy_asks_for_the_spec(make_env):
+    env = make_env("QuadManip-Trot-v0")
     obs, info = env.reset(seed=5)
     policy = FixedGainPolicy(env.unwrapped, "gp4")
     _, _, _, _, step_info = env.step(policy(obs))
@@ -114,7 +109,6 @@ def test_baseline_policy_asks_for_the_spec():
     assert p["base_stiffness"] == pytest.approx(info["spec"]["base_stiffness"], rel=1e-5)
     assert p["duty_factor"] == pytest.approx(0.65) and p["step_frequency"] == pytest.approx(1.8)
     assert step_info["spec_deviation"] == pytest.approx(0.0, abs=1e-5)
-    env.close()
 
 
 @pytest.mark.parametrize(
@@ -126,28 +120,27 @@ def test_bad_make_kwargs_fail_at_construction(kwargs, field):
         gym.make("QuadManip-Stance-v0", **kwargs)
 
 
-def test_rgb_array_render_is_not_blank():
-    env = make("QuadManip-Stance-v0", render_mode="rgb_array")
+def test_rgb_array_render_is_not_blank(make_env):
+    env = make_env("QuadManip-Stance-v0", render_mode="rgb_array")
     env.reset(seed=0)
     image = env.render()
-    env.close()
     assert image.shape == (480, 640, 3) and image.dtype == np.uint8
     assert image.std() > 10  # a scene, not a flat colour
 
 
-def test_vector_envs():
-    envs = gym.vector.SyncVectorEnv([lambda: make("QuadManip-Stance-v0") for _ in range(2)])
+def test_vector_envs(make_env):
+    envs = gym.vector.SyncVectorEnv([lambda: make_env("QuadManip-Stance-v0") for _ in range(2)])
     obs, _ = envs.reset(seed=[0, 1])
     obs, rewards, terminated, truncated, _ = envs.step(envs.action_space.sample())
     assert obs.shape == (2, OBSERVATION.size) and rewards.shape == (2,)
     envs.close()
 
 
-def test_rerun_recording_round_trip(tmp_path):
+def test_rerun_recording_round_trip(make_env, tmp_path):
     import rerun
 
     path = tmp_path / "run.rrd"
-    env = make("QuadManip-Stance-v0", rerun=f"save:{path}")
+    env = make_env("QuadManip-Stance-v0", rerun=f"save:{path}")
     env.reset(seed=0)
     env.step(np.zeros(6))
     env.close()
@@ -161,21 +154,20 @@ def test_rerun_recording_round_trip(tmp_path):
 
 
 def test_async_vector_env():
-    envs = gym.vector.AsyncVectorEnv([lambda: make("QuadManip-Trot-v0") for _ in range(2)])
+    envs = gym.vector.AsyncVectorEnv([lambda: gym.make("QuadManip-Trot-v0", **SHORT) for _ in range(2)])
     obs, _ = envs.reset(seed=[0, 1])
     obs, rewards, *_ = envs.step(envs.action_space.sample())
     assert obs.shape == (2, OBSERVATION.size) and np.all(np.isfinite(rewards))
     envs.close()
 
 
-def test_trot_with_a_sampled_velocity_command():
-    env = make("QuadManip-Trot-v0", command_speed=[0.1, 0.3], command_lateral=[-0.1, 0.1])
+def test_trot_with_a_sampled_velocity_command(make_env):
+    env = make_env("QuadManip-Trot-v0", command_speed=[0.1, 0.3], command_lateral=[-0.1, 0.1])
     obs, info = env.reset(seed=4)
     vx, vy = info["command_velocity"]
     assert 0.1 <= vx <= 0.3 and -0.1 <= vy <= 0.1
     obs, *_ = env.step(FixedGainPolicy(env.unwrapped)(obs))
     np.testing.assert_allclose(OBSERVATION.read(obs, "command"), [vx, vy], rtol=1e-6)  # the command is observed
-    env.close()
 
 
 def test_render_then_train_does_not_crash():
@@ -195,8 +187,8 @@ def test_render_then_train_does_not_crash():
     assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-2000:]
 
 
-def test_force_disturbance_in_trot_mode():
-    env = make("QuadManip-ForceDisturbance-v0", mode="trot")
+def test_force_disturbance_in_trot_mode(make_env):
+    env = make_env("QuadManip-ForceDisturbance-v0", mode="trot")
     obs, info = env.reset(seed=11)
     assert env.action_space.shape == (8,) and info["force_profile"]["kind"] in {"step", "impulse", "ramp", "chirp"}
     _, _, terminated, _, step = env.step(np.zeros(8))

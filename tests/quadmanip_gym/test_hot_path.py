@@ -1,10 +1,11 @@
 """The compiled hot path gives the reference (NumPy) path's torques on states recorded in closed loop."""
 
+import copy
+
 import numpy as np
 import pytest
 
 from controllers.gait import PAPER_GAITS, GaitParams
-from controllers.wbc import WholeBodyImpedanceController
 from quadmanip_gym.closed_loop import ClosedLoop
 from quadmanip_gym.scenarios import StepForce
 
@@ -33,17 +34,12 @@ def record_states(robot, params, impedance, gait, ticks: int, every: int) -> lis
 
 
 @pytest.mark.parametrize("gait, anchor", [(None, "base"), ("gp2", "base"), ("gp2", "template")])
-def test_compiled_and_reference_torques_agree_on_recorded_states(robot, controller_params, nominal_impedance, gait,
-                                                                 anchor):
+def test_compiled_and_reference_torques_agree_on_recorded_states(robot, controller_params, nominal_impedance,
+                                                                 make_controller, gait, anchor):
     gait = None if gait is None else GaitParams(duty_factor=PAPER_GAITS[gait][0], step_frequency=PAPER_GAITS[gait][1])
     controller_params = controller_params.model_copy(update={"ee_spring_anchor": anchor})
     states = record_states(robot, controller_params, nominal_impedance, gait, ticks=60, every=10)
-    controllers = [
-        WholeBodyImpedanceController(robot.pin_model, robot.foot_radius,
-                                     controller_params.model_copy(update={"hot_path": path}), nominal_impedance,
-                                     robot.mj_model.actuator_ctrlrange[:, 1])
-        for path in ("reference", "compiled")
-    ]
+    controllers = [make_controller(hot_path=path, ee_spring_anchor=anchor) for path in ("reference", "compiled")]
     for ctrl in controllers:
         ctrl.reset(states[0]["q"], states[0]["v"])
     patterns = set()
@@ -67,3 +63,31 @@ def test_compiled_and_reference_torques_agree_on_recorded_states(robot, controll
         patterns.add(state["stance"])
     if gait is not None:
         assert len(patterns) >= 2  # both diagonal pairs (and full stance) were among the states
+
+
+def test_compiled_gait_gives_the_reference_gaits_stance_and_swing_accelerations(robot, controller_params,
+                                                                                 nominal_impedance):
+    """A reference-path twin of the loop's (compiled) gait, fed the same inputs every tick of a walk with a push,
+    decides the same stance and swing accelerations."""
+    loop = ClosedLoop(robot, controller_params, nominal_impedance, command_velocity=(0.2, 0.0),
+                      gait=GaitParams(duty_factor=PAPER_GAITS["gp3"][0], step_frequency=PAPER_GAITS["gp3"][1]))
+    loop.reset()
+    assert loop.gait.compiled
+    twin = copy.deepcopy(loop.gait)
+    twin.compiled = False
+    update, swing_ticks = loop.gait.update, [0]
+
+    def both(t, dyn, v, touching, command_vel, lean=None):
+        stance, acc = update(t, dyn, v, touching, command_vel, lean)
+        twin_stance, twin_acc = twin.update(t, dyn, v, touching, command_vel, lean)
+        assert stance == twin_stance
+        assert (acc is None) == (twin_acc is None)
+        if acc is not None:
+            np.testing.assert_allclose(acc, twin_acc, rtol=1e-12, atol=1e-9)
+            swing_ticks[0] += 1
+        return stance, acc
+
+    loop.gait.update = both
+    loop.run(1500, StepForce(magnitude=40.0, direction=(0.0, 1.0, 0.0), onset=0.2))
+    assert not loop.events.fell
+    assert swing_ticks[0] > 800  # both diagonal pairs swung, several times

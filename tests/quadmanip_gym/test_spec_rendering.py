@@ -1,6 +1,5 @@
 """The env renders the template the user asked for: the metric, the spec, reset options, the layout, the box."""
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -16,10 +15,8 @@ SPEC = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0,
 
 
 @pytest.fixture
-def trot():
-    env = gym.make("QuadManip-Trot-v0", **SHORT)
-    yield env
-    env.close()
+def trot(make_env):
+    return make_env("QuadManip-Trot-v0", **SHORT)
 
 
 def template_rows(spec, force, ticks=400, dt=1e-3):
@@ -89,11 +86,10 @@ def test_bad_options_are_refused_with_the_valid_keys_and_ranges(trot, options, m
         trot.reset(seed=0, options=options)
 
 
-def test_step_before_reset_is_a_clear_error():
-    env = gym.make("QuadManip-Stance-v0", **SHORT)
+def test_step_before_reset_is_a_clear_error(make_env):
+    env = make_env("QuadManip-Stance-v0", **SHORT)
     with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
         env.unwrapped.step(np.zeros(6))
-    env.close()
 
 
 def test_at_the_zero_action_rendering_and_tracking_are_the_same_and_other_gains_do_not_move_the_scale(trot):
@@ -109,11 +105,10 @@ def test_at_the_zero_action_rendering_and_tracking_are_the_same_and_other_gains_
     assert stiff["spec_deviation"] == pytest.approx(np.log(trot.unwrapped.cfg.actions.ee_mass_scale[1]))
 
 
-def test_a_pushs_magnitude_is_capped_at_what_the_spec_can_render():
-    env = gym.make("QuadManip-Trot-v0", **SHORT, spec={"ee_mass": [0.4, 0.4], "ee_stiffness": [300.0, 300.0]},
+def test_a_pushs_magnitude_is_capped_at_what_the_spec_can_render(make_env):
+    env = make_env("QuadManip-Trot-v0", **SHORT, spec={"ee_mass": [0.4, 0.4], "ee_stiffness": [300.0, 300.0]},
                    force={"kinds": ["step"], "magnitude": [60.0, 60.0]})
     _, info = env.reset(seed=0)
-    env.close()
     cap = min(0.5 * np.e * np.sqrt(300.0 * 0.4), 0.08 * 300.0)  # max_template_speed, max_ee_deflection
     assert info["force_profile"]["magnitude"] == pytest.approx(cap) and cap < 60.0
 

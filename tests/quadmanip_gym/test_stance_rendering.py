@@ -2,20 +2,14 @@
 
 import pytest
 
-from quadmanip_gym.config import load
-from quadmanip_gym.experiments import PaperConfig, evaluate, simulate
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return load(PaperConfig, "paper")
+from quadmanip_gym.experiments import run_metrics, simulate
 
 
 @pytest.mark.parametrize("run_id", ["fig2-nominal", "fig5-low"])
-def test_step_is_rendered(robot, controller_params, paper, run_id):
-    run = paper.runs[run_id].model_copy(update={"duration": 3.5})
-    table, loop, timings = simulate(robot, controller_params, run, paper.settle)
-    result = evaluate(run_id, run, table, loop, timings)
+def test_step_is_rendered(robot, controller_params, paper_config, run_id):
+    run = paper_config.runs[run_id].model_copy(update={"duration": 3.5})
+    table, loop, timings = simulate(robot, controller_params, run, paper_config.settle)
+    result = run_metrics(run_id, run, table, loop, timings)
     m, e = result.metrics, result.events
     assert not e["fell"] and e["qp_failures"] == 0
     assert m["ee"]["x"]["nrmse"] <= 0.03

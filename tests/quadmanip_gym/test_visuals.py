@@ -14,16 +14,9 @@ SPEC = {"ee_mass": 4.0, "ee_stiffness": 500.0}  # a 40 N push is under this spec
 
 
 @pytest.fixture
-def make_env():
-    envs = []
-
-    def make(env_id="QuadManip-Stance-v0", **kwargs):
-        envs.append(gym.make(env_id, **(SHORT | kwargs)))
-        return envs[-1]
-
-    yield make
-    for env in envs:
-        env.close()
+def make_env(make_env):
+    """The shared fixture with short episodes, Stance unless told."""
+    return lambda env_id="QuadManip-Stance-v0", **kwargs: make_env(env_id, **(SHORT | kwargs))
 
 
 def run_episode(env, seed=0):

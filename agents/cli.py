@@ -1,0 +1,87 @@
+"""The `quadmanip` script: the simulator's subcommands (quadmanip_gym.cli) plus the tuner's, `train` and
+`evaluate`. The arrow points one way: agents uses quadmanip_gym, never the reverse."""
+
+from __future__ import annotations
+
+import sys
+
+from quadmanip_gym import ENV_IDS
+from quadmanip_gym.cli import build_parser as simulator_parser
+from quadmanip_gym.cli import json_kwargs, positive_float, positive_int, run
+
+
+def cmd_train(args) -> int:
+    """Train (or resume) an SB3 tuner; Ctrl-C saves a checkpoint."""
+    from agents.train import train
+
+    env_id = args.env if args.env or args.resume else "QuadManip-Trot-v0"
+    result = train(env_id, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
+                   out=args.resume or args.out, config=args.config, resume=bool(args.resume),
+                   env_kwargs=json_kwargs(args.env_kwargs), rerun=args.rerun, rerun_every=args.rerun_every)
+    state = "interrupted, saved" if result.interrupted else "done"
+    print(f"{state}: {result.timesteps} steps, {result.simulated_seconds:.0f} simulated s in "
+          f"{result.wall_seconds:.0f} s wall -> {result.folder}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    """Tuner vs GP1-GP4, random and Optuna on held-out episodes."""
+    from tqdm import tqdm
+
+    from agents.evaluate import evaluate
+
+    with tqdm(desc="evaluate", delay=1.0) as bar:  # (delay: a refused input prints only its error)
+        def progress(stage, amount):  # Optuna: simulated seconds; the suite: episodes
+            bar.set_postfix(stage=stage)
+            bar.update(amount)
+
+        doc = evaluate(args.env, model=args.model, episodes=args.episodes, out=args.out, json_path=args.json,
+                       optuna_budget=args.optuna_budget, storage=args.storage, n_jobs=args.n_jobs,
+                       env_kwargs=json_kwargs(args.env_kwargs), suite=args.suite,
+                       contexts=args.contexts.split(",") if args.contexts else None, progress=progress)
+    from agents.evaluate import markdown
+
+    print(markdown(doc))
+    print(f"wrote {args.out}/evaluation.md, evaluation.json, suite.png")
+    return 0
+
+
+def build_parser():
+    parser, sub = simulator_parser()
+    tr = sub.add_parser("train", help="train an SB3 tuner (PPO default) over an env")
+    tr.add_argument("--env", choices=ENV_IDS, help="default QuadManip-Trot-v0 (with --resume: the checkpoint's)")
+    tr.add_argument("--algo", choices=("ppo", "sac"), help="default ppo (with --resume: the checkpoint's)")
+    tr.add_argument("--timesteps", type=positive_int, default=20_000, help="env steps in total (default 20000)")
+    tr.add_argument("--n-envs", type=positive_int, help="parallel envs (default: configs/agents.yaml)")
+    tr.add_argument("--seed", type=int, default=0, help="in [0, 1000)")
+    tr.add_argument("--out", default="out/train", help="checkpoint folder")
+    tr.add_argument("--config", default="agents", help="hyperparameters (default: shipped agents.yaml)")
+    tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR (same step count, statistics, RNG)")
+    tr.add_argument("--env-kwargs", help='JSON overrides of the env config, e.g. \'{"episode_duration": 3}\'')
+    tr.add_argument("--rerun", help="stream the first env to Rerun: spawn | connect[:URL] | save:PATH.rrd")
+    tr.add_argument("--rerun-every", type=positive_int, default=50,
+                    help="with --rerun, log every Nth episode (default 50; ~1.6 MB of file per logged 4 s episode)")
+    tr.set_defaults(func=cmd_train)
+
+    ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")
+    ev.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
+    ev.add_argument("--model", help="checkpoint folder (default: the shipped tuner)")
+    ev.add_argument("--episodes", type=positive_int, default=10, help="held-out episodes per context (default 10)")
+    ev.add_argument("--suite", action="store_true", help="every context of configs/suite.yaml (default: train_like)")
+    ev.add_argument("--contexts", help="comma-separated context names (a subset of the suite)")
+    ev.add_argument("--json", help="also write the JSON here")
+    ev.add_argument("--out", default="out/evaluate")
+    ev.add_argument("--optuna-budget", type=positive_float, help="simulated seconds for Optuna (default: the tuner's)")
+    ev.add_argument("--storage", help="Optuna storage: journal:FILE or an RDB URL (shared by processes)")
+    ev.add_argument("--n-jobs", type=positive_int, default=1, help="Optuna processes sharing --storage")
+    ev.add_argument("--env-kwargs", help="JSON overrides of the env config")
+    ev.set_defaults(func=cmd_evaluate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run(build_parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
