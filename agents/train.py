@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from quadmanip_gym.config import ConfigError, UserError, load_env_config
 from quadmanip_gym.envs import action_ranges, gait_clamp
@@ -56,51 +56,112 @@ def _in_memory_policy(model, venv) -> Callable[[np.ndarray], np.ndarray]:
     return act
 
 
-class TrainingMonitor(BaseCallback):
-    """Counts simulated seconds, writes the learning curve, checkpoints, and drives a progress bar."""
+class LearningCurve(BaseCallback):
+    """Counts simulated seconds and appends to `learning_curve.csv`: one row per finished episode (the reward
+    and length of SB3's Monitor, the mean render error over its steps)."""
 
-    def __init__(self, save, folder: Path, every: int, simulated: float, total: int, progress: bool):
+    def __init__(self, folder: Path, simulated: float):
         super().__init__()
-        self.save, self.folder, self.every = save, folder, every
         self.simulated = simulated
-        self.total, self.progress = total, progress
-        self._since_save = 0
-        self._render_errors: list[float] = []
-        self._bar = None
-        self._curve = open(folder / "learning_curve.csv", "a", newline="")
-        self._writer = csv.writer(self._curve)
-        if self._curve.tell() == 0:
-            self._writer.writerow(["timesteps", "simulated_s", "episode_reward", "episode_steps", "render_error"])
+        self.render_errors: list[float] = []
+        self._path, self._file, self._writer = folder / "learning_curve.csv", None, None
 
     def _on_training_start(self) -> None:
-        if self.progress:
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=self.total, initial=self.num_timesteps, unit="step", desc="train")
+        self._file = open(self._path, "a", newline="")
+        self._writer = csv.writer(self._file)
+        if self._file.tell() == 0:
+            self._writer.writerow(["timesteps", "simulated_s", "episode_reward", "episode_steps", "render_error"])
 
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
             self.simulated += info.get("segment_seconds", 0.0)
-            self._render_errors.append(info.get("render_error", np.nan))
-            episode = info.get("episode")
+            self.render_errors.append(info.get("render_error", np.nan))
+            episode = info.get("episode")  # Monitor's, at an episode's end
             if episode is not None:
                 self._writer.writerow([self.num_timesteps, f"{self.simulated:.3f}", f"{episode['r']:.4f}", episode["l"],
-                                       f"{np.nanmean(self._render_errors[-episode['l']:]):.4f}"])
-        n = len(self.locals["infos"])
-        self._since_save += n
-        if self._bar is not None:
-            self._bar.update(n)
-            self._bar.set_postfix(sim=f"{self.simulated:.0f}s", render=f"{np.nanmean(self._render_errors[-50:]):.3f}")
-        if self._since_save >= self.every:
-            self._curve.flush()
-            self.save(self.simulated)
-            self._since_save = 0
+                                       f"{np.nanmean(self.render_errors[-episode['l']:]):.4f}"])
         return True
 
+    def flush(self) -> None:
+        if self._file is not None:
+            self._file.flush()
+
     def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-        self._curve.close()
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    _on_training_end = close
+
+
+class Checkpoint(BaseCallback):
+    """Every `every` env steps (and at the end), the whole resumable state in fixed file names (see the
+    module docstring). SB3's CheckpointCallback keeps step-numbered snapshots of the model, buffer and
+    statistics, but not the RNG streams and the run's settings a resume needs, so `save` does it all."""
+
+    def __init__(self, save: Callable[[float], None], every: int, curve: LearningCurve):
+        super().__init__()
+        self.save, self.every, self.curve = save, every, curve
+        self._since = 0
+
+    def _on_step(self) -> bool:
+        self._since += self.training_env.num_envs
+        if self._since >= self.every:
+            self.curve.flush()
+            self.save(self.curve.simulated)
+            self._since = 0
+        return True
+
+
+class ProgressBar(BaseCallback):
+    """A tqdm bar of env steps with the simulated seconds and the recent render error."""
+
+    def __init__(self, total: int, curve: LearningCurve):
+        super().__init__()
+        self.total, self.curve, self._bar = total, curve, None
+
+    def _on_training_start(self) -> None:
+        from tqdm import tqdm
+
+        self._bar = tqdm(total=self.total, initial=self.num_timesteps, unit="step", desc="train")
+
+    def _on_step(self) -> bool:
+        self._bar.update(self.training_env.num_envs)
+        self._bar.set_postfix(sim=f"{self.curve.simulated:.0f}s", render=f"{np.nanmean(self.curve.render_errors[-50:]):.3f}")
+        return True
+
+    def _on_training_end(self) -> None:
+        self._bar.close()
+
+
+class StopOnSignal(BaseCallback):
+    """SIGINT and SIGTERM stop training like a callback that returns False: the env step in flight ends, SB3
+    returns from `learn`, and the caller saves. SIGINT is caught even where a shell started the run in the
+    background (which ignores it). Handlers are set in the main thread only, and restored at the end."""
+
+    def __init__(self):
+        super().__init__()
+        self.stopped = False
+        self._previous: dict = {}
+
+    def _request(self, signum, frame) -> None:
+        self.stopped = True
+
+    def _on_training_start(self) -> None:
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {sig: signal.signal(sig, self._request) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def _on_step(self) -> bool:
+        return not self.stopped
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous = {}
+
+    _on_training_end = restore
 
 
 def _set_initial_std(model, algo: str, stds: dict[str, float], n_actions: int) -> None:
@@ -121,22 +182,65 @@ def _set_initial_std(model, algo: str, stds: dict[str, float], n_actions: int) -
             model.policy.log_std[names.index(name)] = math.log(std)
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
-def _stop_on_signals() -> dict:
-    """SIGTERM, and SIGINT even where a shell started the run in the background (which ignores it), stop
-    training like Ctrl-C: save, then return. Returns the previous handlers (main thread only)."""
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        return {}
-    return {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
-
-
 REPLAY_BUFFER = "replay_buffer.pkl"  # SAC's transitions, so a resumed run learns from them (tens of MB: not shipped)
-_REPLY_TIMEOUT_S = 10.0  # [s] longer than one env step with its reset takes a worker
+
+
+def _settings(folder: Path, resume: bool, env_id, algo, seed, n_envs, env_kwargs) -> tuple:
+    """(checkpoint meta or None, env id, algorithm, seed, n_envs, env kwargs): a resumed run's own settings,
+    refusing a given one that contradicts the checkpoint."""
+    if not resume:
+        if env_id is None:
+            raise UserError("an env id is needed to start a run (only --resume reads it from the checkpoint)")
+        return None, env_id, algo or "ppo", seed, n_envs, env_kwargs
+    meta = read_meta(folder)
+    for name, given in (("env", env_id), ("algo", algo)):
+        recorded = meta["env_id" if name == "env" else name]
+        if given is not None and given != recorded:
+            raise UserError(f"--{name} {given} contradicts the checkpoint in {folder}, trained with {recorded}; "
+                             f"leave --{name} out to resume it")
+    return meta, meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"], meta.get("env_kwargs") or env_kwargs
+
+
+def _model(algo: str, cfg, venv, seed: int, folder: Path, meta: dict | None, hyperparameters: dict | None):
+    """(model, venv wrapped in VecNormalize if the run normalises, simulated seconds so far): a new model, or
+    the checkpoint's with its statistics, replay buffer and RNG streams."""
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    cls = {"ppo": PPO, "sac": SAC}[algo]
+    if meta is None:
+        if cfg.normalize_observations or cfg.normalize_rewards:
+            venv = VecNormalize(venv, norm_obs=cfg.normalize_observations, norm_reward=cfg.normalize_rewards,
+                                gamma=getattr(cfg, algo).get("gamma", 0.99))
+        model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
+                    **{**getattr(cfg, algo), **(hyperparameters or {})})
+        _set_initial_std(model, algo, cfg.initial_action_std, venv.action_space.shape[0])
+        return model, venv, 0.0
+    if (folder / "vecnormalize.pkl").exists():
+        venv = VecNormalize.load(str(folder / "vecnormalize.pkl"), venv)
+    model = cls.load(folder / "model.zip", env=venv, device="cpu")
+    if (folder / REPLAY_BUFFER).exists():
+        model.load_replay_buffer(folder / REPLAY_BUFFER)
+    elif algo == "sac":  # e.g. a shipped tuner: refill the buffer before updating (random actions, as at the start)
+        model.learning_starts += model.num_timesteps
+    restore_rng(folder, venv)
+    return model, venv, float(meta["simulated_seconds"])
+
+
+def _save(folder: Path, model, venv, settings: dict) -> None:
+    """The resumable state in `folder`: model, SAC's replay buffer, the normalisation statistics, the RNG
+    streams and meta.json (the run's `settings`, the step count and the spaces' shapes)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    model.save(folder / "model.zip")
+    if settings["algo"] == "sac":
+        model.save_replay_buffer(folder / REPLAY_BUFFER)
+    if isinstance(venv, VecNormalize):
+        venv.save(str(folder / "vecnormalize.pkl"))
+    save_rng(folder, venv)
+    write_meta(folder, settings | {"num_timesteps": int(model.num_timesteps),
+                                   "observation_shape": list(venv.observation_space.shape),
+                                   "action_shape": list(venv.action_space.shape)})
 
 
 def train(
@@ -154,29 +258,15 @@ def train(
     rerun: str | None = None,
     rerun_every: int = 50,
 ) -> TrainResult:
-    """Train (or resume, from `out`) until `timesteps` env steps in total; Ctrl-C saves before stopping.
+    """Train (or resume, from `out`) until `timesteps` env steps in total; Ctrl-C or SIGTERM saves and stops.
 
     `hyperparameters` override the config's entries for the algorithm (e.g. n_steps for a smoke run).
     `rerun` ("save:PATH.rrd", "spawn", ...) streams every `rerun_every`-th episode of the first env.
     """
     import torch
-    from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.vec_env import VecNormalize
 
     folder = Path(out)
-    meta = None
-    if resume:  # the run's own settings; a given one that contradicts the checkpoint is refused
-        meta = read_meta(folder)
-        for name, given in (("env", env_id), ("algo", algo)):
-            recorded = meta["env_id" if name == "env" else name]
-            if given is not None and given != recorded:
-                raise UserError(f"--{name} {given} contradicts the checkpoint in {folder}, trained with {recorded}; "
-                                 f"leave --{name} out to resume it")
-        env_id, algo, seed, n_envs = meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"]
-        env_kwargs = meta.get("env_kwargs") or env_kwargs
-    elif env_id is None:
-        raise UserError("an env id is needed to start a run (only --resume reads it from the checkpoint)")
-    algo = algo or "ppo"
+    meta, env_id, algo, seed, n_envs, env_kwargs = _settings(folder, resume, env_id, algo, seed, n_envs, env_kwargs)
     cfg = load_agent_config(env_id, config)
     if algo not in ALGOS:
         raise UserError(f"algo must be one of {ALGOS}, got {algo!r}")
@@ -189,64 +279,26 @@ def train(
                         {"rerun": rerun, "rerun_every": rerun_every} if rerun else None)
     env_cfg = load_env_config(env_id, **(env_kwargs or {}))
     ranges, clamp = action_ranges(env_cfg), gait_clamp(env_cfg)
-    cls = {"ppo": PPO, "sac": SAC}[algo]
-    if resume:
+    if meta is not None:
         check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape, ranges, clamp)
-        if (folder / "vecnormalize.pkl").exists():
-            venv = VecNormalize.load(str(folder / "vecnormalize.pkl"), venv)
-        model = cls.load(folder / "model.zip", env=venv, device="cpu")
-        if (folder / REPLAY_BUFFER).exists():
-            model.load_replay_buffer(folder / REPLAY_BUFFER)
-        elif algo == "sac":  # e.g. a shipped tuner: refill the buffer before updating (random actions, as at the start)
-            model.learning_starts += model.num_timesteps
-        restore_rng(folder, venv)
-        simulated = float(meta["simulated_seconds"])
-    else:
-        if cfg.normalize_observations or cfg.normalize_rewards:
-            venv = VecNormalize(venv, norm_obs=cfg.normalize_observations, norm_reward=cfg.normalize_rewards,
-                                gamma=getattr(cfg, algo).get("gamma", 0.99))
-        kwargs = {**getattr(cfg, algo), **(hyperparameters or {})}
-        model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **kwargs)
-        _set_initial_std(model, algo, cfg.initial_action_std, venv.action_space.shape[0])
-        simulated = 0.0
+    model, venv, simulated = _model(algo, cfg, venv, seed, folder, meta, hyperparameters)
+    settings = {"env_id": env_id, "algo": algo, "seed": seed, "n_envs": n_envs, "env_kwargs": env_kwargs or {},
+                "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp}
 
     def save(simulated_seconds: float) -> None:
-        model.save(folder / "model.zip")
-        if algo == "sac":
-            model.save_replay_buffer(folder / REPLAY_BUFFER)
-        if isinstance(venv, VecNormalize):
-            venv.save(str(folder / "vecnormalize.pkl"))
-        save_rng(folder, venv)
-        write_meta(folder, {
-            "env_id": env_id, "algo": algo, "seed": seed, "num_timesteps": int(model.num_timesteps),
-            "simulated_seconds": simulated_seconds, "observation_shape": list(venv.observation_space.shape),
-            "action_shape": list(venv.action_space.shape), "n_envs": n_envs, "env_kwargs": env_kwargs or {},
-            "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp,
-        })
+        _save(folder, model, venv, settings | {"simulated_seconds": simulated_seconds})
 
     remaining = timesteps - int(model.num_timesteps)
-    monitor = TrainingMonitor(save, folder, cfg.checkpoint_every, simulated, timesteps, progress)
-    start, interrupted = time.perf_counter(), False
-    handlers = _stop_on_signals()
+    curve, stop = LearningCurve(folder, simulated), StopOnSignal()
+    callbacks = [curve, Checkpoint(save, cfg.checkpoint_every, curve), stop] + ([ProgressBar(timesteps, curve)] if progress else [])
+    start = time.perf_counter()
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=monitor, reset_num_timesteps=not resume)
-    except KeyboardInterrupt:
-        interrupted = True
-        inner = venv.unwrapped
-        if getattr(inner, "waiting", False):
-            # A step was in flight: read the replies not read yet, or the pipes stay out of step. Not
-            # step_wait(): the interrupt can land between two workers' replies, and waiting again for
-            # one already read hangs (seen once in the slow Ctrl-C test).
-            for remote in inner.remotes:
-                if remote.poll(_REPLY_TIMEOUT_S):
-                    remote.recv()
-            inner.waiting = False
-    finally:
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
-        monitor.close()
-        save(monitor.simulated)
+            model.learn(total_timesteps=remaining, callback=CallbackList(callbacks), reset_num_timesteps=not resume)
+    finally:  # also after an error inside learn(), where SB3 skips the callbacks' training end
+        stop.restore()
+        curve.close()
+        save(curve.simulated)
         venv.close()
-    return TrainResult(folder, int(model.num_timesteps), monitor.simulated, time.perf_counter() - start, interrupted,
+    return TrainResult(folder, int(model.num_timesteps), curve.simulated, time.perf_counter() - start, stop.stopped,
                        _in_memory_policy(model, venv))

@@ -242,13 +242,18 @@ def build_parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
+    _add_runs(sub)
+    _add_tools(sub)
+    return parser, sub
+
+
+def _add_runs(sub) -> None:
+    """The paper's experiments, the demo and the robustness campaign."""
     rep = sub.add_parser("reproduce", help="run the paper's experiments (figures, CSVs, metrics, summary)")
     rep.add_argument("ids", nargs="*", help="figure ids (fig2 fig3 fig4 fig5) or run ids (fig2-low); none = all")
     rep.add_argument("--out", default="out/reproduce", help="output folder (default: out/reproduce)")
     rep.add_argument("--paper-config", default="paper", help="experiment definitions (default: shipped paper.yaml)")
     rep.set_defaults(func=cmd_reproduce)
-
-    from quadmanip_gym import ENV_IDS
 
     demo = sub.add_parser("demo", help="trot in place, 50 N EE step, nominal gains: Rerun recording, plot, table")
     demo.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
@@ -266,6 +271,11 @@ def build_parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]
     rob.add_argument("--n-jobs", type=positive_int, default=1, help="processes (default 1; the same rows either way)")
     rob.add_argument("--out", default="out/robustness")
     rob.set_defaults(func=cmd_robustness)
+
+
+def _add_tools(sub) -> None:
+    """The action box's safety campaign, the gait grid, the benchmark and the model."""
+    from quadmanip_gym import ENV_IDS
 
     saf = sub.add_parser("safety", help="every corner of an env's action box and the random policy: falls, QP failures")
     saf.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
@@ -297,7 +307,6 @@ def build_parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]
     export = model.add_parser("export", help="write the MJCF")
     export.add_argument("--out", required=True, help="output .xml path")
     export.set_defaults(func=cmd_model_export)
-    return parser, sub
 
 
 def run(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> int:

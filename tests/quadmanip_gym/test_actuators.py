@@ -6,7 +6,7 @@ import pytest
 
 from controllers.state import INDEX
 from quadmanip_gym import metrics
-from quadmanip_gym.closed_loop import Events
+from quadmanip_gym.events import Events
 from quadmanip_gym.experiments import run_metrics, simulate
 from quadmanip_gym.robot import gen3_table, hyq_urdf_model
 

@@ -1,0 +1,88 @@
+"""What went wrong during a closed-loop run, counted with reasons, and what the actuators did (joint speeds
+against their limits, mechanical work)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from controllers.state import INDEX
+from controllers.wbc import ControlOutput
+
+N_LEG_JOINTS = INDEX.legs_v.stop - INDEX.legs_v.start  # the first actuated joints, in ctrl order
+
+
+@dataclass
+class Events:
+    """What went wrong during a run, counted, and what the actuators did (speeds, mechanical work)."""
+
+    fell: bool = False
+    fall_reason: str = ""
+    qp_failures: int = 0  # ticks whose primary solve failed
+    held_torques: int = 0  # ticks where every solve failed and the previous torques were reused
+    torque_limit_hits: int = 0  # ticks with a torque at its limit
+    stance_contact_lost: int = 0  # foot-ticks with a stance foot (for the QP) not touching the ground
+    velocity_limit_hits: int = 0  # ticks with any joint over its speed limit in the simulator
+    failure_reasons: dict[str, int] = field(default_factory=dict)
+    peak_speed_ratio: np.ndarray = field(default_factory=lambda: np.zeros(INDEX.nv - 6))  # max |qd| / qd_max per joint
+    energy_legs: float = 0.0  # [J] sum over ticks of sum_i |tau_i qd_i| dt, leg joints
+    energy_arm: float = 0.0  # [J] the same, arm joints
+
+    def record(self, out: ControlOutput) -> None:
+        if out.fallback:
+            self.qp_failures += 1
+            self.held_torques += out.fallback == "held"
+            key = f"{out.solve.solver}:{out.solve.status}"
+            self.failure_reasons[key] = self.failure_reasons.get(key, 0) + 1
+        self.torque_limit_hits += out.torque_saturated
+
+    def record_actuators(self, torques: np.ndarray, joint_speed: np.ndarray, inverse_limits: np.ndarray,
+                         dt: float) -> None:
+        """One tick's joint torques [N m] and the joint speeds [rad/s] they drove (after the step).
+
+        Mechanical power counts every joint's |tau qd| (no joint gives energy back): |tau| . |qd|.
+        """
+        over, legs, arm = _tally_actuators(torques, joint_speed, inverse_limits, self.peak_speed_ratio)
+        self.velocity_limit_hits += over
+        self.energy_legs += legs * dt
+        self.energy_arm += arm * dt
+
+    @property
+    def energy(self) -> float:
+        """[J] the mechanical work of all joints so far."""
+        return self.energy_legs + self.energy_arm
+
+    def as_dict(self) -> dict:
+        return {
+            "fell": self.fell,
+            "fall_reason": self.fall_reason,
+            "qp_failures": self.qp_failures,
+            "held_torques": self.held_torques,
+            "torque_limit_hits": self.torque_limit_hits,
+            "stance_contact_lost": self.stance_contact_lost,
+            "velocity_limit_hits": self.velocity_limit_hits,
+            "peak_speed_ratio": {"legs": float(self.peak_speed_ratio[:N_LEG_JOINTS].max()),
+                                 "arm": [round(float(r), 4) for r in self.peak_speed_ratio[N_LEG_JOINTS:]]},
+            "energy_J": {"legs": self.energy_legs, "arm": self.energy_arm, "total": self.energy},
+            "failure_reasons": dict(self.failure_reasons),
+        }
+
+
+@numba.njit(cache=True, nogil=True)
+def _tally_actuators(torques, joint_speed, inverse_limits, peak_speed_ratio):
+    """(any joint over its speed limit, |tau| . |qd| of the leg joints, of the arm joints); raises
+    `peak_speed_ratio` to |qd| / qd_max where that is higher (one call a tick instead of ten NumPy calls)."""
+    over, legs, arm = False, 0.0, 0.0
+    for i in range(joint_speed.size):
+        speed = abs(joint_speed[i])
+        ratio = speed * inverse_limits[i]
+        if ratio > peak_speed_ratio[i]:
+            peak_speed_ratio[i] = ratio
+        over = over or ratio > 1.0
+        if i < N_LEG_JOINTS:
+            legs += abs(torques[i]) * speed
+        else:
+            arm += abs(torques[i]) * speed
+    return over, legs, arm
