@@ -3,7 +3,9 @@ control_period: 0.001        # [s] one QP per MuJoCo step (1 kHz)
 weights:                     # diagonals of Q_b, Q_a, Q_r in eq. 4, scaled to their units
   base_linear: 1.0           # on M_b xdd_b - F_b^d [N]
   base_angular: 1.0          # on I_b wdot_b - T_b^d [N m]
-  arm: 10.0                  # on qdd_a - qdd_a^d [rad/s^2]
+  arm: 10.0                  # on qdd_a - qdd_a^d [rad/s^2], at the template EE mass arm_reference_mass
+  arm_reference_mass: 0.4    # [kg]
+  arm_mass_exponent: 0.715   # Q_a = arm (M_e / 0.4 kg)^0.715: 10 at 0.4 kg, 52 at 4 kg, 100 at 10 kg (NOTES session 9)
   acceleration: 1.0e-6       # regularisation of u_dot
   force: 1.0e-4             # on ground forces [1/N^2], towards the weight share (so it cannot bias the base)
   swing_slack: 1.0e+3        # swing-task slacks [m/s^2]

@@ -77,6 +77,8 @@ Positive3 = _positive3("per-axis gain, > 0")
 class QPWeights(Strict):
     """Weights of the cost of eq. 4 (diagonals of Q_b, Q_a, Q_r).
 
+    `arm_weight(ee_mass)` is Q_a for a template EE mass.
+
     Each is scaled to its residual's unit: the base rows are in N and N m, the
     arm rows in rad/s^2; the force regularisation pulls towards the weight share
     (see controllers.qp.Regularization), so it does not bias the base.
@@ -84,10 +86,19 @@ class QPWeights(Strict):
 
     base_linear: PositiveFloat  # Q_b, rows of M_b xdd_b - F_b^d [1/N^2]
     base_angular: PositiveFloat  # Q_b, rows of I_b wdot_b - T_b^d [1/(N m)^2]
-    arm: PositiveFloat  # Q_a [1/(rad/s^2)^2]
+    arm: PositiveFloat  # Q_a [1/(rad/s^2)^2] at the template EE mass arm_reference_mass
+    arm_reference_mass: PositiveFloat = 0.4  # [kg]
+    # Q_a = arm (M_e / arm_reference_mass)^arm_mass_exponent: a heavier rendered EE gets more of the arm's
+    # authority against the base task (measured in NOTES.md, session 9); 0 keeps Q_a = arm at every mass.
+    arm_mass_exponent: Annotated[float, Field(ge=0.0, le=2.0)] = 0.0
     acceleration: NonNegativeFloat  # Q_r on u_dot
     force: NonNegativeFloat  # Q_r on ground reaction forces minus the weight share [1/N^2]
     swing_slack: PositiveFloat  # Q_r on the swing slacks [1/(m/s^2)^2]
+
+    def arm_weight(self, ee_mass) -> float:
+        """Q_a for the template's EE mass [kg] (the mean over the axes of a per-axis mass)."""
+        mass = float(np.mean(ee_mass))
+        return self.arm * (mass / self.arm_reference_mass) ** self.arm_mass_exponent
 
 
 class FootPlacement(Strict):

@@ -180,11 +180,13 @@ class ArmAccelerationCost(Ingredient):
 
     def update(self, tick, layout, block):
         dyn = tick.dyn
+        block.w[:] = self.weight  # it follows the template's EE mass (QPWeights.arm_weight)
         block.A[:, INDEX.base_v] = tick.pinv @ dyn.ee_jac[:, INDEX.base_v]
         block.b[:] = tick.pinv @ (tick.ee_acc_des - dyn.ee_drift) + tick.null_posture_acc
 
     def update_compiled(self, tick, layout, block):
         dyn = tick.dyn
+        block.w[:] = self.weight
         kernels.arm_rows(tick.pinv, dyn.ee_jac, tick.ee_acc_des, dyn.ee_drift, tick.null_posture_acc, block.A, block.b)
 
 
@@ -479,7 +481,7 @@ class PatternQP:
                 update = getattr(ingredient, "update_compiled", None) if compiled else None
                 self._updates.append((update or ingredient.update, block))
             self.blocks[id(ingredient)] = block
-        self.cost_w2 = 2.0 * cost_w  # the weights as they enter the 1/2 x'Hx form
+        self.cost_w, self.cost_w2 = cost_w, 2.0 * cost_w  # the weights, and as they enter the 1/2 x'Hx form
         self._gram = kernels.gram if compiled else gram
 
     def block(self, ingredient: Ingredient) -> Block:
@@ -491,6 +493,7 @@ class PatternQP:
         layout = self.layout
         for update, block in self._updates:
             update(tick, layout, block)
+        np.multiply(self.cost_w, 2.0, out=self.cost_w2)  # (an ingredient may change its weight)
         self._gram(self.H0, self.c0, self.cost_A, self.cost_w2, self.cost_b, self.problem.H, self.problem.c)
         self.problem.sync_equalities()
         return self.problem

@@ -110,7 +110,7 @@ class WholeBodyImpedanceController:
         self.weight = float(pin.computeTotalMass(model) * np.linalg.norm(model.gravity.linear))  # [N]
         w = params.weights
         self.base_cost = BaseWrenchCost(w.base_linear, w.base_angular)
-        self.arm_cost = ArmAccelerationCost(w.arm)
+        self.arm_cost = ArmAccelerationCost(w.arm_weight(impedance.ee_mass))
         self.regularization = Regularization(w.acceleration, w.force, w.swing_slack, self.weight)
         self.dynamics = DynamicsConsistency()
         self.feet = FootTasks()
@@ -173,6 +173,7 @@ class WholeBodyImpedanceController:
             impedance.base_mass, impedance.base_stiffness, impedance.base_damping,
             impedance.ee_mass, impedance.ee_stiffness, impedance.ee_damping))
         self.base_cost.mass = self._mb
+        self.arm_cost.weight = self.params.weights.arm_weight(impedance.ee_mass)
         self._gains[:5] = self._kb, self._db, self._ke, self._de, self._me
         state = None if self.template is None else self.template.state
         self.template = ImpedanceTemplate(impedance, self.params.control_period)  # the new gains, the same state

@@ -113,8 +113,9 @@ def test_every_ingredient_fills_the_rows_of_its_formula(controller, stand_state)
     reg = np.r_[np.full(25, w.acceleration), np.full(6, w.force), np.full(6, w.swing_slack)]
     share = np.zeros(37)
     share[[27, 30]] = controller.weight / 2
-    H = 2 * (base_A.T * base_w) @ base_A + 2 * w.arm * arm_A.T @ arm_A + 2 * np.diag(reg)
-    c = -2 * (base_A.T * base_w) @ base_b - 2 * w.arm * arm_A.T @ arm_b - 2 * reg * share
+    arm_w = w.arm_weight(controller.impedance.ee_mass)  # Q_a at the template's EE mass
+    H = 2 * (base_A.T * base_w) @ base_A + 2 * arm_w * arm_A.T @ arm_A + 2 * np.diag(reg)
+    c = -2 * (base_A.T * base_w) @ base_b - 2 * arm_w * arm_A.T @ arm_b - 2 * reg * share
     np.testing.assert_allclose(p.H, H, rtol=1e-9, atol=1e-9 * np.abs(H).max())
     np.testing.assert_allclose(p.c, c, rtol=1e-9, atol=1e-9 * np.abs(c).max())
 

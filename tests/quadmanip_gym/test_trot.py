@@ -1,6 +1,7 @@
 """A short closed-loop trot in MuJoCo (CI-sized): no fall, a feasible QP every tick, the push rendered."""
 
 import numpy as np
+import pytest
 
 from controllers.gait import GaitParams
 from quadmanip_gym.closed_loop import ClosedLoop
@@ -61,3 +62,47 @@ def test_the_ee_spring_on_the_template_base_keeps_the_ee_from_swinging_sideways(
         peaks[anchor] = np.max(cross, axis=0)  # [m] y and z
     assert np.all(peaks["template"] < 0.02)  # measured 12 and 13 mm (the base anchor: 34 and 15 mm)
     assert peaks["template"][0] < 0.6 * peaks["base"][0], peaks
+
+
+def test_a_heavy_rendered_ee_keeps_its_cross_axes_when_pushed_while_trotting(robot, controller_params):
+    """Issue 15, fig7's case (a 10 kg rendered EE, GP1, 50 N along x): the arm's weight follows the EE mass
+    (QPWeights.arm_weight), so the QP keeps the arm on the EE task instead of lending it to the base under
+    diagonal support. With the old constant weight (exponent 0) the cross-axis error is several times larger."""
+    from controllers.params import ImpedanceParams
+
+    impedance = ImpedanceParams(base_mass=92, base_stiffness=1000, base_damping=610,
+                                ee_mass=10, ee_stiffness=500, ee_damping=142)  # fig7
+    push = StepForce(magnitude=50.0, onset=0.3)
+    peaks = {}
+    for exponent in (controller_params.weights.arm_mass_exponent, 0.0):
+        weights = controller_params.weights.model_copy(update={"arm_mass_exponent": exponent})
+        params = controller_params.model_copy(update={"weights": weights})
+        loop = ClosedLoop(robot, params, impedance, gait=GaitParams(duty_factor=0.55, step_frequency=1.4), warmup=1.0)
+        loop.reset()
+        cross = []
+        loop.run(round(2.0 / params.control_period), push, lambda k, rec: cross.append(np.abs(rec.ee - rec.ee_ref)[1:]))
+        assert not loop.events.fell and loop.events.qp_failures == 0
+        peaks[exponent] = np.max(cross, axis=0)  # [m] y and z
+    shipped, constant = peaks[controller_params.weights.arm_mass_exponent], peaks[0.0]
+    assert np.all(shipped < 0.015), peaks  # issue 15's fig7 bound is 20 mm
+    assert np.all(shipped < 0.5 * constant), peaks
+
+
+def test_the_arm_weight_follows_the_rendered_ee_mass(make_controller, controller_params, stand_state):
+    from controllers.params import ImpedanceParams
+
+    w = controller_params.weights
+    assert w.arm_weight(w.arm_reference_mass) == w.arm
+    assert w.arm_weight(10.0) == pytest.approx(w.arm * (10.0 / w.arm_reference_mass) ** w.arm_mass_exponent)
+    assert w.model_copy(update={"arm_mass_exponent": 0.0}).arm_weight(10.0) == w.arm
+    ctrl = make_controller()
+    heavy = ImpedanceParams.critically_damped(base_mass=92, base_stiffness=1000, ee_mass=10, ee_stiffness=500)
+    ctrl.reset(*stand_state)
+    ctrl.compute(*stand_state, np.zeros(3))  # a pattern's QP, made with the nominal (4 kg) weight
+    ctrl.set_impedance(heavy)
+    assert ctrl.arm_cost.weight == pytest.approx(w.arm_weight(10.0))
+    ctrl.compute(*stand_state, np.zeros(3))
+    pattern = ctrl._pattern((True,) * 4)[0]
+    rows = pattern.block(ctrl.arm_cost).w
+    np.testing.assert_allclose(rows, w.arm_weight(10.0))  # the QP's arm rows carry the new weight
+    assert np.isin(2.0 * rows, pattern.cost_w2).all()
