@@ -28,3 +28,14 @@ def test_trot_targets(robot, controller_params, paper_config):
         assert r.events["velocity_limit_hits"] == 0, r.run_id
         assert r.table[-1, 0] - r.run.force.onset >= 10.0 - 2e-3, r.run_id  # 10 s of trot after the step
         assert r.metrics["ee"]["x"]["nrmse"] <= 0.15, r.run_id
+        assert r.metrics["rendering"]["ee"]["3d"]["nrmse"] <= 0.03, r.run_id  # issue 15: all three axes
+
+
+def test_heavy_ee_trot_targets(robot, controller_params, paper_config):
+    """Issue 15's fig7 targets (10 kg rendered EE): EE 3D NRMSE <= 6 %, cross-axis EE peak <= 20 mm."""
+    runs = ["fig7-gp1", "fig7-gp2", "fig7-gp3", "fig7-gp4"]
+    for r in run_experiments(robot, controller_params, paper_config, runs):
+        assert not r.events["fell"] and r.events["qp_failures"] == 0, r.run_id
+        ee = r.metrics["rendering"]["ee"]
+        assert ee["3d"]["nrmse"] <= 0.06, r.run_id
+        assert max(ee["y"]["peak_error"], ee["z"]["peak_error"]) <= 0.020, r.run_id
