@@ -61,8 +61,19 @@ def summary(results: list[RunResult], figures: list[Path]) -> str:
             f"| {r.run_id} | {e['velocity_limit_hits']} | {peak['legs']:.2f} | {' '.join(f'{x:.2f}' for x in peak['arm'])} "
             f"| {energy['legs_J']:.0f} / {energy['arm_J']:.0f} | {energy['mean_power_W']:.1f} |"
         )
-    lines += actuators
-    lines += [
+    lines += actuators + _every_axis(results)
+    trots = [r for r in results if r.run.gait is not None]
+    if trots:
+        lines += ["", "## Trot: rendering error while trotting in place", ""] + _trot_table(trots)
+        lines += ["", "### The paper's findings, checked against these numbers", ""] + _trot_findings(trots)
+    lines += ["", "## Targets", ""] + _targets(results)
+    lines += ["", "## Figures", ""] + [f"- `{p.name}`" for p in figures]
+    return "\n".join(lines) + "\n"
+
+
+def _every_axis(results: list[RunResult]) -> list[str]:
+    """Per run, RMSE / peak error of base and EE along each axis and in 3D, and the 3D NRMSE."""
+    lines = [
         "",
         "## Every axis: robot vs template",
         "",
@@ -79,13 +90,7 @@ def summary(results: list[RunResult], figures: list[Path]) -> str:
             cells += [f"{1e3 * errors[a]['rmse']:.1f} / {1e3 * errors[a]['peak_error']:.1f}" for a in (*AXES, "3d")]
             cells.append(_pct(errors["3d"]["nrmse"]))
         lines.append(f"| {r.run_id} | " + " | ".join(cells) + " |")
-    trots = [r for r in results if r.run.gait is not None]
-    if trots:
-        lines += ["", "## Trot: rendering error while trotting in place", ""] + _trot_table(trots)
-        lines += ["", "### The paper's findings, checked against these numbers", ""] + _trot_findings(trots)
-    lines += ["", "## Targets", ""] + _targets(results)
-    lines += ["", "## Figures", ""] + [f"- `{p.name}`" for p in figures]
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def _trot_table(trots: list[RunResult]) -> list[str]:
