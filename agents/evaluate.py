@@ -149,6 +149,25 @@ def overall(contexts: dict) -> dict:
     return out
 
 
+def _policies(env_id: str, folder: Path, env_kwargs: dict | None) -> tuple[dict | None, dict[str, object]]:
+    """(the tuner's meta or None, policy name -> what builds it): the tuner if `folder` holds one made for this
+    env, the paper's gaits (trot) or the spec (stance), random. The specs are picklable, for worker processes."""
+    env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    meta, specs = None, {}
+    try:
+        if (folder / "meta.json").exists():
+            meta = read_meta(folder)
+            check_for_env(meta, env)
+            specs["tuner"] = str(folder)
+        else:
+            print(f"no tuner ships for {env_id}: evaluating the baselines only (pass --model DIR for a trained one)")
+        specs |= {gp: None for gp in PAPER_GAITS} if env.trot else {"spec": None}
+    finally:
+        env.close()
+    specs["random"] = None
+    return meta, specs
+
+
 def evaluate(
     env_id: str,
     model: str | Path | None = None,
@@ -172,19 +191,7 @@ def evaluate(
     chosen = load_suite(env_id, contexts if contexts is not None else (None if suite else ["train_like"]))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    env = QuadManipEnv(env_id, **(env_kwargs or {}))
-    trot = env.trot
-    meta = None
-    specs: dict[str, object] = {}  # policy name -> what builds it (picklable, for worker processes)
-    if (folder / "meta.json").exists():
-        meta = read_meta(folder)
-        check_for_env(meta, env)
-        specs["tuner"] = str(folder)
-    else:
-        print(f"no tuner ships for {env_id}: evaluating the baselines only (pass --model DIR for a trained one)")
-    env.close()
-    specs |= {gp: None for gp in PAPER_GAITS} if trot else {"spec": None}
-    specs["random"] = None
+    meta, specs = _policies(env_id, folder, env_kwargs)
     budget = optuna_budget if optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
     study = optimize_parallel(
         n_jobs, storage, env_id=env_id, budget_seconds=budget, env_kwargs=env_kwargs,

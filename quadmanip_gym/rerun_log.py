@@ -35,7 +35,6 @@ class RerunLogger:
 
     def __init__(self, robot: Robot, mode: str, app_id: str = "quadmanip", every: int = 10, episodes_every: int = 1):
         import rerun as rr
-        import rerun.blueprint as rrb
 
         self._rr = rr
         self.every, self.episodes_every = int(every), int(episodes_every)
@@ -45,19 +44,7 @@ class RerunLogger:
             raise ValueError(f"episodes_every must be >= 1 episode, got {episodes_every}")
         self.episode = 0  # episodes started (new_episode), the first one included
         self.logging = True
-        self.rec = rr.RecordingStream(app_id)
-        kind, _, target = mode.partition(":")
-        if kind == "save":
-            if not target:
-                raise UserError("rerun mode 'save' needs a path: save:PATH.rrd")
-            Path(target).parent.mkdir(parents=True, exist_ok=True)
-            self.rec.save(target)
-        elif kind == "spawn":
-            self.rec.spawn()
-        elif kind == "connect":
-            self.rec.connect_grpc(target) if target else self.rec.connect_grpc()
-        else:
-            raise UserError(f"rerun mode {mode!r}: use 'spawn', 'connect', 'connect:URL' or 'save:PATH.rrd'")
+        self.rec = _recording(rr, app_id, mode)
         self.model = robot.mj_model
         # Constant lines drawn in each arm joint's panel: +-qd_max, and q_min / q_max where the joint has a range.
         speed_limits = robot.velocity_limits[INDEX.arm_v.start - 6 : INDEX.arm_v.stop - 6]  # ctrl order
@@ -72,22 +59,7 @@ class RerunLogger:
                                       (f"{path}/q_max", hi, "q_max", [120, 160, 230])]
         self._bodies = list(range(1, self.model.nbody))
         self._paths = {b: f"/world/robot/{self.model.body(b).name}" for b in self._bodies}
-        overview = rrb.Horizontal(
-            rrb.Spatial3DView(origin="/world", name="robot"),
-            rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/base/{a}", name=f"base {a} [m]") for a in AXES]),
-            rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/ee/{a}", name=f"EE {a} [m]") for a in AXES]),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="/plots/force", name="EE force [N]"),
-                rrb.TimeSeriesView(origin="/plots/contacts", name="stance"),
-                rrb.TimeSeriesView(origin="/plots/qp", name="QP solve [us]"),
-            ),
-            column_shares=[3, 2, 2, 2],
-            name="rendering",
-        )
-        joints = rrb.Grid(*[rrb.TimeSeriesView(origin=f"/plots/arm/joint_{k + 1}",
-                                               name=f"Gen3 joint {k + 1}: q [rad], qd [rad/s], limits")
-                            for k in range(ARM_DOF)], name="arm joints")
-        self.rec.send_blueprint(rrb.Blueprint(rrb.Tabs(overview, joints), collapse_panels=True))
+        self.rec.send_blueprint(_blueprint())
         self._log_static()
         self._tick = 0
         self.flush_every = 50  # logged ticks per batch of columns
@@ -219,3 +191,43 @@ class RerunLogger:
 def _rgb(rgba) -> list[int]:
     """A marker colour as Rerun's 0-255 RGBA."""
     return [round(255 * c) for c in rgba]
+
+
+def _recording(rr, app_id: str, mode: str):
+    """A Rerun recording stream for `mode`: spawn | connect[:URL] | save:PATH.rrd."""
+    rec = rr.RecordingStream(app_id)
+    kind, _, target = mode.partition(":")
+    if kind == "save":
+        if not target:
+            raise UserError("rerun mode 'save' needs a path: save:PATH.rrd")
+        Path(target).parent.mkdir(parents=True, exist_ok=True)
+        rec.save(target)
+    elif kind == "spawn":
+        rec.spawn()
+    elif kind == "connect":
+        rec.connect_grpc(target) if target else rec.connect_grpc()
+    else:
+        raise UserError(f"rerun mode {mode!r}: use 'spawn', 'connect', 'connect:URL' or 'save:PATH.rrd'")
+    return rec
+
+
+def _blueprint():
+    """The viewer's layout: the 3D robot with the x/y/z traces, force, contacts and solve time; the arm's joints."""
+    import rerun.blueprint as rrb
+
+    overview = rrb.Horizontal(
+        rrb.Spatial3DView(origin="/world", name="robot"),
+        rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/base/{a}", name=f"base {a} [m]") for a in AXES]),
+        rrb.Vertical(*[rrb.TimeSeriesView(origin=f"/plots/ee/{a}", name=f"EE {a} [m]") for a in AXES]),
+        rrb.Vertical(
+            rrb.TimeSeriesView(origin="/plots/force", name="EE force [N]"),
+            rrb.TimeSeriesView(origin="/plots/contacts", name="stance"),
+            rrb.TimeSeriesView(origin="/plots/qp", name="QP solve [us]"),
+        ),
+        column_shares=[3, 2, 2, 2],
+        name="rendering",
+    )
+    joints = rrb.Grid(*[rrb.TimeSeriesView(origin=f"/plots/arm/joint_{k + 1}",
+                                           name=f"Gen3 joint {k + 1}: q [rad], qd [rad/s], limits")
+                        for k in range(ARM_DOF)], name="arm joints")
+    return rrb.Blueprint(rrb.Tabs(overview, joints), collapse_panels=True)
