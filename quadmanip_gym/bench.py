@@ -24,9 +24,9 @@ from controllers.params import ControllerParams, ImpedanceParams
 from quadmanip_gym.closed_loop import ClosedLoop
 from quadmanip_gym.robot import Robot
 from quadmanip_gym.scenarios import StepForce
+from quadmanip_gym.throughput import PATHS
 
 STAGES = ("dynamics", "assembly", "solve", "torques")
-PATHS = ("compiled", "reference")
 CHUNK = 250  # ticks one path runs before the other takes over
 
 
@@ -196,90 +196,6 @@ def mujoco_settings(robot_config, params: ControllerParams, duration: float = 4.
             }
             if progress is not None:
                 progress(1)
-    return out
-
-
-def _make_env(env_id: str, controller_overrides: dict):
-    """An env in a worker process (importing this module registers the ids there)."""
-    import gymnasium as gym
-
-    return gym.make(env_id, controller_overrides=controller_overrides)
-
-
-def vec_env_throughput(env_ids=("QuadManip-Trot-v0", "QuadManip-ForceDisturbance-v0"), n_envs=(1, 2),
-                       steps: int = 12, progress=None) -> dict:
-    """Env steps per second through SB3's SubprocVecEnv (zero actions: the spec's gains, the gait box's middle),
-    per env id, path and number of envs: {env_id: {path: {str(n): steps/s}}}. Each figure counts `steps`
-    steps of every env after a first reset (resets of finished episodes included, as in training); the
-    paths alternate per figure."""
-    from functools import partial
-
-    from stable_baselines3.common.vec_env import SubprocVecEnv
-
-    out: dict = {}
-    for env_id in env_ids:
-        out[env_id] = {path: {} for path in PATHS}
-        for n in n_envs:
-            for path in PATHS:
-                venv = SubprocVecEnv([partial(_make_env, env_id, {"hot_path": path}) for _ in range(n)],
-                                     start_method="spawn")  # as training makes them
-                try:
-                    venv.seed(0)
-                    venv.reset()
-                    actions = np.zeros((n, *venv.action_space.shape), dtype=np.float32)
-                    start = time.perf_counter()
-                    for _ in range(steps):
-                        venv.step(actions)
-                    out[env_id][path][str(n)] = n * steps / (time.perf_counter() - start)
-                finally:
-                    venv.close()
-                if progress is not None:
-                    progress(1)
-    return out
-
-
-def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
-    """Env steps per second and real-time factor through `env.step` (Stance, zero actions), Rerun off and saving.
-
-    The bare closed loop is timed interleaved with the env, step by step on the same loop and state
-    (one env step, then as many bare ticks), so that machine noise hits both alike; the overheads
-    are medians over those pairs of the env's wall time over the bare loop's (one slow moment of
-    the machine then moves one pair, not the figure).
-    """
-    import tempfile
-
-    import gymnasium as gym
-
-    import quadmanip_gym  # noqa: F401  (registers the ids)
-
-    out, ratios = {}, {}
-    with tempfile.TemporaryDirectory(dir=tmp_dir) as tmp:
-        for name, rerun in (("rerun_off", None), ("rerun_save", f"save:{tmp}/bench.rrd")):
-            env = gym.make("QuadManip-Stance-v0", rerun=rerun, episode_duration=2 * duration + 1.0)
-            env.reset(seed=0)
-            action = np.zeros(env.action_space.shape)
-            env.step(action)  # the first step runs Gymnasium's one-off passive checks
-            loop, force = env.unwrapped.loop, env.unwrapped.force_profile
-            env_walls, bare_walls = [], []
-            simulated = 0.0
-            while simulated < duration - 1e-9:
-                start = time.perf_counter()
-                _, _, terminated, truncated, info = env.step(action)
-                env_walls.append(time.perf_counter() - start)
-                simulated += info["segment_seconds"]
-                ticks = round(info["segment_seconds"] / loop.params.control_period)
-                start = time.perf_counter()
-                loop.run(ticks, force)
-                bare_walls.append(time.perf_counter() - start)
-                if terminated or truncated:
-                    break
-            env.close()
-            ratios[name] = float(np.median(np.array(env_walls) / np.array(bare_walls)))
-            out[name] = {"env_steps_per_s": len(env_walls) / sum(env_walls), "rtf": simulated / sum(env_walls),
-                         "bare_loop_rtf": simulated / sum(bare_walls), "pairs": len(env_walls)}
-    out["bare_loop_rtf"] = out["rerun_off"]["bare_loop_rtf"]
-    out["env_overhead"] = ratios["rerun_off"] - 1.0  # median over pairs
-    out["rerun_save_overhead"] = ratios["rerun_save"] / ratios["rerun_off"] - 1.0
     return out
 
 

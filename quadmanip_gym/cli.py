@@ -94,7 +94,8 @@ def cmd_bench(args) -> int:
 
     from tqdm import tqdm
 
-    from quadmanip_gym.bench import PATHS, env_throughput, report, run_benchmark, vec_env_throughput
+    from quadmanip_gym.bench import report, run_benchmark
+    from quadmanip_gym.throughput import PATHS, env_throughput, vec_env_throughput
 
     robot, params = _robot(args), _controller_params(args)
     ticks = 2 * len(PATHS) * round(args.duration / params.control_period)  # stance, then trot, both paths

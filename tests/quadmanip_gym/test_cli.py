@@ -123,7 +123,7 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
 
 
 def test_vec_env_throughput_has_a_figure_per_env_path_and_size():
-    from quadmanip_gym.bench import vec_env_throughput
+    from quadmanip_gym.throughput import vec_env_throughput
 
     figures = vec_env_throughput(env_ids=("QuadManip-Stance-v0",), n_envs=(1,), steps=1)
     assert set(figures) == {"QuadManip-Stance-v0"}
