@@ -180,13 +180,11 @@ class ArmAccelerationCost(Ingredient):
 
     def update(self, tick, layout, block):
         dyn = tick.dyn
-        block.w[:] = self.weight  # it follows the template's EE mass (QPWeights.arm_weight)
         block.A[:, INDEX.base_v] = tick.pinv @ dyn.ee_jac[:, INDEX.base_v]
         block.b[:] = tick.pinv @ (tick.ee_acc_des - dyn.ee_drift) + tick.null_posture_acc
 
     def update_compiled(self, tick, layout, block):
         dyn = tick.dyn
-        block.w[:] = self.weight
         kernels.arm_rows(tick.pinv, dyn.ee_jac, tick.ee_acc_des, dyn.ee_drift, tick.null_posture_acc, block.A, block.b)
 
 
@@ -456,6 +454,7 @@ class PatternQP:
         self.cost_A, self.cost_b, cost_w = np.zeros((dynamic_costs, n)), np.zeros(dynamic_costs), np.zeros(dynamic_costs)
         self.H0, self.c0 = np.zeros((n, n)), np.zeros(n)
         self.blocks: dict[int, Block] = {}
+        self._cost_rows: dict[int, slice] = {}  # each per-tick cost's rows in cost_A, cost_b and the weights
         self._updates = []
         cost_row = eq_row = ineq_row = 0
         for ingredient, shape in zip(ingredients, shapes):
@@ -463,7 +462,7 @@ class PatternQP:
             if ingredient.static:
                 block.A, block.b, block.w = np.zeros((shape.cost, n)), np.zeros(shape.cost), np.zeros(shape.cost)
             else:
-                rows = slice(cost_row, cost_row + shape.cost)
+                rows = self._cost_rows[id(ingredient)] = slice(cost_row, cost_row + shape.cost)
                 block.A, block.b, block.w = self.cost_A[rows], self.cost_b[rows], cost_w[rows]
                 cost_row += shape.cost
             rows = slice(eq_row, eq_row + shape.equality)
@@ -481,8 +480,14 @@ class PatternQP:
                 update = getattr(ingredient, "update_compiled", None) if compiled else None
                 self._updates.append((update or ingredient.update, block))
             self.blocks[id(ingredient)] = block
-        self.cost_w, self.cost_w2 = cost_w, 2.0 * cost_w  # the weights, and as they enter the 1/2 x'Hx form
+        self.cost_w2 = 2.0 * cost_w  # the weights as they enter the 1/2 x'Hx form
         self._gram = kernels.gram if compiled else gram
+
+    def set_weight(self, ingredient: Ingredient, weight: float) -> None:
+        """A new weight for a (per-tick) cost ingredient's rows, in both forms (e.g. when the template changes)."""
+        block = self.blocks[id(ingredient)]
+        block.w[:] = weight
+        self.cost_w2[self._cost_rows[id(ingredient)]] = 2.0 * block.w
 
     def block(self, ingredient: Ingredient) -> Block:
         """An ingredient's views into this problem."""
@@ -493,7 +498,6 @@ class PatternQP:
         layout = self.layout
         for update, block in self._updates:
             update(tick, layout, block)
-        np.multiply(self.cost_w, 2.0, out=self.cost_w2)  # (an ingredient may change its weight)
         self._gram(self.H0, self.c0, self.cost_A, self.cost_w2, self.cost_b, self.problem.H, self.problem.c)
         self.problem.sync_equalities()
         return self.problem

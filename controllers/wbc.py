@@ -173,7 +173,9 @@ class WholeBodyImpedanceController:
             impedance.base_mass, impedance.base_stiffness, impedance.base_damping,
             impedance.ee_mass, impedance.ee_stiffness, impedance.ee_damping))
         self.base_cost.mass = self._mb
-        self.arm_cost.weight = self.params.weights.arm_weight(impedance.ee_mass)
+        self.arm_cost.weight = self.params.weights.arm_weight(impedance.ee_mass)  # Q_a follows M_e
+        for pattern, _, _ in set(self._per_pattern.values()):  # patterns made so far; new ones set it up
+            pattern.set_weight(self.arm_cost, self.arm_cost.weight)
         self._gains[:5] = self._kb, self._db, self._ke, self._de, self._me
         state = None if self.template is None else self.template.state
         self.template = ImpedanceTemplate(impedance, self.params.control_period)  # the new gains, the same state
