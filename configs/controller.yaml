@@ -9,8 +9,8 @@ weights:                     # diagonals of Q_b, Q_a, Q_r in eq. 4, scaled to th
   acceleration: 1.0e-6       # regularisation of u_dot
   force: 1.0e-4             # on ground forces [1/N^2], towards the weight share (so it cannot bias the base)
   swing_slack: 1.0e+3        # swing-task slacks [m/s^2]
-orientation_stiffness: 1500.0  # K_r [N m/rad]
-orientation_damping: 150.0     # D_r [N m s/rad]
+orientation_stiffness: 700.0   # K_r [N m/rad]
+orientation_damping: 100.0     # D_r [N m s/rad]
 posture_stiffness: 100.0       # K_p of the arm null-space posture [1/s^2]
 posture_damping: 20.0          # D_p [1/s]
 friction_coefficient: 0.7      # mu of the pyramids: a margin below the floor's 0.8
@@ -32,5 +32,6 @@ hot_path: compiled             # compiled (numba kernels) | reference (NumPy, wh
 foot_placement:                # trot (controllers.gait)
   swing_height: 0.08           # [m] apex above lift-off
   raibert_gain: 0.1            # [s] foothold correction k (v - v_cmd)
+  retarget_swing: true         # swing feet follow the push's lean as it changes, not its value at lift-off
   touchdown_speed: 0.3         # [m/s] late touch-down: keep descending at this speed ...
   max_touchdown_delay: 0.1     # [s] ... for at most this long, then count the foot as standing

@@ -137,6 +137,7 @@ class TrotGait:
         self.in_stance = np.ones(4, dtype=bool)
         self.liftoff = np.zeros((4, 3))
         self.foothold = np.zeros((4, 3))
+        self._planned_foothold = np.zeros((4, 3))  # the foothold chosen at lift-off, before the lean
         self.swing_start = np.zeros(4)
         self._t_offset = 0.0
         self._planned = (True, True, True, True)  # the schedule's stance at the previous tick
@@ -196,6 +197,9 @@ class TrotGait:
                 if not (previous[leg] and not planned[leg]):  # lift off on the schedule's stance -> swing edge
                     continue
                 self._lift_off(leg, t, dyn, v, command_vel, lean)
+            elif fp.retarget_swing and lean is not None:  # the lean as it is now, not as it was at lift-off
+                self.foothold[leg, 0] = self._planned_foothold[leg, 0] + lean[0]
+                self.foothold[leg, 1] = self._planned_foothold[leg, 1] + lean[1]
             elapsed = t - float(self.swing_start[leg])  # a Python float: cheaper scalar math below
             s = elapsed / p.swing_duration
             if (touching[leg] and s > 0.5) or (s > 1.0 and elapsed - p.swing_duration > fp.max_touchdown_delay):
@@ -231,6 +235,7 @@ class TrotGait:
         base_vel = rotation @ v[:3]
         self.foothold[leg] = self._foothold(leg, dyn.com, base_vel, yaw_angle(rotation),
                                             command_vel)
+        self._planned_foothold[leg] = self.foothold[leg]
         if lean is not None:
             self.foothold[leg, :2] += lean[:2]
         self.foothold[leg, 2] = self.liftoff[leg, 2]

@@ -106,6 +106,7 @@ class FootPlacement(Strict):
 
     swing_height: Annotated[float, Field(gt=0.0, le=0.3, description="apex of the swing above lift-off [m]")]
     raibert_gain: Annotated[float, Field(ge=0.0, le=1.0, description="foothold gain on (v - v_cmd) [s]")]
+    retarget_swing: bool = Field(description="swing feet follow the lean as it changes (not only its value at lift-off)")
     touchdown_speed: Annotated[float, Field(gt=0.0, le=2.0, description="late touch-down descent [m/s]")]
     max_touchdown_delay: Annotated[float, Field(ge=0.0, le=0.5, description="late touch-down give-up time [s]")]
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from controllers.gait import GaitParams, push_lean, scheduled_phase, scheduled_stance, swing_reference
+from controllers.gait import GaitParams, TrotGait, push_lean, scheduled_phase, scheduled_stance, swing_reference
+from controllers.params import FootPlacement
 
 
 def test_schedule_diagonal_pairs_and_four_stance_windows():
@@ -71,3 +72,33 @@ def test_push_lean_balances_the_moment():
     lean = push_lean(np.array([50.0, 0.0, 0.0]), push_height=1.0, weight=931.0)
     assert lean[0] * 931.0 == pytest.approx(50.0 * 1.0)  # m g d = F h
     assert lean[2] == 0.0
+
+
+class _StandingDynamics:
+    """What TrotGait reads of the robot: feet at the nominal stance, base level at the origin, at rest."""
+
+    def __init__(self, feet):
+        self.feet, self.base_rotation, self.com = feet, np.eye(3), np.zeros(3)
+        self.foot_jac = np.zeros((12, 3))
+
+    def foot_position(self, leg):
+        return self.feet[leg]
+
+
+@pytest.mark.parametrize("retarget", [False, True])
+def test_swing_feet_follow_a_changing_lean_only_when_retargeting(retarget):
+    feet = np.array([[0.4, 0.3, 0.0], [-0.4, 0.3, 0.0], [0.4, -0.3, 0.0], [-0.4, -0.3, 0.0]])
+    placement = FootPlacement(swing_height=0.08, raibert_gain=0.1, retarget_swing=retarget, touchdown_speed=0.3,
+                              max_touchdown_delay=0.1)
+    gait = TrotGait(GaitParams(duty_factor=0.6, step_frequency=2.0), placement, feet, 400.0, 40.0)
+    dyn, v, touching, still = _StandingDynamics(feet), np.zeros(3), np.zeros(4, dtype=bool), np.zeros(3)
+    before, after = np.array([0.01, 0.0, 0.0]), np.array([0.05, -0.02, 0.0])  # [m] a push arriving mid-swing
+    t = 0.0
+    while gait.in_stance.all():  # until the first pair lifts off, under the old lean
+        gait.update(t, dyn, v, touching, still, before)
+        t += 0.001
+    leg = int(np.flatnonzero(~gait.in_stance)[0])
+    planned = gait.foothold[leg].copy()
+    gait.update(t, dyn, v, touching, still, after)
+    expected = planned + (after - before) if retarget else planned
+    np.testing.assert_allclose(gait.foothold[leg], expected, atol=1e-12)

@@ -28,7 +28,10 @@ def test_trot_targets(robot, controller_params, paper_config):
         assert r.events["velocity_limit_hits"] == 0, r.run_id
         assert r.table[-1, 0] - r.run.force.onset >= 10.0 - 2e-3, r.run_id  # 10 s of trot after the step
         assert r.metrics["ee"]["x"]["nrmse"] <= 0.15, r.run_id
-        assert r.metrics["rendering"]["ee"]["3d"]["nrmse"] <= 0.03, r.run_id  # issue 15: all three axes
+        ee = r.metrics["rendering"]["ee"]
+        assert ee["3d"]["nrmse"] <= 0.03, r.run_id  # issue 15: all three axes
+        assert max(ee["y"]["peak_error"], ee["z"]["peak_error"]) <= 0.010, r.run_id
+        assert r.events["stance_contact_lost"] == 0, r.run_id  # no stance foot leaves the ground
 
 
 def test_heavy_ee_trot_targets(robot, controller_params, paper_config):
@@ -39,3 +42,19 @@ def test_heavy_ee_trot_targets(robot, controller_params, paper_config):
         ee = r.metrics["rendering"]["ee"]
         assert ee["3d"]["nrmse"] <= 0.06, r.run_id
         assert max(ee["y"]["peak_error"], ee["z"]["peak_error"]) <= 0.020, r.run_id
+
+
+_LATE_LEAN = pytest.mark.xfail(strict=True, reason=(
+    "issue 15, open: the push arrives 34 ms before a swing pair lands, too late for it to reach its leaned "
+    "foothold, so the un-leaned pair carries the robot for one stance (measured 22.8 / 12.4 mm)"))
+
+
+@pytest.mark.parametrize("run_id", [
+    "fig6-gp1", "fig6-gp2", pytest.param("fig6-gp3", marks=_LATE_LEAN), pytest.param("fig6-gp4", marks=_LATE_LEAN),
+    "fig7-gp1", "fig7-gp2", "fig7-gp3", "fig7-gp4",
+])
+def test_base_cross_axis_target(robot, controller_params, paper_config, run_id):
+    """Issue 15: pushed along x while trotting, the base strays at most 8 mm along y and z."""
+    (r,) = run_experiments(robot, controller_params, paper_config, [run_id])
+    base = r.metrics["rendering"]["base"]
+    assert max(base["y"]["peak_error"], base["z"]["peak_error"]) <= 0.008, run_id

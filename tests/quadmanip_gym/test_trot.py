@@ -106,3 +106,31 @@ def test_the_arm_weight_follows_the_rendered_ee_mass(make_controller, controller
     rows = pattern.block(ctrl.arm_cost).w
     np.testing.assert_allclose(rows, w.arm_weight(10.0))  # the QP's arm rows carry the new weight
     assert np.isin(2.0 * rows, pattern.cost_w2).all()
+
+
+def test_swing_feet_retargeted_to_the_push_keep_the_base_from_swaying_sideways(robot, controller_params):
+    """Issue 15, the base's own sway: a push changes the lean under which gravity balances it (gait.push_lean).
+    Feet already swinging when it arrives land on the new lean when they are retargeted (the default);
+    without, the support line stays where the old lean put it for a whole stance and the robot tips
+    about it, sideways."""
+    from controllers.params import ImpedanceParams
+
+    impedance = ImpedanceParams(base_mass=92, base_stiffness=1000, base_damping=610,
+                                ee_mass=0.4, ee_stiffness=500, ee_damping=29)  # fig6
+    push = StepForce(magnitude=50.0, onset=0.3)
+    peaks = {}
+    for retarget in (True, False):
+        placement = controller_params.foot_placement.model_copy(update={"retarget_swing": retarget})
+        params = controller_params.model_copy(update={"foot_placement": placement})
+        loop = ClosedLoop(robot, params, impedance, gait=GaitParams(duty_factor=0.55, step_frequency=1.4), warmup=1.0)
+        loop.reset()
+        cross = []
+        loop.run(round(2.0 / params.control_period), push,
+                 lambda k, rec: cross.append(np.abs(rec.base - rec.base_ref)[1:]))
+        assert not loop.events.fell
+        if retarget:  # without, this push costs QP failures too (11 measured, and 79 ticks of a lifted stance foot)
+            assert loop.events.qp_failures == 0 and loop.events.stance_contact_lost == 0
+        peaks[retarget] = np.max(cross, axis=0)  # [m] y and z
+    assert controller_params.foot_placement.retarget_swing
+    assert np.all(peaks[True] < 0.02), peaks  # measured 15 and 2 mm (without: 52 and 19 mm)
+    assert peaks[True][0] < 0.5 * peaks[False][0], peaks
