@@ -125,3 +125,37 @@ def make_solver(name: str):
     if name == "daqp":
         return DaqpSolver()
     return QpsolversSolver(name)
+
+
+def solve_with_fallbacks(problem: QPProblem, acc: slice, solver, fallback_solver, regularization: float,
+                         joint_limits) -> tuple[SolveResult, str]:
+    """The primary solve; if it fails, the fallback solver with `regularization` added to H's diagonal; if
+    that fails too, the same with only the joint speed bounds on the accelerations `acc` (eq. 21 stops a
+    joint within one tick, which the torque limits may not allow once a joint runs fast at its position
+    limit: measured in the Trot env with a soft EE pushed 60 N; MuJoCo's joint ranges still stop the
+    joint), then with no joint bounds at all. Returns the result and which fallback gave it ("" for the
+    primary, "held" when every one failed). `problem` is restored before returning."""
+    result = solver.solve(problem)
+    if result.ok:
+        return result, ""
+    diagonal = problem.H.reshape(-1)[:: problem.n + 1]  # a view of H's diagonal
+    diagonal += regularization
+    lo, hi = problem.x_lo[acc].copy(), problem.x_hi[acc].copy()
+    try:
+        retry = fallback_solver.solve(problem)
+        if retry.ok:
+            return retry, "regularized"
+        relaxations = []
+        if joint_limits.position_active and joint_limits.qd_max is not None:
+            relaxations.append(("position_limits_relaxed", joint_limits.speed_bounds()))
+        if joint_limits.active:
+            relaxations.append(("joint_limits_relaxed", (-np.inf, np.inf)))
+        for name, (relaxed_lo, relaxed_hi) in relaxations:
+            problem.x_lo[acc], problem.x_hi[acc] = relaxed_lo, relaxed_hi
+            retry = fallback_solver.solve(problem)
+            if retry.ok:
+                return retry, name
+        return retry, "held"
+    finally:
+        diagonal -= regularization
+        problem.x_lo[acc], problem.x_hi[acc] = lo, hi

@@ -5,10 +5,8 @@ Each tick: refresh the dynamics at (q, v); compute the desired base wrench (eqs.
 floating-base EE Jacobian; the EE spring's other end is the template's base, which the
 controller integrates from the measured force, or the actual base as in the paper);
 update the QP ingredients of the tick's contact pattern; solve; return the joint
-torques of eq. 26. `hot_path` picks the compiled kernels or the NumPy reference. A failed solve falls back to a second solver with more
-regularisation, then to the same without the joint position-limit bounds (speed bounds
-kept), then without any joint bounds, then to holding the previous torques; every
-fallback is reported.
+torques of eq. 26. `hot_path` picks the compiled kernels or the NumPy reference. A failed
+solve goes down `solver.solve_with_fallbacks`; every fallback is reported.
 """
 
 from __future__ import annotations
@@ -37,7 +35,7 @@ from controllers.qp import (
     Tick,
     TorqueLimits,
 )
-from controllers.solver import SolveResult, make_solver
+from controllers.solver import SolveResult, make_solver, solve_with_fallbacks
 from controllers.state import INDEX
 from controllers.template import ImpedanceTemplate
 
@@ -242,7 +240,8 @@ class WholeBodyImpedanceController:
         tick, (pattern, solver, fallback_solver) = self._build(q, v, ee_force, stance, swing_acc_des)
         problem, layout = pattern.problem, pattern.layout
         t2 = perf_counter()
-        result, fallback = self._solve(problem, layout, solver, fallback_solver)
+        result, fallback = solve_with_fallbacks(problem, layout.acc, solver, fallback_solver,
+                                                self.params.fallback_regularization, self.joint_limits)
         t3 = perf_counter()
         torques, forces, applied, saturated = self._outputs(result, pattern, tick)
         self._last_torques = torques
@@ -353,35 +352,3 @@ class WholeBodyImpedanceController:
             if isinstance(stance, tuple):
                 self._per_pattern[stance] = entry
         return entry
-
-    def _solve(self, problem: QPProblem, layout: QPLayout, solver, fallback_solver) -> tuple[SolveResult, str]:
-        """Primary solve; if it fails, the fallback solver with more regularisation; if that fails too,
-        the same with only the speed bounds (eq. 21 stops a joint within one tick, which the torque
-        limits may not allow once a joint runs fast at its position limit: measured in the Trot env
-        with a soft EE pushed 60 N; MuJoCo's joint ranges still stop the joint), then with no joint
-        bounds at all; the fallback says which."""
-        result = solver.solve(problem)
-        if result.ok:
-            return result, ""
-        diagonal = problem.H.reshape(-1)[:: problem.n + 1]  # a view of H's diagonal
-        diagonal += self.params.fallback_regularization
-        acc = layout.acc
-        lo, hi = problem.x_lo[acc].copy(), problem.x_hi[acc].copy()
-        try:
-            retry = fallback_solver.solve(problem)
-            if retry.ok:
-                return retry, "regularized"
-            relaxations = []
-            if self.joint_limits.position_active and self.joint_limits.qd_max is not None:
-                relaxations.append(("position_limits_relaxed", self.joint_limits.speed_bounds()))
-            if self.joint_limits.active:
-                relaxations.append(("joint_limits_relaxed", (-np.inf, np.inf)))
-            for name, (relaxed_lo, relaxed_hi) in relaxations:
-                problem.x_lo[acc], problem.x_hi[acc] = relaxed_lo, relaxed_hi
-                retry = fallback_solver.solve(problem)
-                if retry.ok:
-                    return retry, name
-            return retry, "held"
-        finally:
-            diagonal -= self.params.fallback_regularization
-            problem.x_lo[acc], problem.x_hi[acc] = lo, hi
