@@ -38,7 +38,8 @@ def cmd_evaluate(args) -> int:
         doc = evaluate(args.env, model=args.model, episodes=args.episodes, out=args.out, json_path=args.json,
                        optuna_budget=args.optuna_budget, storage=args.storage, n_jobs=args.n_jobs,
                        env_kwargs=json_kwargs(args.env_kwargs), suite=args.suite,
-                       contexts=args.contexts.split(",") if args.contexts else None, progress=progress)
+                       contexts=args.contexts.split(",") if args.contexts else None, headroom=args.headroom,
+                       progress=progress)
     from agents.evaluate import markdown
 
     print(markdown(doc))
@@ -69,6 +70,8 @@ def build_parser():
     ev.add_argument("--episodes", type=positive_int, default=10, help="held-out episodes per context (default 10)")
     ev.add_argument("--suite", action="store_true", help="every context of configs/suite.yaml (default: train_like)")
     ev.add_argument("--contexts", help="comma-separated context names (a subset of the suite)")
+    ev.add_argument("--headroom", action="store_true",
+                    help="also a grid of fixed vectors and their per-episode best in hindsight: what a tuner could gain")
     ev.add_argument("--json", help="also write the JSON here")
     ev.add_argument("--out", default="out/evaluate")
     ev.add_argument("--optuna-budget", type=positive_float, help="simulated seconds for Optuna (default: the tuner's)")

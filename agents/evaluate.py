@@ -21,8 +21,16 @@ from quadmanip_gym.baselines import FixedGainPolicy, RandomPolicy, run_episode
 from quadmanip_gym.campaign import run_jobs
 from quadmanip_gym.config import ConfigError, UserError, merge, read_yaml
 from quadmanip_gym.envs import QuadManipEnv, action_ranges, gait_clamp
+from quadmanip_gym.layout import GAIN_ACTIONS, action_names, to_action
+from quadmanip_gym.sampling import clamp_gait
 
 SHIPPED = Path(__file__).parent / "tuners"
+# `--headroom`: a grid of fixed vectors at the spec's gains (trot: gaits over the box; stance: each gain scale a
+# step either way). The best of them per episode, in hindsight ("oracle"), bounds what a tuner that picks one
+# vector per episode could gain even if it knew the episode (spec, push, command) in advance.
+HEADROOM_GAITS = tuple((df, fs) for df in (0.6, 0.65, 0.7) for fs in (1.6, 1.8, 2.0, 2.3, 2.6))
+HEADROOM_SCALES = (0.8, 1.25)
+GRID = "grid:"  # name prefix of the headroom grid's policies
 METRICS = ("reward_mean", "reward_std", "render_err_mean", "track_err_mean", "energy_mean", "spec_dev_mean", "falls",
            "qp_failures", "velocity_limit_hits")
 
@@ -38,6 +46,30 @@ def load_suite(env_id: str, names: list[str] | None = None, path: str | Path = "
     if unknown:
         raise ConfigError(f"unknown context(s) {unknown} for {env_id}; known: {', '.join(contexts)}")
     return {n: contexts[n] for n in names}
+
+
+def headroom_grid(env: QuadManipEnv) -> dict[str, dict[str, float]]:
+    """The headroom grid's policies: name -> action value per entry name."""
+    names, ranges = action_names(env.trot), env.cfg.actions
+
+    def action(**physical) -> dict[str, float]:
+        return {n: to_action(ranges, n, physical.get(n, 1.0)) for n in names}
+
+    if not env.trot:
+        return {f"{GRID}spec": action()} | {f"{GRID}{g}={s:g}": action(**{g: s}) for g in GAIN_ACTIONS
+                                            for s in HEADROOM_SCALES}
+    grid = {}
+    for df, fs in HEADROOM_GAITS:  # as the env's clamp runs them (named by what runs; duplicates once)
+        gait, _ = clamp_gait(env.cfg, {"duty_factor": df, "step_frequency": fs})
+        df, fs = round(gait["duty_factor"], 3), round(gait["step_frequency"], 3)
+        grid[f"{GRID}df{df:g}-fs{fs:g}"] = action(duty_factor=df, step_frequency=fs)
+    return grid
+
+
+def oracle(results: dict[str, list[dict]]) -> list[dict]:
+    """Per episode, the grid policy's result with the highest reward (episodes in the same order for all)."""
+    grid = [r for name, r in results.items() if name.startswith(GRID)]
+    return [max(episode, key=lambda r: r["reward"]) for episode in zip(*grid)]
 
 
 def check_for_env(meta: dict, env: QuadManipEnv) -> None:
@@ -100,7 +132,10 @@ def _episode(job: tuple) -> dict:
     if name not in policies:
         build = {"tuner": lambda: TunerPolicy(spec, env), "optuna": lambda: fixed_policy(env, spec),
                  "spec": lambda: FixedGainPolicy(env)}
-        policies[name] = build.get(name, lambda: FixedGainPolicy(env, name))()
+        if name.startswith(GRID):
+            policies[name] = fixed_policy(env, spec)
+        else:
+            policies[name] = build.get(name, lambda: FixedGainPolicy(env, name))()
     return run_episode(env, policies[name], seed)
 
 
@@ -149,9 +184,11 @@ def overall(contexts: dict) -> dict:
     return out
 
 
-def _policies(env_id: str, folder: Path, env_kwargs: dict | None) -> tuple[dict | None, dict[str, object]]:
+def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool = False
+              ) -> tuple[dict | None, dict[str, object]]:
     """(the tuner's meta or None, policy name -> what builds it): the tuner if `folder` holds one made for this
-    env, the paper's gaits (trot) or the spec (stance), random. The specs are picklable, for worker processes."""
+    env, the paper's gaits (trot) or the spec (stance), random, and with `headroom` the grid. The specs are
+    picklable, for worker processes."""
     env = QuadManipEnv(env_id, **(env_kwargs or {}))
     meta, specs = None, {}
     try:
@@ -162,6 +199,8 @@ def _policies(env_id: str, folder: Path, env_kwargs: dict | None) -> tuple[dict 
         else:
             print(f"no tuner ships for {env_id}: evaluating the baselines only (pass --model DIR for a trained one)")
         specs |= {gp: None for gp in PAPER_GAITS} if env.trot else {"spec": None}
+        if headroom:
+            specs |= headroom_grid(env)
     finally:
         env.close()
     specs["random"] = None
@@ -180,9 +219,11 @@ def evaluate(
     env_kwargs: dict | None = None,
     suite: bool = False,
     contexts: list[str] | None = None,
+    headroom: bool = False,
     progress=None,
 ) -> dict:
-    """Compare the policies on `episodes` held-out episodes per context; writes tables, JSON and a plot into `out`."""
+    """Compare the policies on `episodes` held-out episodes per context; writes tables, JSON and a plot into `out`.
+    With `headroom`, also every vector of the headroom grid and their per-episode best ("oracle")."""
     if episodes < 1:
         raise UserError(f"episodes must be >= 1, got {episodes}")
     folder = Path(model) if model is not None else SHIPPED / env_id
@@ -191,7 +232,7 @@ def evaluate(
     chosen = load_suite(env_id, contexts if contexts is not None else (None if suite else ["train_like"]))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    meta, specs = _policies(env_id, folder, env_kwargs)
+    meta, specs = _policies(env_id, folder, env_kwargs, headroom)
     budget = optuna_budget if optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
     study = optimize_parallel(
         n_jobs, storage, env_id=env_id, budget_seconds=budget, env_kwargs=env_kwargs,
@@ -205,6 +246,9 @@ def evaluate(
     by = {}
     for (c, _, name, _, _), r in zip(jobs, results):
         by.setdefault(c, {}).setdefault(name, []).append(r)
+    if headroom:
+        for c in by:
+            by[c]["oracle"] = oracle(by[c])
     table = {c: {"overrides": chosen[c], "policies": {n: summarize(r) for n, r in by[c].items()}} for c in chosen}
     doc = {"env": env_id, "episodes": episodes, "contexts": table, "overall": overall(table),
            "optuna": {"budget_simulated_s": budget, "trials": study["trials"], "best_params": study["best_params"]},
@@ -229,6 +273,14 @@ HEADER = ["| policy | cost (mean +- std) | render err | track err | energy [J] |
           "ticks over a speed limit |", "|---|---|---|---|---|---|---|---|---|"]
 
 
+def _shown(doc: dict) -> list[str]:
+    """The policies of the tables and the plot: all but the headroom grid, of which only its best single vector."""
+    o = doc["overall"]
+    grid = [n for n in o if n.startswith(GRID)]
+    best = [max(grid, key=lambda n: o[n]["reward_mean"])] if grid else []
+    return [n for n in o if not n.startswith(GRID)] + best
+
+
 def markdown(doc: dict) -> str:
     """Tables per context and overall; cost = minus the reward; errors are dimensionless (reward's scale)."""
     lines = [f"# {doc['env']}: {doc['episodes']} held-out episodes per context", "",
@@ -236,12 +288,29 @@ def markdown(doc: dict) -> str:
              "template, track err = against the commanded one (quadmanip_gym.reward); std = episode-to-episode.", ""]
     for c, ctx in doc["contexts"].items():
         lines += [f"## {c}", "", f"overrides: `{json.dumps(ctx['overrides'])}`", "", *HEADER]
-        lines += [_row(n, s) for n, s in ctx["policies"].items()]
+        lines += [_row(n, ctx["policies"][n]) for n in _shown(doc)]
         lines.append("")
     lines += ["## overall (mean over contexts; std = across contexts)", "", *HEADER]
-    lines += [_row(n, s) for n, s in doc["overall"].items()]
-    lines += ["", *verdict(doc)]
+    lines += [_row(n, doc["overall"][n]) for n in _shown(doc)]
+    lines += ["", *headroom_lines(doc), *verdict(doc)]
     return "\n".join(lines) + "\n"
+
+
+def _best_fixed(o: dict) -> str:
+    return min((n for n in o if n.startswith("gp") or n == "spec"), key=lambda n: -o[n]["reward_mean"])
+
+
+def headroom_lines(doc: dict) -> list[str]:
+    """What the headroom grid says a tuner could gain over the best fixed gait at most (one vector per episode)."""
+    o = doc["overall"]
+    if "oracle" not in o:
+        return []
+    best, cost = _best_fixed(o), {n: -o[n]["reward_mean"] for n in o}
+    grid_best = _shown(doc)[-1]
+    return [f"Headroom: the grid's best vector per episode, in hindsight (oracle), costs {cost['oracle']:.2f}: "
+            f"{100 * (1 - cost['oracle'] / cost[best]):+.1f} % below the best fixed gait ({best}, {cost[best]:.2f}); "
+            f"the grid's best single vector ({grid_best.removeprefix(GRID)}) {cost[grid_best]:.2f}, "
+            f"{100 * (1 - cost[grid_best] / cost[best]):+.1f} %.", ""]
 
 
 def verdict(doc: dict) -> list[str]:
@@ -249,8 +318,7 @@ def verdict(doc: dict) -> list[str]:
     o = doc["overall"]
     if "tuner" not in o:
         return []
-    fixed = [n for n in o if n.startswith("gp") or n == "spec"]
-    best = min(fixed, key=lambda n: -o[n]["reward_mean"])
+    best = _best_fixed(o)
     cost = {n: -o[n]["reward_mean"] for n in o}
     lines = [f"Tuner cost {cost['tuner']:.2f}: {100 * (1 - cost['tuner'] / cost[best]):+.1f} % below the best fixed "
              f"gait ({best}, {cost[best]:.2f}; target >= 25 %), {100 * (1 - cost['tuner'] / cost['optuna']):+.1f} % "
@@ -277,7 +345,7 @@ def plot(doc: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     contexts = list(doc["contexts"])
-    policies = [p for p in next(iter(doc["contexts"].values()))["policies"]]
+    policies = _shown(doc)
     width = 0.8 / len(policies)
     fig, axes = plt.subplots(2, 1, figsize=(max(7, 1.1 * len(contexts) + 3), 6), sharex=True)
     x = np.arange(len(contexts))

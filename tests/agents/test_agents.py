@@ -239,3 +239,24 @@ def test_initial_action_std_per_entry(tmp_path):
     assert std[0] == pytest.approx(np.exp(-1.6), rel=0.02)  # the others keep log_std_init
     with pytest.raises(ConfigError, match="duty_factor"):
         _set_initial_std(PPO.load(run.folder / "model.zip", device="cpu"), "ppo", {"duty_factor": 0.1}, 6)
+
+
+def test_the_oracle_takes_each_episodes_best_grid_vector():
+    from agents.evaluate import oracle
+
+    results = {"grid:a": [{"reward": -3.0, "k": "a0"}, {"reward": -1.0, "k": "a1"}],
+               "grid:b": [{"reward": -2.0, "k": "b0"}, {"reward": -5.0, "k": "b1"}],
+               "gp4": [{"reward": 0.0, "k": "gp4"}, {"reward": 0.0, "k": "gp4"}]}  # not in the grid
+    assert [r["k"] for r in oracle(results)] == ["b0", "a1"]
+
+
+def test_headroom_adds_the_grid_and_its_oracle(tmp_path):
+    doc = evaluate("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY, headroom=True)
+    policies = doc["contexts"]["train_like"]["policies"]
+    grid = [n for n in policies if n.startswith("grid:")]
+    assert "grid:df0.65-fs1.8" in grid and "grid:df0.6-fs1.6" not in grid
+    assert {"grid:df0.604-fs1.8", "grid:df0.648-fs1.6"} <= set(grid) and len(grid) == 15  # as the clamp runs them
+    assert policies["oracle"]["reward_mean"] >= max(policies[n]["reward_mean"] for n in grid) - 1e-12
+    text = (tmp_path / "evaluation.md").read_text()
+    assert "Headroom: the grid's best vector per episode" in text
+    assert text.count("| grid:") == 2  # only its best single vector, in the context table and overall
