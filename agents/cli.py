@@ -17,7 +17,8 @@ def cmd_train(args) -> int:
     env_id = args.env if args.env or args.resume else "QuadManip-Trot-v0"
     result = train(env_id, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
                    out=args.resume or args.out, config=args.config, resume=bool(args.resume),
-                   env_kwargs=json_kwargs(args.env_kwargs), rerun=args.rerun, rerun_every=args.rerun_every)
+                   env_kwargs=json_kwargs(args.env_kwargs), rerun=args.rerun, rerun_every=args.rerun_every,
+                   ray=args.ray)
     state = "interrupted, saved" if result.interrupted else "done"
     print(f"{state}: {result.timesteps} steps, {result.simulated_seconds:.0f} simulated s in "
           f"{result.wall_seconds:.0f} s wall -> {result.folder}")
@@ -62,6 +63,8 @@ def build_parser():
     tr.add_argument("--rerun", help="stream the first env to Rerun: spawn | connect[:URL] | save:PATH.rrd")
     tr.add_argument("--rerun-every", type=positive_int, default=50,
                     help="with --rerun, log every Nth episode (default 50; ~1.6 MB of file per logged 4 s episode)")
+    tr.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
+                    help='the envs as Ray actors: a local Ray without ADDRESS, else that cluster\'s (".[cluster]" extra)')
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")

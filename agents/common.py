@@ -63,15 +63,21 @@ def _worker_env(env_id: str, env_kwargs: dict | None) -> gym.Env:
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict | None = None,
-                 first_env_kwargs: dict | None = None):
+                 first_env_kwargs: dict | None = None, ray: str | None = None):
     """n_envs Monitor-wrapped envs (subprocesses if more than one), seeded for training; the first env also
-    gets `first_env_kwargs` (e.g. a Rerun recording, so that one file has one writer)."""
+    gets `first_env_kwargs` (e.g. a Rerun recording, so that one file has one writer). With `ray` ("local"
+    or a cluster's address) the envs are Ray actors (agents.cluster.RayVecEnv), the same trajectories."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     if not 0 <= seed < TRAIN_SEED_STRIDE:
         raise UserError(f"seed must be in [0, {TRAIN_SEED_STRIDE}), got {seed}")
     kwargs = [{**(env_kwargs or {}), **(first_env_kwargs or {} if i == 0 else {})} for i in range(n_envs)]
-    if n_envs > 1:
+    if ray is not None:
+        from agents.cluster import RayVecEnv
+
+        venv = RayVecEnv([(lambda k=k: make_env(env_id, k)) for k in kwargs],
+                         address=None if ray == "local" else ray, num_cpus=None)
+    elif n_envs > 1:
         fns = [(lambda k=k: _worker_env(env_id, k)) for k in kwargs]
         venv = SubprocVecEnv(fns, start_method="spawn")
     else:

@@ -257,11 +257,13 @@ def train(
     hyperparameters: dict | None = None,
     rerun: str | None = None,
     rerun_every: int = 50,
+    ray: str | None = None,
 ) -> TrainResult:
     """Train (or resume, from `out`) until `timesteps` env steps in total; Ctrl-C or SIGTERM saves and stops.
 
     `hyperparameters` override the config's entries for the algorithm (e.g. n_steps for a smoke run).
     `rerun` ("save:PATH.rrd", "spawn", ...) streams every `rerun_every`-th episode of the first env.
+    `ray` ("local" or a Ray cluster's address) runs the envs as Ray actors (agents.cluster).
     """
     import torch
 
@@ -276,7 +278,7 @@ def train(
     torch.set_num_threads(1)
     folder.mkdir(parents=True, exist_ok=True)
     venv = make_vec_env(env_id, n_envs, seed, env_kwargs,
-                        {"rerun": rerun, "rerun_every": rerun_every} if rerun else None)
+                        {"rerun": rerun, "rerun_every": rerun_every} if rerun else None, ray=ray)
     env_cfg = load_env_config(env_id, **(env_kwargs or {}))
     ranges, clamp = action_ranges(env_cfg), gait_clamp(env_cfg)
     if meta is not None:

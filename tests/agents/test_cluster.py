@@ -1,0 +1,83 @@
+"""Ray rollout workers (the `cluster` extra): the same trajectories as SubprocVecEnv, dead workers restarted."""
+
+import numpy as np
+import pytest
+
+ray = pytest.importorskip("ray", reason='Ray is the optional "cluster" extra: pip install -e ".[cluster]"')
+
+from agents.cluster import RayVecEnv, start_ray  # noqa: E402
+from agents.common import make_env  # noqa: E402
+
+TINY = {"episode_duration": 0.6, "settle": 0.1, "segment_duration": 0.2}
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    try:
+        start_ray(num_cpus=2)
+    except Exception as err:  # e.g. no shared memory in a sandbox: say so, never silently
+        pytest.skip(f"a local Ray could not start: {err}")
+    yield
+    ray.shutdown()
+
+
+def _factories(n):
+    return [lambda: make_env("QuadManip-Stance-v0", TINY) for _ in range(n)]
+
+
+def _rollout(venv, steps=5):
+    venv.seed(123)
+    obs, rows = venv.reset(), []
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        actions = rng.uniform(-1, 1, size=(venv.num_envs, *venv.action_space.shape)).astype(np.float32)
+        obs, rewards, dones, infos = venv.step(actions)
+        rows.append((obs.copy(), rewards.copy(), dones.copy()))
+    return rows
+
+
+def test_ray_workers_give_the_trajectories_of_subprocesses(local_ray):
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    ray_env, subproc = RayVecEnv(_factories(2)), SubprocVecEnv(_factories(2), start_method="spawn")
+    try:
+        a, b = _rollout(ray_env), _rollout(subproc)
+        assert any(d.any() for _, _, d in a)  # an episode ended (auto-reset) within the rollout
+        for (obs_a, rew_a, done_a), (obs_b, rew_b, done_b) in zip(a, b):
+            np.testing.assert_array_equal(obs_a, obs_b)
+            np.testing.assert_array_equal(rew_a, rew_b)
+            np.testing.assert_array_equal(done_a, done_b)
+        assert ray_env.get_attr("env_id") == subproc.get_attr("env_id")
+    finally:
+        ray_env.close()
+        subproc.close()
+
+
+def test_a_dead_worker_is_restarted_and_its_episode_reported(local_ray):
+    venv = RayVecEnv(_factories(1), max_restarts=1)
+    try:
+        venv.reset()
+        action = np.zeros((1, *venv.action_space.shape), dtype=np.float32)
+        venv.step(action)
+        ray.kill(venv.actors[0], no_restart=False)
+        obs, rewards, dones, infos = venv.step(action)
+        assert dones[0] and rewards[0] == 0.0 and "died" in infos[0]["lost_episode"]
+        assert venv.lost_episodes == [{"env": 0, "reason": infos[0]["lost_episode"]}]
+        obs, rewards, dones, infos = venv.step(action)  # the restarted worker goes on
+        assert np.isfinite(obs).all() and "lost_episode" not in infos[0]
+    finally:
+        venv.close()
+
+
+def test_training_on_ray_workers_learns_what_subprocesses_do(local_ray, tmp_path):
+    from agents.train import train
+
+    smoke = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
+    curves = {}
+    for ray_address in ("local", None):
+        out = tmp_path / str(ray_address)
+        result = train("QuadManip-Stance-v0", timesteps=64, n_envs=2, seed=4, out=out, env_kwargs=TINY,
+                       hyperparameters=smoke, progress=False, ray=ray_address)
+        assert result.timesteps == 64
+        curves[ray_address] = (out / "learning_curve.csv").read_text()
+    assert curves["local"] == curves[None] and len(curves[None].splitlines()) > 1
