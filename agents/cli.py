@@ -40,7 +40,7 @@ def cmd_evaluate(args) -> int:
                        optuna_budget=args.optuna_budget, storage=args.storage, n_jobs=args.n_jobs,
                        env_kwargs=json_kwargs(args.env_kwargs), suite=args.suite,
                        contexts=args.contexts.split(",") if args.contexts else None, headroom=args.headroom,
-                       progress=progress)
+                       ray=args.ray, progress=progress)
     from agents.evaluate import markdown
 
     print(markdown(doc))
@@ -48,8 +48,39 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+def cmd_bench_cluster(args) -> int:
+    """Ray actors against SubprocVecEnv on this machine, the actor round trip, a projection (agents.cluster)."""
+    import json
+    from pathlib import Path
+
+    from tqdm import tqdm
+
+    from agents.cluster import scaling, scaling_markdown
+
+    with tqdm(total=4, desc="bench --cluster") as bar:
+        doc = scaling(steps=args.env_steps, progress=bar.update)
+    print(scaling_markdown(doc))
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=2))
+    return 0
+
+
+def _add_cluster_bench(sub) -> None:
+    """`bench --cluster`: the simulator's bench subcommand, extended here (quadmanip_gym never imports Ray)."""
+    bench = sub.choices["bench"]
+    bench.add_argument("--cluster", action="store_true",
+                       help="instead: Ray actors vs SubprocVecEnv, the actor round trip, a projection (.[cluster])")
+    simulator_bench = bench.get_default("func")
+
+    def dispatch(args) -> int:
+        return cmd_bench_cluster(args) if args.cluster else simulator_bench(args)
+
+    bench.set_defaults(func=dispatch)
+
+
 def build_parser():
     parser, sub = simulator_parser()
+    _add_cluster_bench(sub)
     tr = sub.add_parser("train", help="train an SB3 tuner (PPO default) over an env")
     tr.add_argument("--env", choices=ENV_IDS, help="default QuadManip-Trot-v0 (with --resume: the checkpoint's)")
     tr.add_argument("--algo", choices=("ppo", "sac"), help="default ppo (with --resume: the checkpoint's)")
@@ -79,8 +110,11 @@ def build_parser():
     ev.add_argument("--out", default="out/evaluate")
     ev.add_argument("--optuna-budget", type=positive_float, help="simulated seconds for Optuna (default: the tuner's)")
     ev.add_argument("--storage", help="Optuna storage: journal:FILE or an RDB URL (shared by processes)")
-    ev.add_argument("--n-jobs", type=positive_int, default=1, help="Optuna processes sharing --storage")
+    ev.add_argument("--n-jobs", type=positive_int, default=1,
+                    help="worker processes for the episodes, and for Optuna (sharing --storage)")
     ev.add_argument("--env-kwargs", help="JSON overrides of the env config")
+    ev.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
+                    help="the episodes on --n-jobs Ray actors: a local Ray without ADDRESS, else that cluster's")
     ev.set_defaults(func=cmd_evaluate)
     return parser
 

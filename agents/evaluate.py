@@ -139,18 +139,31 @@ def _episode(job: tuple) -> dict:
     return run_episode(env, policies[name], seed)
 
 
-def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress) -> list[dict]:
+def _pool(n_jobs: int, env_id: str, env_kwargs: dict | None, ray: str | None):
+    """n_jobs worker processes (spawned), or with `ray` ("local" or an address) Ray actors behind the same
+    Pool interface, on any machine of the cluster."""
+    if ray is None:
+        import multiprocessing as mp
+
+        return mp.get_context("spawn").Pool(n_jobs, initializer=_init_worker, initargs=(env_id, env_kwargs))
+    from agents.cluster import start_ray
+    from ray.util.multiprocessing import Pool
+
+    start_ray(None if ray == "local" else ray)
+    return Pool(n_jobs, initializer=_init_worker, initargs=(env_id, env_kwargs))
+
+
+def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress, ray: str | None = None
+         ) -> list[dict]:
     _init_worker(env_id, env_kwargs)
-    if n_jobs <= 1:
+    if n_jobs <= 1 and ray is None:
         try:
             return run_jobs(_episode, jobs, progress=progress, weight=lambda j: 1)
         finally:
             for env in _process["envs"].values():
                 env.close()
-    import multiprocessing as mp
-
     results = []
-    with mp.get_context("spawn").Pool(n_jobs, initializer=_init_worker, initargs=(env_id, env_kwargs)) as pool:
+    with _pool(n_jobs, env_id, env_kwargs, ray) as pool:
         for result in pool.imap(_episode, jobs):
             results.append(result)
             if progress is not None:
@@ -220,10 +233,12 @@ def evaluate(
     suite: bool = False,
     contexts: list[str] | None = None,
     headroom: bool = False,
+    ray: str | None = None,
     progress=None,
 ) -> dict:
     """Compare the policies on `episodes` held-out episodes per context; writes tables, JSON and a plot into `out`.
-    With `headroom`, also every vector of the headroom grid and their per-episode best ("oracle")."""
+    With `headroom`, also every vector of the headroom grid and their per-episode best ("oracle"). With `ray`
+    ("local" or a Ray cluster's address) the episodes run on Ray actors, `n_jobs` of them: the same results."""
     if episodes < 1:
         raise UserError(f"episodes must be >= 1, got {episodes}")
     folder = Path(model) if model is not None else SHIPPED / env_id
@@ -242,7 +257,8 @@ def evaluate(
 
     jobs = [(c, o, name, spec, EVAL_SEED_BASE + i) for c, o in chosen.items() for name, spec in specs.items()
             for i in range(episodes)]
-    results = _run(env_id, env_kwargs, jobs, n_jobs, None if progress is None else (lambda n: progress("suite", n)))
+    results = _run(env_id, env_kwargs, jobs, n_jobs, None if progress is None else (lambda n: progress("suite", n)),
+                   ray)
     by = {}
     for (c, _, name, _, _), r in zip(jobs, results):
         by.setdefault(c, {}).setdefault(name, []).append(r)

@@ -81,3 +81,28 @@ def test_training_on_ray_workers_learns_what_subprocesses_do(local_ray, tmp_path
         assert result.timesteps == 64
         curves[ray_address] = (out / "learning_curve.csv").read_text()
     assert curves["local"] == curves[None] and len(curves[None].splitlines()) > 1
+
+
+def test_an_evaluation_on_ray_equals_the_local_one(local_ray):
+    from agents.evaluate import _run
+
+    jobs = [(c, o, name, None, 10**6 + i) for c, o in (("a", {}), ("b", {"force": {"directions": "z"}}))
+            for name in ("spec", "random") for i in range(1)]
+    local = _run("QuadManip-Stance-v0", TINY, jobs, 1, None)
+    on_ray = _run("QuadManip-Stance-v0", TINY, jobs, 2, None, ray="local")
+    assert on_ray == local and local[0] != local[2]  # and the contexts differ
+
+
+def test_the_scaling_projection_by_hand():
+    from agents.cluster import project
+
+    # 0.5 s env steps, 10 ms round trips: N / (0.5 + 0.01 + N 0.005)
+    assert project(0.5, 0.01, (8, 100)) == {"8": pytest.approx(8 / 0.55), "100": pytest.approx(100 / 1.01)}
+
+
+def test_bench_cluster_is_a_flag_of_the_bench_command():
+    from agents.cli import build_parser
+
+    args = build_parser().parse_args(["bench", "--cluster", "--env-steps", "3"])
+    assert args.cluster and args.env_steps == 3 and args.func.__name__ == "dispatch"
+    assert not build_parser().parse_args(["bench"]).cluster
