@@ -41,7 +41,7 @@ def cmd_evaluate(args) -> int:
                        env_kwargs=json_kwargs(args.env_kwargs), suite=args.suite,
                        contexts=args.contexts.split(",") if args.contexts else None, headroom=args.headroom,
                        ray=args.ray, progress=progress)
-    from agents.evaluate import markdown
+    from agents.suite_report import markdown
 
     print(markdown(doc))
     print(f"wrote {args.out}/evaluation.md, evaluation.json, suite.png")

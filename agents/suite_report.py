@@ -1,0 +1,116 @@
+"""The evaluation suite's report: the markdown tables, the targets' verdict, the headroom line and the bar plot
+(agents.evaluate writes them)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+GRID = "grid:"  # name prefix of the headroom grid's policies (agents.evaluate.headroom_grid)
+
+
+def _row(name: str, s: dict) -> str:
+    return (f"| {name} | {-s['reward_mean']:.2f} +- {s['reward_std']:.2f} | {s['render_err_mean']:.4f} | "
+            f"{s['track_err_mean']:.4f} | {s['energy_mean']:.0f} | {s['spec_dev_mean']:.3f} | {s['falls']} | "
+            f"{s['qp_failures']} | {s['velocity_limit_hits']} |")
+
+
+HEADER = ["| policy | cost (mean +- std) | render err | track err | energy [J] | spec dev | falls | QP failures | "
+          "ticks over a speed limit |", "|---|---|---|---|---|---|---|---|---|"]
+
+
+def _shown(doc: dict) -> list[str]:
+    """The policies of the tables and the plot: all but the headroom grid, of which only its best single vector."""
+    o = doc["overall"]
+    grid = [n for n in o if n.startswith(GRID)]
+    best = [max(grid, key=lambda n: o[n]["reward_mean"])] if grid else []
+    return [n for n in o if not n.startswith(GRID)] + best
+
+
+def markdown(doc: dict) -> str:
+    """Tables per context and overall; cost = minus the reward; errors are dimensionless (reward's scale)."""
+    lines = [f"# {doc['env']}: {doc['episodes']} held-out episodes per context", "",
+             "cost = minus the episode reward; render err = time-mean dimensionless error against the spec's "
+             "template, track err = against the commanded one (quadmanip_gym.reward); std = episode-to-episode.", ""]
+    for c, ctx in doc["contexts"].items():
+        lines += [f"## {c}", "", f"overrides: `{json.dumps(ctx['overrides'])}`", "", *HEADER]
+        lines += [_row(n, ctx["policies"][n]) for n in _shown(doc)]
+        lines.append("")
+    lines += ["## overall (mean over contexts; std = across contexts)", "", *HEADER]
+    lines += [_row(n, doc["overall"][n]) for n in _shown(doc)]
+    lines += ["", *headroom_lines(doc), *verdict(doc)]
+    return "\n".join(lines) + "\n"
+
+
+def _best_fixed(o: dict) -> str:
+    return min((n for n in o if n.startswith("gp") or n == "spec"), key=lambda n: -o[n]["reward_mean"])
+
+
+def headroom_lines(doc: dict) -> list[str]:
+    """What the headroom grid says a tuner could gain over the best fixed gait at most (one vector per episode)."""
+    o = doc["overall"]
+    if "oracle" not in o:
+        return []
+    best, cost = _best_fixed(o), {n: -o[n]["reward_mean"] for n in o}
+    grid_best = _shown(doc)[-1]
+    return [f"Headroom: the grid's best vector per episode, in hindsight (oracle), costs {cost['oracle']:.2f}: "
+            f"{100 * (1 - cost['oracle'] / cost[best]):+.1f} % below the best fixed gait ({best}, {cost[best]:.2f}); "
+            f"the grid's best single vector ({grid_best.removeprefix(GRID)}) {cost[grid_best]:.2f}, "
+            f"{100 * (1 - cost[grid_best] / cost[best]):+.1f} %.", ""]
+
+
+def verdict(doc: dict) -> list[str]:
+    """The suite's targets for a tuner: its cost against the best fixed gait's and Optuna's, overall and per context."""
+    o = doc["overall"]
+    if "tuner" not in o:
+        return []
+    best = _best_fixed(o)
+    cost = {n: -o[n]["reward_mean"] for n in o}
+    lines = [f"Tuner cost {cost['tuner']:.2f}: {100 * (1 - cost['tuner'] / cost[best]):+.1f} % below the best fixed "
+             f"gait ({best}, {cost[best]:.2f}; target >= 25 %), {100 * (1 - cost['tuner'] / cost['optuna']):+.1f} % "
+             f"below Optuna ({cost['optuna']:.2f}; target >= 10 %)."]
+    n = doc["episodes"]
+    for c, ctx in doc["contexts"].items():
+        p = ctx["policies"]
+        for other in (best, "optuna"):
+            gap = -p["tuner"]["reward_mean"] + p[other]["reward_mean"]
+            noise = math.hypot(p["tuner"]["reward_std"], p[other]["reward_std"]) / math.sqrt(n)
+            if gap > noise:
+                lines.append(f"- {c}: tuner costs {gap:.2f} more than {other} (noise {noise:.2f})")
+        if p["tuner"]["render_err_mean"] > p[best]["render_err_mean"]:
+            lines.append(f"- {c}: tuner's render err {p['tuner']['render_err_mean']:.4f} > {best}'s "
+                         f"{p[best]['render_err_mean']:.4f}")
+    return lines
+
+
+def plot(doc: dict, path: Path) -> None:
+    """Grouped bars per context: cost and rendering error of each policy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    contexts = list(doc["contexts"])
+    policies = _shown(doc)
+    width = 0.8 / len(policies)
+    fig, axes = plt.subplots(2, 1, figsize=(max(7, 1.1 * len(contexts) + 3), 6), sharex=True)
+    x = np.arange(len(contexts))
+    colours = plt.get_cmap("tab10").colors  # one per policy (the default cycle gave the tuner's green to gp3 too)
+    for k, name in enumerate(policies):
+        rows = [doc["contexts"][c]["policies"][name] for c in contexts]
+        for ax, key in zip(axes, ("reward_mean", "render_err_mean")):
+            values = [-r[key] if key == "reward_mean" else r[key] for r in rows]
+            ax.bar(x + (k - (len(policies) - 1) / 2) * width, values, width, label=name,
+                   color=colours[k % len(colours)])
+    axes[0].set_ylabel("cost (-reward)")
+    axes[0].set_yscale("log")
+    axes[1].set_ylabel("render err (vs spec)")
+    axes[1].set_xticks(x, contexts, rotation=30, ha="right")
+    axes[0].legend(ncol=min(len(policies), 4), fontsize=8)
+    axes[0].set_title(f"{doc['env']}: {doc['episodes']} held-out episodes per context")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
