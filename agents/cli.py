@@ -48,6 +48,18 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    """Ray Tune trainings with Optuna's sampler and ASHA; the best exported as a tuner folder."""
+    from agents.sweep import markdown, sweep
+
+    doc = sweep(args.env, algo=args.algo, trials=args.trials, timesteps=args.timesteps, out=args.out, ray=args.ray,
+                resume=args.resume, config=args.config, env_kwargs=json_kwargs(args.env_kwargs),
+                probe_every=args.probe_every, probe_episodes=args.probe_episodes)
+    print(markdown(doc))
+    print(f"wrote {args.out}/sweep.json, sweep.md" + (f"; the best tuner: {doc['best']['exported']}" if doc["best"] else ""))
+    return 0
+
+
 def cmd_bench_cluster(args) -> int:
     """Ray actors against SubprocVecEnv on this machine, the actor round trip, a projection (agents.cluster)."""
     import json
@@ -97,6 +109,20 @@ def build_parser():
     tr.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
                     help='the envs as Ray actors: a local Ray without ADDRESS, else that cluster\'s (".[cluster]" extra)')
     tr.set_defaults(func=cmd_train)
+
+    sw = sub.add_parser("sweep", help="Ray Tune trainings (Optuna's sampler, ASHA on probe episodes); .[cluster]")
+    sw.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
+    sw.add_argument("--algo", choices=("ppo", "sac"), default="sac")
+    sw.add_argument("--trials", type=positive_int, default=4)
+    sw.add_argument("--timesteps", type=positive_int, default=2048, help="env steps per trial (default 2048)")
+    sw.add_argument("--probe-every", type=positive_int, help="env steps between probes (default: a quarter)")
+    sw.add_argument("--probe-episodes", type=positive_int, default=2)
+    sw.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS", help="a Ray cluster (default: a local Ray)")
+    sw.add_argument("--resume", action="store_true", help="continue the sweep in --out")
+    sw.add_argument("--config", default="agents", help="hyperparameters and the sweep space (default: agents.yaml)")
+    sw.add_argument("--env-kwargs", help="JSON overrides of the env config")
+    sw.add_argument("--out", default="out/sweep")
+    sw.set_defaults(func=cmd_sweep)
 
     ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")
     ev.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")

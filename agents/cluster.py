@@ -36,6 +36,19 @@ def start_ray(address: str | None = None, num_cpus: int | None = None) -> None:
         ray.init(address=address, log_to_driver=False)
 
 
+def worker_pool(n_jobs: int, ray: str | None = None, initializer=None, initargs: tuple = ()):
+    """A Pool of `n_jobs` workers: spawned processes, or with `ray` ("local" or a cluster's address) Ray actors
+    behind the same interface (Ray's `ray.util.multiprocessing.Pool`), on any machine of the cluster."""
+    if ray is None:
+        import multiprocessing as mp
+
+        return mp.get_context("spawn").Pool(n_jobs, initializer=initializer, initargs=initargs)
+    start_ray(None if ray == "local" else ray)
+    from ray.util.multiprocessing import Pool
+
+    return Pool(n_jobs, initializer=initializer, initargs=initargs)
+
+
 class EnvWorker:
     """One env in a Ray actor: SubprocVecEnv's worker loop as methods (auto-reset at an episode's end)."""
 

@@ -37,6 +37,8 @@ class AgentConfig(Strict):
     # PPO only (SAC ignores it): initial exploration std per action entry (by name, in action units), overriding
     # `log_std_init` there; e.g. small on the EE ratios, whose best value is the spec's.
     initial_action_std: dict[str, Annotated[float, Field(gt=0.0, le=2.0)]] = {}
+    # `quadmanip sweep` (agents.sweep): per algorithm, {hyperparameter or "seed": {distribution: arguments}}.
+    sweep: dict[str, dict[str, dict[str, list]]] = {}
 
 
 def load_agent_config(env_id: str, name_or_path: str | Path = "agents") -> AgentConfig:

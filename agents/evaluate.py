@@ -138,20 +138,6 @@ def _episode(job: tuple) -> dict:
     return run_episode(env, policies[name], seed)
 
 
-def _pool(n_jobs: int, env_id: str, env_kwargs: dict | None, ray: str | None):
-    """n_jobs worker processes (spawned), or with `ray` ("local" or an address) Ray actors behind the same
-    Pool interface, on any machine of the cluster."""
-    if ray is None:
-        import multiprocessing as mp
-
-        return mp.get_context("spawn").Pool(n_jobs, initializer=_init_worker, initargs=(env_id, env_kwargs))
-    from agents.cluster import start_ray
-    from ray.util.multiprocessing import Pool
-
-    start_ray(None if ray == "local" else ray)
-    return Pool(n_jobs, initializer=_init_worker, initargs=(env_id, env_kwargs))
-
-
 def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress, ray: str | None = None
          ) -> list[dict]:
     _init_worker(env_id, env_kwargs)
@@ -162,7 +148,9 @@ def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress
             for env in _process["envs"].values():
                 env.close()
     results = []
-    with _pool(n_jobs, env_id, env_kwargs, ray) as pool:
+    from agents.cluster import worker_pool
+
+    with worker_pool(n_jobs, ray, _init_worker, (env_id, env_kwargs)) as pool:
         for result in pool.imap(_episode, jobs):
             results.append(result)
             if progress is not None:
@@ -249,7 +237,7 @@ def evaluate(
     meta, specs = _policies(env_id, folder, env_kwargs, headroom)
     budget = optuna_budget if optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
     study = optimize_parallel(
-        n_jobs, storage, env_id=env_id, budget_seconds=budget, env_kwargs=env_kwargs,
+        n_jobs, storage, ray=ray, env_id=env_id, budget_seconds=budget, env_kwargs=env_kwargs,
         progress=None if progress is None else (lambda s: progress("optuna", s)),
     )
     specs["optuna"] = study["best_params"]

@@ -118,23 +118,24 @@ def _simulated_seconds(storage: str, study_name: str) -> float:
     return _spent(study)
 
 
-def optimize_parallel(n_jobs: int, storage: str, progress=None, **kwargs) -> dict:
-    """`n_jobs` processes share one study through `storage` (a journal file or an RDB URL) and one budget.
+def optimize_parallel(n_jobs: int, storage: str, progress=None, ray: str | None = None, **kwargs) -> dict:
+    """`n_jobs` processes share one study through `storage` (a journal file or an RDB URL) and one budget;
+    with `ray` ("local" or an address) they are Ray actors (on a cluster, give an RDB URL all machines reach).
 
     The workers cannot call `progress` (it stays in this process); this process reads the study's
     spent simulated seconds from the storage every few seconds and reports their increase.
     """
-    if n_jobs <= 1:
+    if n_jobs <= 1 and ray is None:
         return optimize(storage=storage, progress=progress, **kwargs)
     _check_budget(kwargs["budget_seconds"])  # here, not only in the workers: before any process starts
     if storage is None:
         raise UserError("n_jobs > 1 needs a shared --storage (e.g. journal:study.log)")
-    import multiprocessing as mp
-
     seed = kwargs.pop("seed", 0)
     name = kwargs.get("study_name") or f"quadmanip-{kwargs['env_id']}"
     jobs = [dict(kwargs, storage=storage, seed=seed + k) for k in range(n_jobs)]
-    with mp.get_context("spawn").Pool(n_jobs) as pool:
+    from agents.cluster import worker_pool
+
+    with worker_pool(n_jobs, ray) as pool:
         pending = pool.map_async(_worker, jobs)
         reported = 0.0
         while not pending.ready():

@@ -24,6 +24,19 @@ common:
     train_freq: 1
     gradient_steps: 1
     policy_kwargs: {net_arch: [64, 64]}
+  # `quadmanip sweep` (agents.sweep, Ray Tune with Optuna's sampler and ASHA): the search space per
+  # algorithm, {name: {loguniform | uniform | randint: [low, high]} or {choice: [values]}}; names are SB3
+  # constructor arguments of the algorithm, and "seed" the training seed. Unnamed ones keep the config's.
+  sweep:
+    sac:
+      learning_rate: {loguniform: [1.0e-4, 3.0e-3]}
+      gamma: {uniform: [0.3, 0.95]}
+      ent_coef: {loguniform: [1.0e-3, 5.0e-2]}
+      seed: {randint: [0, 1000]}
+    ppo:
+      learning_rate: {loguniform: [1.0e-4, 1.0e-3]}
+      gamma: {uniform: [0.3, 0.95]}
+      seed: {randint: [0, 1000]}
 QuadManip-Stance-v0: {}
 QuadManip-Trot-v0:
   ppo:

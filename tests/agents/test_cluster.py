@@ -69,6 +69,7 @@ def test_a_dead_worker_is_restarted_and_its_episode_reported(local_ray):
         venv.close()
 
 
+@pytest.mark.slow  # 48 s here; the trajectory test above holds the same equality at the env level
 def test_training_on_ray_workers_learns_what_subprocesses_do(local_ray, tmp_path):
     from agents.train import train
 
@@ -83,14 +84,17 @@ def test_training_on_ray_workers_learns_what_subprocesses_do(local_ray, tmp_path
     assert curves["local"] == curves[None] and len(curves[None].splitlines()) > 1
 
 
-def test_an_evaluation_on_ray_equals_the_local_one(local_ray):
-    from agents.evaluate import _run
+def test_an_evaluation_on_ray_equals_the_local_one(local_ray, tmp_path):
+    from agents.evaluate import evaluate
 
-    jobs = [(c, o, name, None, 10**6 + i) for c, o in (("a", {}), ("b", {"force": {"directions": "z"}}))
-            for name in ("spec", "random") for i in range(1)]
-    local = _run("QuadManip-Stance-v0", TINY, jobs, 1, None)
-    on_ray = _run("QuadManip-Stance-v0", TINY, jobs, 2, None, ray="local")
-    assert on_ray == local and local[0] != local[2]  # and the contexts differ
+    kwargs = {"episodes": 1, "optuna_budget": 0.5, "env_kwargs": TINY, "contexts": ["train_like", "vertical_push"]}
+    local = evaluate("QuadManip-Stance-v0", out=tmp_path / "local", **kwargs)
+    # One Ray worker for the episodes and one for Optuna (sharing a journal): Optuna samples what it samples
+    # in this process (with more workers it samples more, with other seeds).
+    on_ray = evaluate("QuadManip-Stance-v0", out=tmp_path / "ray", n_jobs=1, ray="local",
+                      storage=f"journal:{tmp_path / 'optuna.log'}", **kwargs)
+    assert on_ray["contexts"] == local["contexts"]  # every policy, Optuna's included, on both contexts
+    assert set(local["overall"]) == {"spec", "random", "optuna"}
 
 
 def test_the_scaling_projection_by_hand():
@@ -106,3 +110,50 @@ def test_bench_cluster_is_a_flag_of_the_bench_command():
     args = build_parser().parse_args(["bench", "--cluster", "--env-steps", "3"])
     assert args.cluster and args.env_steps == 3 and args.func.__name__ == "dispatch"
     assert not build_parser().parse_args(["bench"]).cluster
+
+
+def test_a_sweep_of_two_trials_exports_a_tuner_that_evaluate_accepts(local_ray, tmp_path):
+    import json
+
+    from agents.evaluate import evaluate
+    from agents.sweep import sweep
+
+    doc = sweep("QuadManip-Stance-v0", algo="sac", trials=2, timesteps=64, out=tmp_path, env_kwargs=TINY,
+                probe_every=32, probe_episodes=1)
+    saved = json.loads((tmp_path / "sweep.json").read_text())
+    assert saved == json.loads(json.dumps(doc)) and len(saved["trials"]) == 2
+    for trial in saved["trials"]:
+        assert set(trial["config"]) == {"learning_rate", "gamma", "ent_coef", "seed"}
+        assert trial["status"] in ("done", "stopped early") and trial["metric"] > 0
+    assert saved["best"]["metric"] == min(t["metric"] for t in saved["trials"])
+    report = evaluate("QuadManip-Stance-v0", model=saved["best"]["exported"], episodes=1, out=tmp_path / "eval",
+                      optuna_budget=0.5, env_kwargs=TINY)
+    assert "tuner" in report["overall"]
+
+
+@pytest.mark.slow
+def test_a_crashed_trial_is_reported_and_a_sweep_resumes(local_ray, tmp_path):
+    import json
+
+    import yaml
+
+    from agents.sweep import sweep
+    from quadmanip_gym.config import read_yaml
+
+    config = read_yaml("agents")
+    # A negative learning rate makes torch's Adam refuse at construction: that trial crashes.
+    config["common"]["sweep"] = {"sac": {"learning_rate": {"choice": [-1.0, 3.0e-4]}, "seed": {"randint": [0, 10]}}}
+    path = tmp_path / "agents.yaml"
+    path.write_text(yaml.safe_dump(config))
+    out = tmp_path / "sweep"
+    doc = sweep("QuadManip-Stance-v0", algo="sac", trials=3, timesteps=32, out=out, env_kwargs=TINY, config=path,
+                probe_episodes=1)
+    statuses = {lr: {t["status"] for t in doc["trials"] if t["config"]["learning_rate"] == lr} for lr in (-1.0, 3.0e-4)}
+    assert statuses[-1.0] == {"error"} and statuses[3.0e-4] <= {"done", "stopped early"}, doc["trials"]  # the rest ran
+    crashed = next(t for t in doc["trials"] if t["status"] == "error")
+    assert crashed["metric"] is None and crashed["error"]
+    assert doc["best"]["config"]["learning_rate"] == 3.0e-4
+    again = sweep("QuadManip-Stance-v0", algo="sac", trials=3, timesteps=32, out=out, env_kwargs=TINY, config=path,
+                  probe_episodes=1, resume=True)
+    assert sorted(json.dumps(t["config"], sort_keys=True) for t in again["trials"]) == \
+        sorted(json.dumps(t["config"], sort_keys=True) for t in doc["trials"])

@@ -1,0 +1,143 @@
+"""Training sweeps on Ray Tune (`quadmanip sweep`, the `cluster` extra).
+
+N trainings of one env's tuner; their hyperparameters and seeds (`configs/agents.yaml`, `sweep`) are chosen
+by Optuna (Ray Tune's `OptunaSearch`), and ASHA stops the weak ones early on the rendering error of probe
+episodes run every `probe_every` steps (seeds 5 * 10**6 + i, which training, the suite, the validation runs
+and Optuna never use). Writes `DIR/sweep.json` and `DIR/sweep.md`, and exports the best trial's tuner to
+`DIR/best`, a folder `quadmanip evaluate --model` accepts. A trial that crashes is reported with its error
+and the others go on; `--resume` continues a sweep from `DIR/tune`.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from agents.cluster import start_ray
+from quadmanip_gym.config import UserError
+
+PROBE_SEED_BASE = 5 * 10**6
+METRIC = "render_err"  # mean over the probe episodes of the time-mean error against the spec (lower is better)
+DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
+
+
+def search_space(spec: dict[str, dict[str, list]]) -> dict:
+    """Ray Tune's search space from the config's {name: {distribution: arguments}}."""
+    from ray import tune
+
+    space = {}
+    for name, entry in spec.items():
+        if len(entry) != 1 or next(iter(entry)) not in DISTRIBUTIONS:
+            raise UserError(f"sweep entry {name!r}: expected one of {DISTRIBUTIONS} with its arguments, got {entry}")
+        kind, args = next(iter(entry.items()))
+        space[name] = tune.choice(list(args)) if kind == "choice" else getattr(tune, kind)(*args)
+    return space
+
+
+def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> float:
+    """The tuner in `folder` on `episodes` probe episodes: its mean rendering error against the spec."""
+    from agents.evaluate import TunerPolicy
+    from quadmanip_gym.baselines import run_episode
+    from quadmanip_gym.envs import QuadManipEnv
+
+    env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    try:
+        policy = TunerPolicy(folder, env)
+        return float(np.mean([run_episode(env, policy, PROBE_SEED_BASE + i)["render_err"] for i in range(episodes)]))
+    finally:
+        env.close()
+
+
+def _trial(config: dict, settings: dict) -> None:
+    """One training (a Ray Tune function trainable): train to each probe point, probe, report."""
+    import torch
+    from ray import tune
+
+    from agents.train import train
+
+    torch.set_num_threads(1)
+    hyperparameters = {k: v for k, v in config.items() if k != "seed"}
+    folder = Path(tune.get_context().get_trial_dir()) / "tuner"
+    done = 0
+    while done < settings["timesteps"]:
+        done = min(done + settings["probe_every"], settings["timesteps"])
+        train(settings["env_id"], algo=settings["algo"], timesteps=done, n_envs=1, seed=int(config.get("seed", 0)),
+              out=folder, config=settings["config"], resume=(folder / "meta.json").exists(),
+              env_kwargs=settings["env_kwargs"], progress=False, hyperparameters=hyperparameters)
+        error = probe(folder, settings["env_id"], settings["env_kwargs"], settings["probe_episodes"])
+        tune.report({METRIC: error, "timesteps": done}, checkpoint=tune.Checkpoint.from_directory(str(folder)))
+
+
+def sweep(env_id: str, algo: str = "sac", trials: int = 4, timesteps: int = 2048, out: str | Path = "out/sweep",
+          ray: str | None = None, resume: bool = False, config: str | Path = "agents", env_kwargs: dict | None = None,
+          probe_every: int | None = None, probe_episodes: int = 2, num_cpus: int | None = None) -> dict:
+    """Run (or resume) a sweep; returns what `sweep.json` holds."""
+    from ray import tune
+    from ray.tune.schedulers import ASHAScheduler
+    from ray.tune.search.optuna import OptunaSearch
+
+    from agents.common import load_agent_config
+
+    if trials < 1 or timesteps < 1 or probe_episodes < 1:
+        raise UserError(f"trials, timesteps and probe_episodes must be >= 1, got {trials}, {timesteps}, {probe_episodes}")
+    probe_every = probe_every or max(1, timesteps // 4)
+    space_spec = load_agent_config(env_id, config).sweep.get(algo)
+    if not space_spec:
+        raise UserError(f"no sweep space for {algo} in the {config} config (section sweep.{algo})")
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    start_ray(None if ray in (None, "local") else ray, num_cpus)
+    settings = {"env_id": env_id, "algo": algo, "timesteps": timesteps, "probe_every": probe_every,
+                "probe_episodes": probe_episodes, "env_kwargs": env_kwargs or {}, "config": str(config)}
+    trainable = tune.with_resources(tune.with_parameters(_trial, settings=settings), {"cpu": 1})
+    if resume:
+        if not tune.Tuner.can_restore(str(out / "tune")):
+            raise UserError(f"no sweep to resume in {out / 'tune'}")
+        tuner = tune.Tuner.restore(str(out / "tune"), trainable=trainable, resume_errored=False)
+    else:
+        tuner = tune.Tuner(
+            trainable, param_space=search_space(space_spec),
+            tune_config=tune.TuneConfig(
+                search_alg=OptunaSearch(seed=0), metric=METRIC, mode="min", num_samples=trials,
+                scheduler=ASHAScheduler(time_attr="timesteps", max_t=timesteps, grace_period=probe_every)),
+            run_config=tune.RunConfig(name="tune", storage_path=str(out), verbose=0))
+    doc = _summary(tuner.fit(), env_id, algo, timesteps, out)
+    (out / "sweep.json").write_text(json.dumps(doc, indent=2))
+    (out / "sweep.md").write_text(markdown(doc))
+    return doc
+
+
+def _summary(grid, env_id: str, algo: str, timesteps: int, out: Path) -> dict:
+    """Every trial's config, metric, status and checkpoint; the best exported to out/best."""
+    rows = []
+    for result in grid:
+        metrics = result.metrics or {}
+        reached = metrics.get("timesteps", 0)
+        status = "error" if result.error else ("done" if reached >= timesteps else "stopped early")
+        rows.append({"config": result.config, "metric": metrics.get(METRIC), "status": status,
+                     "timesteps": reached, "checkpoint": result.checkpoint.path if result.checkpoint else None,
+                     "error": str(result.error) if result.error else None})
+    finished = [r for r in rows if r["metric"] is not None and r["checkpoint"] is not None]
+    best = min(finished, key=lambda r: r["metric"]) if finished else None
+    if best is not None:
+        shutil.rmtree(out / "best", ignore_errors=True)
+        shutil.copytree(best["checkpoint"], out / "best")
+        best = best | {"exported": str(out / "best")}
+    return {"env_id": env_id, "algo": algo, "timesteps": timesteps, "metric": METRIC, "trials": rows, "best": best}
+
+
+def markdown(doc: dict) -> str:
+    lines = [f"# Sweep: {doc['env_id']}, {doc['algo']}, {len(doc['trials'])} trials to {doc['timesteps']} steps", "",
+             f"metric: {doc['metric']} on the probe episodes (lower is better)", "",
+             "| trial | config | metric | status | steps |", "|---|---|---|---|---|"]
+    for i, r in enumerate(doc["trials"]):
+        metric = "n/a" if r["metric"] is None else f"{r['metric']:.4f}"
+        config = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["config"].items())
+        lines.append(f"| {i} | {config} | {metric} | {r['status']}{': ' + r['error'][:80] if r['error'] else ''} | "
+                     f"{r['timesteps']} |")
+    best = doc["best"]
+    lines += ["", f"best: {best['metric']:.4f}, exported to {best['exported']}" if best else "best: none finished"]
+    return "\n".join(lines) + "\n"
