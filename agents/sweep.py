@@ -117,9 +117,10 @@ def _summary(grid, env_id: str, algo: str, timesteps: int, out: Path) -> dict:
         metrics = result.metrics or {}
         reached = metrics.get("timesteps", 0)
         status = "error" if result.error else ("done" if reached >= timesteps else "stopped early")
-        rows.append({"config": result.config, "metric": metrics.get(METRIC), "status": status,
-                     "timesteps": reached, "checkpoint": result.checkpoint.path if result.checkpoint else None,
-                     "error": str(result.error) if result.error else None})
+        rows.append({"config": result.config or _params(result.path), "metric": metrics.get(METRIC),
+                     "status": status, "timesteps": reached,
+                     "checkpoint": result.checkpoint.path if result.checkpoint else None,
+                     "error": str(result.error).strip().splitlines()[-1] if result.error else None})
     finished = [r for r in rows if r["metric"] is not None and r["checkpoint"] is not None]
     best = min(finished, key=lambda r: r["metric"]) if finished else None
     if best is not None:
@@ -127,6 +128,12 @@ def _summary(grid, env_id: str, algo: str, timesteps: int, out: Path) -> dict:
         shutil.copytree(best["checkpoint"], out / "best")
         best = best | {"exported": str(out / "best")}
     return {"env_id": env_id, "algo": algo, "timesteps": timesteps, "metric": METRIC, "trials": rows, "best": best}
+
+
+def _params(trial_dir: str | None) -> dict:
+    """A trial's config from its folder (a restored sweep's errored trials come back without one)."""
+    path = Path(trial_dir or "") / "params.json"
+    return json.loads(path.read_text()) if path.is_file() else {}
 
 
 def markdown(doc: dict) -> str:

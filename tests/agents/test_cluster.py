@@ -151,7 +151,7 @@ def test_a_crashed_trial_is_reported_and_a_sweep_resumes(local_ray, tmp_path):
     statuses = {lr: {t["status"] for t in doc["trials"] if t["config"]["learning_rate"] == lr} for lr in (-1.0, 3.0e-4)}
     assert statuses[-1.0] == {"error"} and statuses[3.0e-4] <= {"done", "stopped early"}, doc["trials"]  # the rest ran
     crashed = next(t for t in doc["trials"] if t["status"] == "error")
-    assert crashed["metric"] is None and crashed["error"]
+    assert crashed["metric"] is None and crashed["error"] == "ValueError: Invalid learning rate: -1.0"
     assert doc["best"]["config"]["learning_rate"] == 3.0e-4
     again = sweep("QuadManip-Stance-v0", algo="sac", trials=3, timesteps=32, out=out, env_kwargs=TINY, config=path,
                   probe_episodes=1, resume=True)
