@@ -250,6 +250,7 @@ def test_the_oracle_takes_each_episodes_best_grid_vector():
     assert [r["k"] for r in oracle(results)] == ["b0", "a1"]
 
 
+@pytest.mark.slow  # 24 s; the oracle's logic is the unit test above
 def test_headroom_adds_the_grid_and_its_oracle(tmp_path):
     doc = evaluate("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY, headroom=True)
     policies = doc["contexts"]["train_like"]["policies"]

@@ -36,6 +36,7 @@ def _rollout(venv, steps=5):
     return rows
 
 
+@pytest.mark.slow  # 22 s; the default suite's Ray evaluation and sweep hold equality and the plumbing
 def test_ray_workers_give_the_trajectories_of_subprocesses(local_ray):
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
@@ -53,6 +54,7 @@ def test_ray_workers_give_the_trajectories_of_subprocesses(local_ray):
         subproc.close()
 
 
+@pytest.mark.slow  # 19 s
 def test_a_dead_worker_is_restarted_and_its_episode_reported(local_ray):
     venv = RayVecEnv(_factories(1), max_restarts=1)
     try:
