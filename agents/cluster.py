@@ -165,8 +165,6 @@ class RayVecEnv(VecEnv):
 
     def _when_back(self, index: int, call, timeout: float = 120.0):
         """`call(actor)`'s result once Ray has restarted the actor (it refuses calls while it restarts)."""
-        import time
-
         deadline = time.monotonic() + timeout
         while True:
             try:
@@ -210,16 +208,6 @@ class RayVecEnv(VecEnv):
 
 # ----- scaling (`quadmanip bench --cluster`) -----
 
-def _steps_per_second(venv, steps: int) -> float:
-    venv.seed(0)
-    venv.reset()
-    actions = np.zeros((venv.num_envs, *venv.action_space.shape), dtype=np.float32)
-    start = time.perf_counter()
-    for _ in range(steps):
-        venv.step(actions)
-    return venv.num_envs * steps / (time.perf_counter() - start)
-
-
 def scaling(env_id: str = "QuadManip-Trot-v0", n_envs=(1, 2), steps: int = 12, pings: int = 200,
             workers=(8, 32, 128), progress=None) -> dict:
     """Env steps per second through SubprocVecEnv and RayVecEnv (zero actions, a local Ray), per number of
@@ -230,6 +218,7 @@ def scaling(env_id: str = "QuadManip-Trot-v0", n_envs=(1, 2), steps: int = 12, p
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     from agents.common import make_env
+    from quadmanip_gym.throughput import steps_per_second
 
     start_ray(num_cpus=max(n_envs))
     out = {"env_id": env_id, "steps": steps, "subproc": {}, "ray": {}}
@@ -238,7 +227,7 @@ def scaling(env_id: str = "QuadManip-Trot-v0", n_envs=(1, 2), steps: int = 12, p
             fns = [partial(make_env, env_id) for _ in range(n)]
             venv = SubprocVecEnv(fns, start_method="spawn") if kind == "subproc" else RayVecEnv(fns)
             try:
-                out[kind][str(n)] = _steps_per_second(venv, steps)
+                out[kind][str(n)] = steps_per_second(venv, steps)
                 if kind == "ray" and n == 1:
                     out |= _round_trip(venv, pings)
             finally:

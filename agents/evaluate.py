@@ -131,10 +131,8 @@ def _episode(job: tuple) -> dict:
     if name not in policies:
         build = {"tuner": lambda: TunerPolicy(spec, env), "optuna": lambda: fixed_policy(env, spec),
                  "spec": lambda: FixedGainPolicy(env)}
-        if name.startswith(GRID):
-            policies[name] = fixed_policy(env, spec)
-        else:
-            policies[name] = build.get(name, lambda: FixedGainPolicy(env, name))()
+        kind = "optuna" if name.startswith(GRID) else name  # a grid vector is, like Optuna's, action values by name
+        policies[name] = build.get(kind, lambda: FixedGainPolicy(env, name))()
     return run_episode(env, policies[name], seed)
 
 
@@ -147,9 +145,9 @@ def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress
         finally:
             for env in _process["envs"].values():
                 env.close()
-    results = []
     from agents.cluster import worker_pool
 
+    results = []
     with worker_pool(n_jobs, ray, _init_worker, (env_id, env_kwargs)) as pool:
         for result in pool.imap(_episode, jobs):
             results.append(result)

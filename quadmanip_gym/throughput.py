@@ -17,6 +17,18 @@ def _make_env(env_id: str, controller_overrides: dict):
     return gym.make(env_id, controller_overrides=controller_overrides)
 
 
+def steps_per_second(venv, steps: int) -> float:
+    """Env steps per second of a VecEnv over `steps` steps of every env with zero actions (the spec's gains, the
+    gait box's middle), after a seeded first reset; resets of finished episodes count, as in training."""
+    venv.seed(0)
+    venv.reset()
+    actions = np.zeros((venv.num_envs, *venv.action_space.shape), dtype=np.float32)
+    start = time.perf_counter()
+    for _ in range(steps):
+        venv.step(actions)
+    return venv.num_envs * steps / (time.perf_counter() - start)
+
+
 def vec_env_throughput(env_ids=("QuadManip-Trot-v0", "QuadManip-ForceDisturbance-v0"), n_envs=(1, 2),
                        steps: int = 12, progress=None) -> dict:
     """Env steps per second through SB3's SubprocVecEnv (zero actions: the spec's gains, the gait box's middle),
@@ -35,13 +47,7 @@ def vec_env_throughput(env_ids=("QuadManip-Trot-v0", "QuadManip-ForceDisturbance
                 venv = SubprocVecEnv([partial(_make_env, env_id, {"hot_path": path}) for _ in range(n)],
                                      start_method="spawn")  # as training makes them
                 try:
-                    venv.seed(0)
-                    venv.reset()
-                    actions = np.zeros((n, *venv.action_space.shape), dtype=np.float32)
-                    start = time.perf_counter()
-                    for _ in range(steps):
-                        venv.step(actions)
-                    out[env_id][path][str(n)] = n * steps / (time.perf_counter() - start)
+                    out[env_id][path][str(n)] = steps_per_second(venv, steps)
                 finally:
                     venv.close()
                 if progress is not None:
