@@ -7,7 +7,8 @@ import sys
 
 from quadmanip_gym import ENV_IDS
 from quadmanip_gym.cli import build_parser as simulator_parser
-from quadmanip_gym.cli import json_kwargs, positive_float, positive_int, run
+from quadmanip_gym.cli import positive_float, positive_int, run
+from quadmanip_gym.commands import json_kwargs
 
 
 def cmd_train(args) -> int:

@@ -11,8 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from controllers import kernels
-
+from controllers import motion_kernels
 from controllers.state import LEGS
 
 EE_FRAME = "end_effector"
@@ -36,35 +35,48 @@ class RobotDynamics:
     Args:
         model: pinocchio model parsed from the generated MJCF.
         foot_radius: radius of the foot spheres [m].
-        compiled: map the foot frames to their contact points with a kernel (controllers.kernels), filling
-            preallocated arrays in place; otherwise with NumPy (the reference implementation).
+        compiled: compute the feet's and the EE's points with one kernel (motion_kernels.frame_points) from pinocchio's
+            joint Jacobians and joint motions, filling preallocated arrays in place; otherwise with pinocchio's
+            frame functions and NumPy (the reference implementation).
     """
 
     def __init__(self, model: pin.Model, foot_radius: float, compiled: bool = False):
         self.model = model
-        self.data = model.createData()
+        self.data = data = model.createData()
         self.foot_radius = float(foot_radius)
         self.ee_frame = model.getFrameId(EE_FRAME)
         self.foot_frames = [model.getFrameId(f) for f in FOOT_FRAMES]
         nv, nf = model.nv, len(FOOT_FRAMES)
-        # Views into pinocchio's data, refreshed in place by computeAllTerms.
-        self.mass_matrix = self.data.M  # M(q), full symmetric
-        self.bias = self.data.nle  # h(q, u): Coriolis, centrifugal, gravity and joint damping [N, N m]
+        # Live views into pinocchio's data (its arrays are allocated once; every pass refreshes them in place).
+        self.mass_matrix = data.M  # M(q), full symmetric
+        self.bias = data.nle  # h(q, u): Coriolis, centrifugal, gravity and joint damping [N, N m]
+        self.base_rotation, self.base_pos = data.oMi[1].rotation, data.oMi[1].translation  # base to world
+        self.com = data.com[0]  # centre of mass [m, world] (computeAllTerms fills it)
         self._damping = model.damping.copy() if np.any(model.damping) else None  # viscous [N m s/rad]
         self.foot_jac = np.zeros((3 * nf, nv))  # contact points, world-aligned
         self.foot_drift = np.zeros(3 * nf)
         self.ee_jac = np.zeros((3, nv))
         self.ee_drift = np.zeros(3)
-        self.ee_pos = np.zeros(3)
-        self.base_rotation = np.eye(3)  # base to world
-        self.base_pos = np.zeros(3)
-        # (3, 6) map from a foot centre's [linear; angular] motion to its contact point's linear motion:
-        # [I, -[d]x] for d = (0, 0, -r), i.e. v_lin + w x d.
         self.compiled = compiled
-        self._frame_jac = np.zeros((nf, 6, nv))  # buffers of the compiled path
-        self._frame_acc = np.zeros((nf, 6))
         r = self.foot_radius
-        self._to_contact = np.array([[1.0, 0, 0, 0, -r, 0], [0, 1.0, 0, r, 0, 0], [0, 0, 1.0, 0, 0, 0]])
+        if compiled:  # motion_kernels.frame_points reads each frame's parent joint straight from pinocchio's data
+            frames = [*self.foot_frames, self.ee_frame]
+            joints = [model.frames[f].parentJoint for f in frames]
+            self._views = tuple(tuple(view(j) for j in joints) for view in (
+                lambda j: data.oMi[j].rotation, lambda j: data.oMi[j].translation,
+                lambda j: data.v[j].vector, lambda j: data.a[j].vector))
+            self._offsets = np.array([model.frames[f].placement.translation for f in frames])  # in the joint frame
+            self._support = np.zeros((len(frames), nv), dtype=np.bool_)
+            for k, joint in enumerate(joints):
+                for j in model.supports[joint][1:]:  # the joints from the base out to this one
+                    self._support[k, model.joints[j].idx_v : model.joints[j].idx_v + model.joints[j].nv] = True
+            self._foot_points = np.zeros((nf, 3))
+            self.ee_pos = np.zeros(3)
+        else:
+            self.ee_pos = data.oMf[self.ee_frame].translation
+            # (3, 6) map from a foot centre's [linear; angular] motion to its contact point's linear motion:
+            # [I, -[d]x] for d = (0, 0, -r), i.e. v_lin + w x d.
+            self._to_contact = np.array([[1.0, 0, 0, 0, -r, 0], [0, 1.0, 0, r, 0, 0], [0, 0, 1.0, 0, 0, 0]])
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Recompute everything at (q, v) in one computeAllTerms pass."""
@@ -72,28 +84,25 @@ class RobotDynamics:
         pin.computeAllTerms(model, data, q, v)  # also leaves data.a at zero u_dot (the drifts)
         if self._damping is not None:  # nle leaves out the joints' viscous damping, which MuJoCo applies
             self.bias += self._damping * v
+        if self.compiled:
+            rotations, translations, velocities, accelerations = self._views
+            motion_kernels.frame_points(data.J, rotations, translations, velocities, accelerations, self._offsets,
+                                 self._support, self.foot_radius, self.foot_jac, self.foot_drift, self._foot_points,
+                                 self.ee_jac, self.ee_drift, self.ee_pos)
+            return
         pin.updateFramePlacements(model, data)
         world = pin.LOCAL_WORLD_ALIGNED
-        base = data.oMi[1]
-        self.base_rotation, self.base_pos = base.rotation, base.translation
-        if self.compiled:
-            for k, frame in enumerate(self.foot_frames):
-                self._frame_jac[k] = pin.getFrameJacobian(model, data, frame, world)
-                self._frame_acc[k] = pin.getFrameClassicalAcceleration(model, data, frame, world).vector
-            kernels.contact_points(self._frame_jac, self._frame_acc, self.foot_radius, self.foot_jac, self.foot_drift)
-            self.ee_jac[:] = pin.getFrameJacobian(model, data, self.ee_frame, world)[:3]
-        else:
-            jac = np.array([pin.getFrameJacobian(model, data, f, world) for f in self.foot_frames])  # (4, 6, nv)
-            acc = np.array([pin.getFrameClassicalAcceleration(model, data, f, world).vector for f in self.foot_frames])
-            self.foot_jac = (self._to_contact @ jac).reshape(-1, model.nv)  # J_lin - [d]x J_ang per foot
-            self.foot_drift = (acc @ self._to_contact.T).reshape(-1)  # a_lin + alpha x d per foot
-            self.ee_jac = np.ascontiguousarray(pin.getFrameJacobian(model, data, self.ee_frame, world)[:3])
+        jac = np.array([pin.getFrameJacobian(model, data, f, world) for f in self.foot_frames])  # (4, 6, nv)
+        acc = np.array([pin.getFrameClassicalAcceleration(model, data, f, world).vector for f in self.foot_frames])
+        self.foot_jac = (self._to_contact @ jac).reshape(-1, model.nv)  # J_lin - [d]x J_ang per foot
+        self.foot_drift = (acc @ self._to_contact.T).reshape(-1)  # a_lin + alpha x d per foot
+        self.ee_jac = np.ascontiguousarray(pin.getFrameJacobian(model, data, self.ee_frame, world)[:3])
         self.ee_drift = pin.getFrameClassicalAcceleration(model, data, self.ee_frame, world).linear
-        self.ee_pos = data.oMf[self.ee_frame].translation
-        self.com = data.com[0]  # centre of mass [m, world] (computeAllTerms fills it)
 
     def foot_position(self, leg: int) -> np.ndarray:
         """Contact point (sphere bottom) of one foot [m, world] at the last update."""
+        if self.compiled:
+            return self._foot_points[leg].copy()
         pos = self.data.oMf[self.foot_frames[leg]].translation.copy()
         pos[2] -= self.foot_radius
         return pos

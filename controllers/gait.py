@@ -22,7 +22,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field
 
-from controllers import kernels
+from controllers import motion_kernels
 from controllers.dynamics import RobotDynamics
 from controllers.params import FootPlacement, Strict
 from controllers.state import yaw_angle, yaw_matrix
@@ -121,7 +121,7 @@ class TrotGait:
             pattern's centre under the centre of mass, so that two diagonal feet carry the
             weight without a tipping moment [m].
         swing_stiffness, swing_damping: Cartesian PD of the swing task [1/s^2, 1/s].
-        compiled: the swing feet's accelerations from one kernel (controllers.kernels.swing_accelerations)
+        compiled: the swing feet's accelerations from one kernel (controllers.motion_kernels.swing_accelerations)
             instead of NumPy per foot (the reference implementation).
     """
 
@@ -145,7 +145,7 @@ class TrotGait:
         self._swinging, self._elapsed = np.zeros(4, dtype=bool), np.zeros(4)  # buffers of the compiled path
         self._foot_pos, self._acc = np.zeros((4, 3)), np.zeros((4, 3))
         if compiled:  # compile (or load from numba's disk cache) now, not at the first swing
-            kernels.swing_accelerations(self._swinging, self._elapsed, self.liftoff, self.foothold, 0.0, 1.0, 0.0,
+            motion_kernels.swing_accelerations(self._swinging, self._elapsed, self.liftoff, self.foothold, 0.0, 1.0, 0.0,
                                         0.0, 0.0, self._foot_pos, np.zeros((12, 1)), np.zeros(1), self._acc)
 
     def set_params(self, params: GaitParams, t: float) -> None:
@@ -220,7 +220,7 @@ class TrotGait:
                 acc = np.zeros((4, 3))
             acc[leg] = ref_acc + self.kp * (ref_pos - pos) + self.kd * (ref_vel - vel)
         if self.compiled and swinging.any():
-            kernels.swing_accelerations(swinging, self._elapsed, self.liftoff, self.foothold, fp.swing_height,
+            motion_kernels.swing_accelerations(swinging, self._elapsed, self.liftoff, self.foothold, fp.swing_height,
                                         p.swing_duration, fp.touchdown_speed, self.kp, self.kd, self._foot_pos,
                                         dyn.foot_jac, v, self._acc)
             acc = self._acc

@@ -81,7 +81,7 @@ class QPWeights(Strict):
 
     Each is scaled to its residual's unit: the base rows are in N and N m, the
     arm rows in rad/s^2; the force regularisation pulls towards the weight share
-    (see controllers.qp.Regularization), so it does not bias the base.
+    (see controllers.ingredients.Regularization), so it does not bias the base.
     """
 
     base_linear: PositiveFloat  # Q_b, rows of M_b xdd_b - F_b^d [1/N^2]

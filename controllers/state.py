@@ -56,6 +56,12 @@ def quat_wxyz_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
     return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
 
 
+def matrix_to_quat_wxyz(rotation: np.ndarray) -> list[float]:
+    """Quaternion (w, x, y, z) of a rotation matrix (pinocchio's conversion): MuJoCo's order."""
+    x, y, z, w = pin.Quaternion(np.asarray(rotation, dtype=float)).coeffs()
+    return [float(w), float(x), float(y), float(z)]
+
+
 def yaw_angle(rotation: np.ndarray) -> float:
     """Heading [rad] of a rotation matrix: the angle of its x axis in the world's horizontal plane."""
     return float(np.arctan2(rotation[1, 0], rotation[0, 0]))

@@ -16,40 +16,27 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg.lapack import dposv
 
 from controllers import kernels
-from controllers.dynamics import RobotDynamics, cross
+from controllers.dynamics import RobotDynamics
 from controllers.params import ControllerParams, ImpedanceParams
-from controllers.qp import (
+from controllers.ingredients import (
     ArmAccelerationCost,
     BaseWrenchCost,
     DynamicsConsistency,
     FootTasks,
     FrictionPyramids,
     JointLimits,
-    PatternQP,
-    QPLayout,
-    QPProblem,
     Regularization,
-    Tick,
     TorqueLimits,
 )
+from controllers.qp import PatternQP, QPLayout, QPProblem, Tick
+from controllers.references import TemplateReferences
 from controllers.solver import SolveResult, make_solver, solve_with_fallbacks
 from controllers.state import INDEX
 from controllers.template import ImpedanceTemplate
 
 ALL_STANCE = (True, True, True, True)
-_EYE3 = np.eye(3)
-_EYE7 = np.eye(INDEX.arm_v.stop - INDEX.arm_v.start)
-
-
-def det3(matrix: np.ndarray) -> float:
-    """Determinant of a 3x3 matrix (np.linalg.det's call overhead dominates at this size)."""
-    (a, b, c), (d, e, f), (g, h, i) = matrix.tolist()
-    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-
-
 class TickTiming(NamedTuple):
     """Wall time of one tick's stages [us]."""
 
@@ -126,31 +113,18 @@ class WholeBodyImpedanceController:
         self.ingredients = [self.base_cost, self.arm_cost, self.regularization, self.dynamics, self.feet,
                             self.friction, self.torque_limits, self.joint_limits]
         self._saturation = 0.999 * self.torque_limits.tau_max  # a torque this close to its limit counts as a hit
-        self._kr, self._dr = (np.array(x, dtype=float) for x in (params.orientation_stiffness, params.orientation_damping))
-        self._kinematic_pinv = params.arm_pseudo_inverse == "kinematic"
         # One problem and one pair of solvers per contact pattern, made on first use (PIQP is set up once each).
         self._per_pattern: dict[tuple, tuple[PatternQP, object, object]] = {}
         self.problem: QPProblem | None = None  # the problem of the last tick
         self.layout: QPLayout | None = None  # its variable layout
         make_solver(params.solver), make_solver(params.fallback_solver)  # fail now on an unknown solver name
-        self._gains = np.zeros((7, 3))  # K_b, D_b, K_e, D_e, M_e, K_r, D_r per world axis (the compiled stage's)
+        self.refs = TemplateReferences(params, self.compiled)
         self.template: ImpedanceTemplate | None = None  # the template's own state, integrated from the measured force
         self.set_impedance(impedance)
         self.reference: ImpedanceReference | None = None
         self._last_torques = np.zeros(INDEX.nv - 6)
         self._dynamics_us = 0.0
         self._no_swing = np.zeros(3 * 4)
-        # The compiled references stage packs its inputs and outputs (one kernel argument costs ~0.3 us).
-        n_arm = INDEX.arm_v.stop - INDEX.arm_v.start
-        self._gains[5], self._gains[6] = self._kr, self._dr
-        self._template_anchor = params.ee_spring_anchor == "template"
-        self._settings = np.array([params.posture_stiffness, params.posture_damping, params.pinv_damping,
-                                   params.manipulability_threshold, float(self._kinematic_pinv),
-                                   float(self._template_anchor)])
-        self._anchor = np.zeros((5, 3))  # x_b^d, xd_b^d, x_be^d, and the template base's position and velocity
-        self._refs = np.zeros(12 + 4 * n_arm)
-        self._ref_views = (self._refs[0:3], self._refs[3:6], self._refs[6:9], self._refs[9:12],
-                           self._refs[12 : 12 + 3 * n_arm].reshape(n_arm, 3), self._refs[12 + 3 * n_arm :])
         self._torques, self._forces, self._applied = np.zeros(self._last_torques.size), np.zeros(12), np.zeros(3)
         if self.compiled:
             self._warm_up(model)
@@ -167,14 +141,12 @@ class WholeBodyImpedanceController:
     def set_impedance(self, impedance: ImpedanceParams) -> None:
         """Change the rendered template (masses, stiffnesses, dampings)."""
         self.impedance = impedance
-        self._mb, self._kb, self._db, self._me, self._ke, self._de = (np.array(x, dtype=float) for x in (
-            impedance.base_mass, impedance.base_stiffness, impedance.base_damping,
-            impedance.ee_mass, impedance.ee_stiffness, impedance.ee_damping))
+        self._mb = np.array(impedance.base_mass, dtype=float)
         self.base_cost.mass = self._mb
+        self.refs.set_impedance(impedance)
         self.arm_cost.weight = self.params.weights.arm_weight(impedance.ee_mass)  # Q_a follows M_e
         for pattern, _, _ in set(self._per_pattern.values()):  # patterns made so far; new ones set it up
             pattern.set_weight(self.arm_cost, self.arm_cost.weight)
-        self._gains[:5] = self._kb, self._db, self._ke, self._de, self._me
         state = None if self.template is None else self.template.state
         self.template = ImpedanceTemplate(impedance, self.params.control_period)  # the new gains, the same state
         self.template.reset(state)
@@ -212,7 +184,7 @@ class WholeBodyImpedanceController:
 
     def _set_reference(self, reference: ImpedanceReference) -> None:
         self.reference = reference
-        self._anchor[:3] = reference.base_pos, reference.base_vel, reference.ee_offset
+        self.refs.set_anchor(reference.base_pos, reference.base_vel, reference.ee_offset)
 
     def compute(
         self,
@@ -274,71 +246,18 @@ class WholeBodyImpedanceController:
         """This tick's references and its contact pattern's QP, filled (the assembly stage)."""
         swing = self._no_swing if swing_acc_des is None else np.ascontiguousarray(swing_acc_des, dtype=float).reshape(-1)
         ee_force = np.ascontiguousarray(ee_force, dtype=float)
-        if self._template_anchor:
+        if self.refs.template_anchor:
             self.template.step(ee_force)  # the template at this tick: driven by the force measured up to now
-        references = self._references_compiled if self.compiled else self._references
-        tick = references(q, v, ee_force, swing)
+        tick = self.refs(self.dyn, self.reference, self.template.state, q, v, ee_force, swing)
         entry = self._pattern(stance)
         self.problem = entry[0].fill(tick)
         self.layout = entry[0].layout
         return tick, entry
 
-    def _references(self, q, v, ee_force, swing) -> Tick:
-        """The template's references (eqs. 5-9), world frame (NumPy, the reference implementation)."""
-        dyn, ref, p = self.dyn, self.reference, self.params
-        base_vel, base_omega = dyn.base_world_velocity(v)
-        ee_vel = dyn.ee_jac @ v
-        if self._template_anchor:  # the EE spring's other end: the template's base, or the actual one
-            state = self.template.state
-            spring_base_pos, spring_base_vel = ref.base_pos + state[:, 0], ref.base_vel + state[:, 2]
-        else:
-            spring_base_pos, spring_base_vel = dyn.base_pos, base_vel
-        offset_err = (dyn.ee_pos - spring_base_pos) - ref.ee_offset  # x_be - x_be^d
-        offset_vel = ee_vel - spring_base_vel  # xd_be - xd_be^d (the desired offset is constant)
-        spring_e = self._ke * offset_err + self._de * offset_vel  # the EE spring's pull on the base
-        force_des = self._kb * (ref.base_pos - dyn.base_pos) + self._db * (ref.base_vel - base_vel) + spring_e
-        rot_err = pin.log3(ref.base_rotation @ dyn.base_rotation.T)
-        torque_des = self._kr * rot_err - self._dr * base_omega
-        ee_acc_des = (ee_force - spring_e) / self._me
-        # Damped pseudo-inverse of the arm's EE Jacobian (world frame) in the configured joint metric W:
-        # J# = W^-1 J^T (J W^-1 J^T + l^2 I)^-1, and the posture's null-space projector N = I - J# J.
-        jac_arm = dyn.ee_jac[:, INDEX.arm_v]
-        pinv = self._arm_pseudo_inverse(jac_arm)
-        null = _EYE7 - pinv @ jac_arm
-        posture_acc = p.posture_stiffness * (ref.arm_posture - q[INDEX.arm_q]) - p.posture_damping * v[INDEX.arm_v]
-        coriolis = cross(v[3:6], v[:3])  # base w x v_lin (body frame)
-        return Tick(dyn, q, v, ee_force, swing, force_des, torque_des, ee_acc_des, coriolis, pinv, null @ posture_acc)
-
-    def _references_compiled(self, q, v, ee_force, swing) -> Tick:
-        """The compiled twin of `_references` (one kernel call)."""
-        dyn, ref = self.dyn, self.reference
-        if self._template_anchor:
-            state = self.template.state
-            np.add(ref.base_pos, state[:, 0], out=self._anchor[3])
-            np.add(ref.base_vel, state[:, 2], out=self._anchor[4])
-        kernels.references(v, q[INDEX.arm_q], dyn.base_pos, dyn.base_rotation, dyn.ee_pos, dyn.ee_jac,
-                           dyn.mass_matrix[INDEX.arm_v, INDEX.arm_v], self._anchor, ref.base_rotation, ref.arm_posture,
-                           self._gains, self._settings, ee_force, self._refs)
-        force_des, torque_des, ee_acc_des, coriolis, pinv, null_posture_acc = self._ref_views
-        return Tick(dyn, q, v, ee_force, swing, force_des, torque_des, ee_acc_des, coriolis, pinv, null_posture_acc)
-
-    def _arm_pseudo_inverse(self, jac_arm: np.ndarray) -> np.ndarray:
-        """J# of the arm's EE Jacobian in the configured metric, damped near singularities (7 x 3)."""
-        p = self.params
-        manipulability = np.sqrt(max(det3(jac_arm @ jac_arm.T), 0.0))
-        ratio = min(manipulability / p.manipulability_threshold, 1.0)
-        damping2 = (p.pinv_damping * (1.0 - ratio)) ** 2
-        if self._kinematic_pinv:  # W = I
-            return dposv(jac_arm @ jac_arm.T + damping2 * _EYE3, jac_arm)[1].T
-        minv_jt = dposv(self.dyn.mass_matrix[INDEX.arm_v, INDEX.arm_v], jac_arm.T)[1]  # W = M_a: M_a^-1 J^T
-        return dposv(jac_arm @ minv_jt + damping2 * _EYE3, minv_jt.T)[1].T
-
     def posture_error(self, q: np.ndarray) -> np.ndarray:
         """N (q_a^d - q_a) [rad] at the last refresh: the part of the arm's posture error that the EE task leaves
         to the posture task. It is zero where the posture task has put the arm (at rest: its equilibrium)."""
-        jac_arm = self.dyn.ee_jac[:, INDEX.arm_v]
-        null = _EYE7 - self._arm_pseudo_inverse(jac_arm) @ jac_arm
-        return null @ (self.reference.arm_posture - q[INDEX.arm_q])
+        return self.refs.null_space(self.dyn) @ (self.reference.arm_posture - q[INDEX.arm_q])
 
     def _pattern(self, stance) -> tuple[PatternQP, object, object]:
         entry = self._per_pattern.get(stance)

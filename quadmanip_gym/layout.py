@@ -80,19 +80,25 @@ class Layout:
     def describe(self) -> str:
         return "\n".join(f"{s.start}:{s.stop} {e.name}: {e.meaning}" for e, s in zip(self.entries, self.slices.values()))
 
+    @classmethod
+    def from_table(cls, table: str) -> "Layout":
+        """A layout from a text table, one entry a line: name, size, meaning (blank lines are skipped)."""
+        rows = (line.split(None, 2) for line in table.strip().splitlines() if line.strip())
+        return cls(tuple(Entry(name, int(size), meaning) for name, size, meaning in rows))
 
-OBSERVATION = Layout((
-    Entry("spec", 6, "log10 of the spec: M_b [kg], K_b [N/m], zeta_b, M_e [kg], K_e [N/m], zeta_e"),
-    Entry("force_mean", 3, "EE force over the last segment, mean [N] / 50"),
-    Entry("force_std", 3, "EE force over the last segment, standard deviation [N] / 50"),
-    Entry("base_displacement", 3, "base displacement from its desired position [m] x 10"),
-    Entry("base_velocity", 3, "base velocity [m/s]"),
-    Entry("ee_displacement", 3, "EE displacement from its desired position [m] x 10"),
-    Entry("ee_velocity", 3, "EE velocity [m/s]"),
-    Entry("gait_phase", 2, "gait phase of leg LF as (sin, cos) (trot; 0 in stance)"),
-    Entry("stance", 4, "stance flags of legs lf, lh, rf, rh (1 stance)"),
-    Entry("render_error", 2, "last segment's dimensionless base and EE errors against the spec's template"),
-    Entry("action", 8, "the parameters in force, as action values in [-1, 1] (the gait's two trot only)"),
-    Entry("command", 2, "commanded planar velocity [m/s] (trot)"),
-    Entry("time", 1, "time since the episode start / episode duration"),
-))
+
+OBSERVATION = Layout.from_table("""
+spec               6  log10 of the spec: M_b [kg], K_b [N/m], zeta_b, M_e [kg], K_e [N/m], zeta_e
+force_mean         3  EE force over the last segment, mean [N] / 50
+force_std          3  EE force over the last segment, standard deviation [N] / 50
+base_displacement  3  base displacement from its desired position [m] x 10
+base_velocity      3  base velocity [m/s]
+ee_displacement    3  EE displacement from its desired position [m] x 10
+ee_velocity        3  EE velocity [m/s]
+gait_phase         2  gait phase of leg LF as (sin, cos) (trot; 0 in stance)
+stance             4  stance flags of legs lf, lh, rf, rh (1 stance)
+render_error       2  last segment's dimensionless base and EE errors against the spec's template
+action             8  the parameters in force, as action values in [-1, 1] (the gait's two trot only)
+command            2  commanded planar velocity [m/s] (trot)
+time               1  time since the episode start / episode duration
+""")

@@ -4,15 +4,12 @@ One code path: `build_spec` writes an `mujoco.MjSpec` from the HyQ URDF shipped
 by example-robot-data (masses, inertias, joint placements and limits) and the
 Gen3 parameter table in `assets/kinova_gen3.yaml`; its MJCF text is compiled by
 MuJoCo and parsed by pinocchio's MJCF reader. Collision geometry is primitive
-(boxes, capsules, a sphere per foot). HyQ's meshes ship as .dae, which MuJoCo does
-not load: with `visual_meshes` they are converted to .stl once (trimesh's collada
-reader) and drawn as visual-only geoms (no contact, no mass; the primitives they
-cover move to a hidden geom group). The Gen3 stays primitive: no meshes offline.
+(boxes, capsules, a sphere per foot); with `visual_meshes` HyQ's own meshes are drawn
+over it (quadmanip_gym.hyq). The Gen3 stays primitive: no meshes offline.
 """
 
 from __future__ import annotations
 
-import os
 import tempfile
 from dataclasses import dataclass
 from functools import cached_property
@@ -23,10 +20,10 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import yaml
-from scipy.spatial.transform import Rotation
 
-from controllers.state import INDEX, LEGS
+from controllers.state import INDEX, LEGS, matrix_to_quat_wxyz
 from quadmanip_gym.config import RobotConfig
+from quadmanip_gym.hyq import add_visual_meshes, hyq_urdf_model
 
 FOOT_SITES = tuple(f"{leg}_foot" for leg in LEGS)
 EE_SITE = "end_effector"
@@ -44,77 +41,11 @@ _ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 2, 1  # collide with the floor, not with ea
 _TOOL_MASS = 1e-6  # [kg] the ideal tool flange that carries the wrist F/T sensor
 _ARM_RGBA = (0.6, 0.6, 0.65, 1.0)
 _LEG_RGBA = (0.25, 0.25, 0.3, 1.0)
-_MESH_RGBA = {"trunk": (0.55, 0.56, 0.6, 1.0), "hipassembly": (0.7, 0.35, 0.2, 1.0),
-              "upperleg": (0.3, 0.3, 0.34, 1.0), "lowerleg": (0.7, 0.7, 0.74, 1.0)}
-_HIDDEN_GROUP = 3  # MuJoCo's viewer and renderer draw geom groups 0-2 by default
-
-
-def _hyq_urdf() -> Path:
-    import example_robot_data as erd
-    from example_robot_data.robots_loader import HyQLoader
-
-    return Path(erd.getModelPath(HyQLoader.path)).resolve() / HyQLoader.path / "robots" / HyQLoader.urdf_filename
-
-
-def hyq_urdf_model() -> pin.Model:
-    """HyQ's kinematics and inertias as pinocchio parses its URDF (no geometry)."""
-    return pin.buildModelFromUrdf(str(_hyq_urdf()), pin.JointModelFreeFlyer())
-
-
-def mesh_cache() -> Path:
-    """Where converted meshes are kept ($XDG_CACHE_HOME or ~/.cache, then quadmanip_gym/meshes)."""
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadmanip_gym" / "meshes"
-
-
-def hyq_visual_meshes(model: pin.Model) -> list[tuple[int, Path, pin.SE3]]:
-    """(joint index, .stl path, placement in the joint's frame) of each HyQ visual mesh; converts a
-    .dae to .stl on first use (trimesh + pycollada), then reads the cache."""
-    import trimesh
-
-    urdf = _hyq_urdf()
-    # The URDF names meshes package://example-robot-data/...; pinocchio wants the folder that holds
-    # example-robot-data/ (urdf = <that>/example-robot-data/robots/hyq_description/robots/hyq*.urdf).
-    visuals = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=[str(urdf.parents[4])])
-    out, cache = [], mesh_cache()
-    for obj in visuals.geometryObjects:
-        source = Path(obj.meshPath)
-        if source.suffix.lower() != ".dae":
-            continue  # the URDF's primitive visuals (a foot sphere, an IMU box): ours are drawn already
-        if not np.allclose(obj.meshScale, 1.0):
-            raise ValueError(f"{source.name}: mesh scale {obj.meshScale} is not handled (expected 1 1 1)")
-        target = cache / f"hyq_{source.stem}.stl"
-        if not target.exists():
-            cache.mkdir(parents=True, exist_ok=True)
-            mesh = trimesh.load(source, force="mesh")
-            tmp = target.with_suffix(f".{os.getpid()}.tmp")  # written whole, then renamed: safe for parallel builds
-            mesh.export(tmp, file_type="stl")
-            tmp.replace(target)
-        out.append((obj.parentJoint, target, obj.placement))
-    return out
-
-
-def _add_visual_meshes(spec, bodies: dict, model: pin.Model) -> None:
-    """HyQ's meshes as visual-only geoms on their bodies; the primitives they replace are hidden."""
-    for body in bodies.values():
-        for geom in body.geoms:
-            if geom.type in (mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CAPSULE):
-                geom.group = _HIDDEN_GROUP  # still collides; just not drawn
-    for joint, path, placement in hyq_visual_meshes(model):
-        name = path.stem
-        if spec.mesh(name) is None:
-            spec.add_mesh(name=name, file=str(path))
-        bodies[joint].add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, pos=list(placement.translation),
-                               quat=_quat_wxyz(placement.rotation), contype=0, conaffinity=0, group=1,
-                               rgba=list(_MESH_RGBA.get(name.removeprefix("hyq_"), _LEG_RGBA)))
 
 
 def gen3_table() -> dict:
     """The Kinova Gen3 kinematic and inertial parameters shipped with the package."""
     return yaml.safe_load((resources.files("quadmanip_gym") / "assets" / "kinova_gen3.yaml").read_text())
-
-
-def _quat_wxyz(rotation: np.ndarray) -> list[float]:
-    return list(Rotation.from_matrix(rotation).as_quat(scalar_first=True))
 
 
 def _set_inertial(body, mass: float, com, inertia_at_com: np.ndarray) -> None:
@@ -167,7 +98,7 @@ def _add_hyq(spec, trunk, cfg: RobotConfig, velocity_limits: list[float]) -> flo
         placement = urdf.jointPlacements[j]
         link = next(f.name for f in urdf.frames if f.parentJoint == j and f.type == pin.FrameType.BODY)
         body = bodies[urdf.parents[j]].add_body(
-            name=link, pos=list(placement.translation), quat=_quat_wxyz(placement.rotation)
+            name=link, pos=list(placement.translation), quat=matrix_to_quat_wxyz(placement.rotation)
         )
         bodies[j] = body
         name = urdf.names[j]
@@ -199,7 +130,7 @@ def _add_hyq(spec, trunk, cfg: RobotConfig, velocity_limits: list[float]) -> flo
         )
         body.add_site(name=f"{leg}_foot", pos=list(foot))
     if cfg.visual_meshes:
-        _add_visual_meshes(spec, bodies, urdf)
+        add_visual_meshes(spec, bodies, urdf)
     return foot_radius
 
 
@@ -210,7 +141,7 @@ def _add_gen3(spec, trunk, cfg: RobotConfig, velocity_limits: list[float]) -> No
     the joints have no armature and no damping.
     """
     table = gen3_table()
-    mount_quat = list(Rotation.from_euler("xyz", cfg.mount.rpy).as_quat(scalar_first=True))
+    mount_quat = matrix_to_quat_wxyz(pin.rpy.rpyToMatrix(*cfg.mount.rpy))  # roll, pitch, yaw about fixed x, y, z
     parent = trunk
     links = table["links"]
     for i, link in enumerate(links):

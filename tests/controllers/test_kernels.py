@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controllers import kernels
+from controllers import kernels, motion_kernels
 from controllers.dynamics import RobotDynamics
 from controllers.gait import swing_reference
 from controllers.qp import gram
@@ -17,7 +17,7 @@ def test_log3_equals_pinocchio(angle):
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
         rotation = pin.exp3(angle * axis)
-        ours = kernels.log3(rotation)
+        ours = motion_kernels.log3(rotation)
         np.testing.assert_allclose(pin.exp3(ours), rotation, atol=1e-12)
         if angle < np.pi:  # at pi itself, w and -w are the same rotation and either is right
             np.testing.assert_allclose(ours, pin.log3(rotation), atol=1e-9 if angle > 3 else 1e-12)
@@ -38,14 +38,22 @@ def test_gram_equals_the_numpy_stacking():
 
 
 def test_compiled_dynamics_equal_the_numpy_ones(robot, stand_state):
-    q, v = stand_state
-    v = v + np.random.default_rng(1).normal(0, 0.3, v.size)
+    """motion_kernels.frame_points against pinocchio's frame functions, on states with a tilted, turned base."""
+    rng = np.random.default_rng(1)
     reference, compiled = (RobotDynamics(robot.pin_model, robot.foot_radius, c) for c in (False, True))
-    for dyn in (reference, compiled):
-        dyn.update(q, v)
-    for name in ("foot_jac", "foot_drift", "ee_jac", "ee_drift", "ee_pos", "mass_matrix", "bias"):
-        np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name), rtol=1e-13, atol=1e-13,
-                                   err_msg=name)
+    for _ in range(5):
+        q, v = stand_state[0].copy(), stand_state[1] + rng.normal(0, 0.3, stand_state[1].size)
+        q[:3] += rng.normal(0, 0.1, 3)
+        q[3:7] = rng.normal(0, 1, 4) + np.array([0, 0, 0, 3.0])  # x, y, z, w: within ~40 deg of upright
+        q[3:7] /= np.linalg.norm(q[3:7])
+        q[7:] += rng.normal(0, 0.2, q.size - 7)
+        for dyn in (reference, compiled):
+            dyn.update(q, v)
+        for name in ("foot_jac", "foot_drift", "foot_pos", "ee_jac", "ee_drift", "ee_pos", "mass_matrix", "bias",
+                     "base_rotation", "base_pos", "com"):
+            np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name), rtol=1e-12, atol=1e-12,
+                                       err_msg=name)
+        assert np.abs(compiled.foot_drift).max() > 0.1  # the drifts are not trivially zero at these speeds
 
 
 @pytest.mark.parametrize("s", [0.0, 0.1, 0.5, 0.93, 1.0, 1.2])
@@ -57,7 +65,7 @@ def test_swing_accelerations_equal_the_numpy_swing_pd(s):
     swinging = np.array([True, False, False, True])
     elapsed = np.full(4, s * duration)
     acc = np.full((4, 3), np.nan)
-    kernels.swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, speed, kp, kd, foot_pos,
+    motion_kernels.swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, speed, kp, kd, foot_pos,
                                 foot_jac, v, acc)
     for leg in range(4):
         if not swinging[leg]:

@@ -4,16 +4,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controllers.qp import (
-    Block,
-    FrictionPyramids,
-    Ingredient,
-    JointLimits,
-    PatternQP,
-    QPLayout,
-    Regularization,
-    Rows,
-)
+from controllers.ingredients import FrictionPyramids, JointLimits, Regularization
+from controllers.qp import Block, Ingredient, PatternQP, QPLayout, Rows
 from controllers.solver import make_solver
 from controllers.state import INDEX
 

@@ -6,7 +6,7 @@ import pytest
 
 from controllers.dynamics import cross
 from controllers.state import quat_wxyz_to_matrix, yaw_angle, yaw_matrix
-from controllers.wbc import det3
+from controllers.references import det3
 
 
 @pytest.mark.parametrize("seed", range(5))
