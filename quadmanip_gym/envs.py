@@ -31,8 +31,7 @@ import numpy as np
 
 from controllers.gait import PAPER_GAITS, GaitParams
 from controllers.params import ControllerParams
-from controllers.template import ImpedanceTemplate
-from quadmanip_gym import metrics, reward
+from quadmanip_gym import reward
 from quadmanip_gym.closed_loop import ClosedLoop
 from quadmanip_gym.config import ConfigError, EnvConfig, load, load_env_config, load_robot_config
 from quadmanip_gym.layout import GAIN_ACTIONS, OBSERVATION, SPEC_KEYS, action_names, to_physical
@@ -43,11 +42,11 @@ from quadmanip_gym.sampling import (
     clamp_gait,
     clamp_to_renderable,
     impedance,
-    push_magnitude,
     sample_command,
     sample_force,
     sample_spec,
 )
+from quadmanip_gym.segment import Counters, Episode, score
 from quadmanip_gym.sim import SimulationDiverged
 
 PAPER_SPEC = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0,
@@ -153,7 +152,7 @@ class QuadManipEnv(gym.Env):
         noise = cfg.initial_velocity_noise
         if noise > 0:
             self.loop.sim.kick(rng.uniform(-noise, noise, self.loop.sim.model.nv))
-        self._episode = _Episode(self, force, command)
+        self._episode = Episode(self.spec_gains, force, command, self.dt, self.cfg, len(self._names))
         if self._logger is not None:
             self._logger.new_episode()
         if self.render_mode is not None:
@@ -168,9 +167,10 @@ class QuadManipEnv(gym.Env):
             raise RuntimeError(f"{self.env_id}: call reset() before step()")
         action, clipped = self._check_action(action)
         values, ticks, clamped = self._apply(action)
-        before = _Counters(self.loop)
+        before = Counters(self.loop)
         rows, reason = self._run_segment(ticks, before)
-        info = self._score(rows, reason, before, values, clipped) | {"clamped": clamped}
+        info = score(rows, reason, before, self.loop, self.cfg, self._episode, self.spec_gains, values, clipped)
+        info |= {"clamped": clamped}
         terminated = bool(reason)
         truncated = (not terminated) and self.loop.time >= self.cfg.episode_duration - 1e-9
         return self._observation(), info["reward"], terminated, truncated, info
@@ -204,7 +204,7 @@ class QuadManipEnv(gym.Env):
             duration = 1.0 / gait.step_frequency
         return values, max(1, round(duration / self.dt)), clamped
 
-    def _run_segment(self, ticks: int, before: "_Counters") -> tuple[np.ndarray, str]:
+    def _run_segment(self, ticks: int, before: Counters) -> tuple[np.ndarray, str]:
         """Run the loop for `ticks` (or until a fall or a divergence): per tick a row (reward.N_COLUMNS)."""
         ep, loop, renderer, logger = self._episode, self.loop, self._renderer, self._logger
         rows = np.empty((ticks, reward.N_COLUMNS))
@@ -236,45 +236,6 @@ class QuadManipEnv(gym.Env):
         if not reason and held > self.cfg.max_failures_per_segment:
             reason = f"repeated QP failure: {held} ticks held the previous torques in one segment"
         return rows[:filled], reason
-
-    def _score(self, rows: np.ndarray, reason: str, before: "_Counters", values: dict, clipped: bool) -> dict:
-        ep, events = self._episode, self.loop.events
-        n = len(rows)
-        seconds = n * self.dt  # rates x duration: an episode's reward does not depend on how many steps it took
-        forces = rows[:, reward.FORCE]
-        ep.force_stats = np.r_[forces.mean(axis=0), forces.std(axis=0)] if n else np.zeros(6)
-        errors = reward.segment_errors(rows, ep.scale)
-        ep.errors = errors.render
-        travel = float(np.linalg.norm((self.loop.sim.base_position() - before.position)[:2]))
-        energy = metrics.energy_figures(events.energy - before.energy, seconds, self.loop.controller.weight, travel)
-        qp_failures = events.qp_failures - before.qp_failures
-        saturation = (events.torque_limit_hits - before.saturated) / max(n, 1)
-        fell = bool(reason) and not reason.startswith("repeated")  # a diverged simulation is as bad as a fall
-        terms = reward.reward_terms(self.cfg.reward, errors, seconds, energy["energy_J"], fell, qp_failures, saturation)
-        deviation = float(np.mean([abs(math.log(values[k] / self.spec_gains[k])) for k in SPEC_KEYS]))
-        return {
-            "reward": float(sum(terms.values())),
-            "reward_terms": terms,
-            "render_error": reward.combined(errors.render, self.cfg.reward),
-            "render_error_base": errors.render[0], "render_error_ee": errors.render[1],
-            "track_error": reward.combined(errors.track, self.cfg.reward),
-            "track_error_base": errors.track[0], "track_error_ee": errors.track[1],
-            "render_error_mm": errors.render_mm,
-            "spec_deviation": deviation,
-            "spec": dict(self.spec_gains),
-            "parameters": values,
-            "action_clipped": clipped,
-            "qp_failures": qp_failures,
-            "torque_saturation": saturation,
-            "velocity_limit_hits": events.velocity_limit_hits - before.speed_hits,
-            "energy_J": energy["energy_J"],
-            "mechanical_power_W": energy["mean_power_W"],
-            "cost_of_transport": energy["cost_of_transport"],
-            "fell": fell,
-            "termination_reason": reason,
-            "simulated_time": self.loop.time,
-            "segment_seconds": seconds,
-        }
 
     def _observation(self) -> np.ndarray:
         ep, loop = self._episode, self.loop
@@ -314,28 +275,3 @@ class QuadManipEnv(gym.Env):
 def _paper_gait(name: str) -> GaitParams:
     df, fs = PAPER_GAITS[name]
     return GaitParams(duty_factor=df, step_frequency=fs)
-
-
-class _Episode:
-    """What one episode is about (spec template, push, command) and what the observation carries over."""
-
-    def __init__(self, env: QuadManipEnv, force, command: np.ndarray):
-        self.force = force
-        self.command = np.asarray(command, dtype=float)
-        self.spec_template = ImpedanceTemplate(impedance(env.spec_gains), env.dt)
-        self.magnitude = push_magnitude(force)
-        self.scale = reward.error_scale(env.spec_gains, self.magnitude, env.cfg.reward.scale_floor)
-        self.action = np.zeros(len(env._names))
-        self.force_stats = np.zeros(6)
-        self.errors = (0.0, 0.0)
-        self.last_record = None
-
-
-class _Counters:
-    """The loop's event counters at the start of a segment."""
-
-    def __init__(self, loop: ClosedLoop):
-        e = loop.events
-        self.qp_failures, self.saturated, self.speed_hits = e.qp_failures, e.torque_limit_hits, e.velocity_limit_hits
-        self.energy, self.held = e.energy, e.held_torques
-        self.position = loop.sim.base_position()
