@@ -19,7 +19,7 @@ FOOT_FRAMES = tuple(f"{leg}_foot" for leg in LEGS)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for 3-vectors (np.cross costs ~50 us per call in numpy 2, this ~1 us: Python floats, one array)."""
+    """a x b for 3-vectors, in Python floats (np.cross's call overhead dominates at this size)."""
     (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 

@@ -41,7 +41,7 @@ class TemplateReferences:
         self.template_anchor = params.ee_spring_anchor == "template"
         self._kinematic_pinv = params.arm_pseudo_inverse == "kinematic"
         self._kr, self._dr = (np.array(x, dtype=float) for x in (params.orientation_stiffness, params.orientation_damping))
-        # The compiled stage packs its inputs and outputs (one kernel argument costs ~0.3 us).
+        # The compiled stage packs its inputs and outputs (each kernel argument has a call cost).
         self._gains = np.zeros((7, 3))  # K_b, D_b, K_e, D_e, M_e, K_r, D_r per world axis
         self._gains[5], self._gains[6] = self._kr, self._dr
         self._settings = np.array([params.posture_stiffness, params.posture_damping, params.pinv_damping,
