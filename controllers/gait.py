@@ -72,7 +72,9 @@ def push_lean(force: np.ndarray, push_height: float, weight: float) -> np.ndarra
     On two diagonal feet the QP cannot produce a moment about the support line, so without
     this shift it balances by accelerating the base, which biases the base position.
     """
-    return np.array([force[0], force[1], 0.0]) * (push_height / weight)
+    lean = np.asarray(force, dtype=float) * (push_height / weight)
+    lean[2] = 0.0
+    return lean
 
 
 def _blend(s: float) -> tuple[float, float, float]:
@@ -192,6 +194,7 @@ class TrotGait:
         acc = None
         swinging = self._swinging
         swinging[:] = False
+        any_swinging = False
         for leg in range(4):
             if self.in_stance[leg]:
                 if not (previous[leg] and not planned[leg]):  # lift off on the schedule's stance -> swing edge
@@ -207,6 +210,7 @@ class TrotGait:
                 continue
             if self.compiled:
                 swinging[leg], self._elapsed[leg], self._foot_pos[leg] = True, elapsed, dyn.foot_position(leg)
+                any_swinging = True
                 continue
             if s <= 1.0:
                 ref_pos, ref_vel, ref_acc = swing_reference(
@@ -219,7 +223,7 @@ class TrotGait:
             if acc is None:
                 acc = np.zeros((4, 3))
             acc[leg] = ref_acc + self.kp * (ref_pos - pos) + self.kd * (ref_vel - vel)
-        if self.compiled and swinging.any():
+        if any_swinging:
             motion_kernels.swing_accelerations(swinging, self._elapsed, self.liftoff, self.foothold, fp.swing_height,
                                         p.swing_duration, fp.touchdown_speed, self.kp, self.kd, self._foot_pos,
                                         dyn.foot_jac, v, self._acc)

@@ -80,7 +80,7 @@ class DaqpSolver:
             self._sense[p.n + p.n_ineq :] = 5  # equality rows
         x, _, exitflag, info = self._daqp.solve(p.H, p.c, p.C, p.upper, p.lower, self._sense, **self._settings)
         elapsed = (time.perf_counter() - start) * 1e6
-        ok = exitflag == 1 and math.isfinite(x.sum())  # a NaN or inf anywhere makes the sum non-finite
+        ok = exitflag == 1 and math.isfinite(x.dot(x))  # a NaN or inf anywhere makes x.x non-finite
         status = _DAQP_STATUS.get(exitflag, f"EXIT_{exitflag}")
         return SolveResult(x if ok else None, ok, status, self.name, info["iterations"], elapsed)
 

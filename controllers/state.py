@@ -84,7 +84,7 @@ def mujoco_to_pinocchio(
     q[3:6], q[6] = qpos[4:7], qpos[3]
     v = qvel.copy()
     rotation = quat_wxyz_to_matrix(qpos[3:7]) if base_rotation is None else base_rotation
-    v[:3] = rotation.T @ qvel[:3]
+    v[:3] = rotation.T.dot(qvel[:3])
     return q, v
 
 

@@ -97,7 +97,7 @@ class ImpedanceTemplate:
 
     def step(self, force_in_world: np.ndarray) -> None:
         """Advance one period holding the EE force [N, world frame] constant."""
-        self.state = (self._ad @ self.state.reshape(12) + self._bd @ force_in_world).reshape(3, 4)
+        self.state = (self._ad.dot(self.state.reshape(12)) + self._bd.dot(force_in_world)).reshape(3, 4)
 
     @property
     def base_displacement(self) -> np.ndarray:

@@ -190,7 +190,7 @@ class ClosedLoop:
         planted = tuple(s and c for s, c in zip(stance, touching.tolist()))
         if planted != stance:
             self.events.stance_contact_lost += sum(s and not p for s, p in zip(stance, planted))
-        self._slip += (dyn.foot_jac @ v) * self._mask_dt(planted)
+        self._slip += dyn.foot_jac.dot(v) * self._mask_dt(planted)
         base = dyn.base_pos - ref.base_pos
         ee = dyn.ee_pos - ref.base_pos - ref.ee_offset
         self.measured_force = self.sim.measured_ee_force()  # F_k, what acted during this tick

@@ -95,14 +95,14 @@ class Simulation:
         tool is massless, so the external force is its negative. Like a real sensor it
         reports the previous step's value.
         """
-        return -(self._ee_site_rot @ self._force_reading)
+        return -self._ee_site_rot.dot(self._force_reading)
 
     def step(self, torques: np.ndarray) -> None:
         """Apply joint torques [N m] (ctrl order) for one timestep; raise if the state is no longer finite."""
         self._ctrl[:] = torques
         mujoco.mj_step(self.model, self.data)
         # v.v is finite only if every entry is (one BLAS call); a finite qvel keeps qpos finite.
-        if not math.isfinite(self._qvel @ self._qvel):
+        if not math.isfinite(self._qvel.dot(self._qvel)):
             raise SimulationDiverged(f"non-finite state at t = {self.data.time:.4f} s")
         if self._bad_qacc[0]:  # MuJoCo resets the state on bad accelerations: report it, do not carry on
             raise SimulationDiverged(f"MuJoCo reported bad accelerations (mjWARN_BADQACC) at t = {self.data.time:.4f} s")
