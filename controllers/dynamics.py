@@ -35,9 +35,9 @@ class RobotDynamics:
     Args:
         model: pinocchio model parsed from the generated MJCF.
         foot_radius: radius of the foot spheres [m].
-        compiled: compute the feet's and the EE's points with one kernel (motion_kernels.frame_points) from pinocchio's
-            joint Jacobians and joint motions, filling preallocated arrays in place; otherwise with pinocchio's
-            frame functions and NumPy (the reference implementation).
+        compiled: compute the feet's and the EE's points with one kernel (motion_kernels.frame_points) from
+            pinocchio's joint Jacobians and joint motions, filling preallocated arrays in place; otherwise with
+            pinocchio's frame functions and NumPy (the reference implementation).
     """
 
     def __init__(self, model: pin.Model, foot_radius: float, compiled: bool = False):
@@ -87,8 +87,8 @@ class RobotDynamics:
         if self.compiled:
             rotations, translations, velocities, accelerations = self._views
             motion_kernels.frame_points(data.J, rotations, translations, velocities, accelerations, self._offsets,
-                                 self._support, self.foot_radius, self.foot_jac, self.foot_drift, self._foot_points,
-                                 self.ee_jac, self.ee_drift, self.ee_pos)
+                                        self._support, self.foot_radius, self.foot_jac, self.foot_drift,
+                                        self._foot_points, self.ee_jac, self.ee_drift, self.ee_pos)
             return
         pin.updateFramePlacements(model, data)
         world = pin.LOCAL_WORLD_ALIGNED

@@ -224,9 +224,9 @@ class TrotGait:
                 acc = np.zeros((4, 3))
             acc[leg] = ref_acc + self.kp * (ref_pos - pos) + self.kd * (ref_vel - vel)
         if any_swinging:
-            motion_kernels.swing_accelerations(swinging, self._elapsed, self.liftoff, self.foothold, fp.swing_height,
-                                        p.swing_duration, fp.touchdown_speed, self.kp, self.kd, self._foot_pos,
-                                        dyn.foot_jac, v, self._acc)
+            motion_kernels.swing_accelerations(swinging, self._elapsed, self.liftoff, self.foothold,
+                                               fp.swing_height, p.swing_duration, fp.touchdown_speed, self.kp,
+                                               self.kd, self._foot_pos, dyn.foot_jac, v, self._acc)
             acc = self._acc
         return (bool(self.in_stance[0]), bool(self.in_stance[1]), bool(self.in_stance[2]), bool(self.in_stance[3])), acc
 
