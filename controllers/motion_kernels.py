@@ -182,9 +182,7 @@ def frame_points(joint_jac, rotations, translations, velocities, accelerations, 
         p0, p1, p2 = point[0], point[1], point[2]
         if k < n_feet:
             p2 -= radius  # the contact point
-            for i in range(3):
-                foot_pos[k, i] = point[i]
-            foot_pos[k, 2] = p2
+            foot_pos[k, 0], foot_pos[k, 1], foot_pos[k, 2] = p0, p1, p2
             foot_drift[3 * k] = point[3] - radius * point[7]
             foot_drift[3 * k + 1] = point[4] + radius * point[6]
             foot_drift[3 * k + 2] = point[5]
