@@ -112,6 +112,11 @@ class RobotDynamics:
         """(4, 3) contact points (sphere bottoms) [m, world] at the last update (computed on demand)."""
         return np.array([self.foot_position(leg) for leg in range(len(self.foot_frames))])
 
+    @property
+    def foot_points(self) -> np.ndarray:
+        """(4, 3) contact points [m, world] at the last update: the compiled path's own buffer (read, do not keep)."""
+        return self._foot_points if self.compiled else self.foot_pos
+
     def base_world_velocity(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(linear, angular) base velocity [m/s, rad/s] in the world frame."""
         return self.base_rotation @ v[:3], self.base_rotation @ v[3:6]

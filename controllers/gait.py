@@ -123,8 +123,8 @@ class TrotGait:
             pattern's centre under the centre of mass, so that two diagonal feet carry the
             weight without a tipping moment [m].
         swing_stiffness, swing_damping: Cartesian PD of the swing task [1/s^2, 1/s].
-        compiled: the swing feet's accelerations from one kernel (controllers.motion_kernels.swing_accelerations)
-            instead of NumPy per foot (the reference implementation).
+        compiled: the per-leg loop of `update` in one kernel (controllers.motion_kernels.gait_swings) instead of
+            Python and NumPy per foot (the reference implementation).
     """
 
     def __init__(self, params: GaitParams, placement: FootPlacement, nominal_feet: np.ndarray,
@@ -145,10 +145,12 @@ class TrotGait:
         self._planned = (True, True, True, True)  # the schedule's stance at the previous tick
         self.compiled = compiled
         self._swinging, self._elapsed = np.zeros(4, dtype=bool), np.zeros(4)  # buffers of the compiled path
-        self._foot_pos, self._acc = np.zeros((4, 3)), np.zeros((4, 3))
+        self._acc, self._no_lean = np.zeros((4, 3)), np.zeros(3)
         if compiled:  # compile (or load from numba's disk cache) now, not at the first swing
-            motion_kernels.swing_accelerations(self._swinging, self._elapsed, self.liftoff, self.foothold, 0.0, 1.0, 0.0,
-                                        0.0, 0.0, self._foot_pos, np.zeros((12, 1)), np.zeros(1), self._acc)
+            motion_kernels.gait_swings(self.in_stance.copy(), self.swing_start, 0.0, self.in_stance, False,
+                                       self._no_lean, self.foothold, self.liftoff, self.foothold, 0.0, 1.0, 0.0, 0.0,
+                                       0.0, 0.0, self.foothold, np.zeros((12, 1)), np.zeros(1), self._swinging,
+                                       self._elapsed, self._acc)
 
     def set_params(self, params: GaitParams, t: float) -> None:
         """Change duty factor or step frequency at time t, keeping each leg's phase continuous."""
@@ -191,10 +193,9 @@ class TrotGait:
         first, second = _pair_stance(t - self._t_offset, p)
         planned = (first, second, second, first)  # lf, lh, rf, rh
         previous, self._planned = self._planned, planned
+        if self.compiled:
+            return self._update_compiled(t, dyn, v, touching, command_vel, lean, previous, planned)
         acc = None
-        swinging = self._swinging
-        swinging[:] = False
-        any_swinging = False
         for leg in range(4):
             if self.in_stance[leg]:
                 if not (previous[leg] and not planned[leg]):  # lift off on the schedule's stance -> swing edge
@@ -208,10 +209,6 @@ class TrotGait:
             if (touching[leg] and s > 0.5) or (s > 1.0 and elapsed - p.swing_duration > fp.max_touchdown_delay):
                 self.in_stance[leg] = True  # touched down (early or on time), or late and out of time
                 continue
-            if self.compiled:
-                swinging[leg], self._elapsed[leg], self._foot_pos[leg] = True, elapsed, dyn.foot_position(leg)
-                any_swinging = True
-                continue
             if s <= 1.0:
                 ref_pos, ref_vel, ref_acc = swing_reference(
                     self.liftoff[leg], self.foothold[leg], fp.swing_height, s, p.swing_duration
@@ -223,12 +220,23 @@ class TrotGait:
             if acc is None:
                 acc = np.zeros((4, 3))
             acc[leg] = ref_acc + self.kp * (ref_pos - pos) + self.kd * (ref_vel - vel)
-        if any_swinging:
-            motion_kernels.swing_accelerations(swinging, self._elapsed, self.liftoff, self.foothold,
-                                               fp.swing_height, p.swing_duration, fp.touchdown_speed, self.kp,
-                                               self.kd, self._foot_pos, dyn.foot_jac, v, self._acc)
-            acc = self._acc
         return (bool(self.in_stance[0]), bool(self.in_stance[1]), bool(self.in_stance[2]), bool(self.in_stance[3])), acc
+
+    def _update_compiled(self, t, dyn, v, touching, command_vel, lean, previous, planned):
+        """`update` with the per-leg loop in one kernel (motion_kernels.gait_swings); the lift-offs stay here.
+        A leg lifted off this tick has its foothold moved by the lean once more, to the same values."""
+        if previous != planned:
+            for leg in range(4):
+                if self.in_stance[leg] and previous[leg] and not planned[leg]:
+                    self._lift_off(leg, t, dyn, v, command_vel, lean)
+        p, fp = self.params, self.placement
+        retarget = fp.retarget_swing and lean is not None
+        swinging = motion_kernels.gait_swings(
+            self.in_stance, self.swing_start, t, touching, retarget, self._no_lean if lean is None else lean,
+            self._planned_foothold, self.liftoff, self.foothold, fp.swing_height, p.swing_duration,
+            fp.max_touchdown_delay, fp.touchdown_speed, self.kp, self.kd, dyn.foot_points, dyn.foot_jac, v,
+            self._swinging, self._elapsed, self._acc)
+        return tuple(self.in_stance.tolist()), self._acc if swinging else None
 
     def _lift_off(self, leg: int, t: float, dyn: RobotDynamics, v: np.ndarray, command_vel: np.ndarray, lean) -> None:
         """Start a swing: remember where the foot leaves and choose where it will land."""

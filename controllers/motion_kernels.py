@@ -244,3 +244,30 @@ def swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, 
             for j in range(v.size):
                 vel += foot_jac[row, j] * v[j]
             acc[leg, i] = ref_acc[i] + kp * (ref_pos[i] - foot_pos[leg, i]) + kd * (ref_vel[i] - vel)
+
+
+@jit
+def gait_swings(in_stance, swing_start, t, touching, retarget, lean, planned_foothold, liftoff, foothold, height,
+                duration, max_delay, touchdown_speed, kp, kd, foot_pos, foot_jac, v, swinging, elapsed, acc):
+    """controllers.gait.TrotGait.update's per-leg loop once the tick's lift-offs are done: each swing foot's
+    foothold follows the lean (`retarget`), a swing foot that touched down past half its swing, or is late beyond
+    `max_delay`, stands (`in_stance` is updated), and the others get their swing PD (`swing_accelerations`).
+    Returns whether any foot swings (`acc` is then filled)."""
+    any_swinging = False
+    for leg in range(4):
+        swinging[leg] = False
+        if in_stance[leg]:
+            continue
+        if retarget:
+            foothold[leg, 0] = planned_foothold[leg, 0] + lean[0]
+            foothold[leg, 1] = planned_foothold[leg, 1] + lean[1]
+        into_swing = t - swing_start[leg]
+        s = into_swing / duration
+        if (touching[leg] and s > 0.5) or (s > 1.0 and into_swing - duration > max_delay):
+            in_stance[leg] = True
+            continue
+        swinging[leg], elapsed[leg], any_swinging = True, into_swing, True
+    if any_swinging:
+        swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, foot_pos,
+                            foot_jac, v, acc)
+    return any_swinging

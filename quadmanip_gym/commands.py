@@ -102,7 +102,7 @@ def cmd_bench(args) -> int:
     print("timing env.step (Rerun off, then saving) ...")
     figures["env"] = env_throughput(duration=args.duration)
     if args.env_steps:
-        with tqdm(total=2 * 2 * len(PATHS), unit="figure", desc="env steps/s") as bar:
+        with tqdm(total=2 * 2, unit="figure", desc="env steps/s (both paths in turns)") as bar:
             figures["env_throughput"] = vec_env_throughput(steps=args.env_steps, progress=bar.update)
     if args.mujoco_settings:
         from quadmanip_gym.bench import MUJOCO_VARIANTS, mujoco_settings

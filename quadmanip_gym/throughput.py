@@ -18,23 +18,39 @@ def _make_env(env_id: str, controller_overrides: dict):
 
 
 def steps_per_second(venv, steps: int) -> float:
-    """Env steps per second of a VecEnv over `steps` steps of every env with zero actions (the spec's gains, the
-    gait box's middle), after a seeded first reset; resets of finished episodes count, as in training."""
-    venv.seed(0)
-    venv.reset()
-    actions = np.zeros((venv.num_envs, *venv.action_space.shape), dtype=np.float32)
-    start = time.perf_counter()
-    for _ in range(steps):
-        venv.step(actions)
-    return venv.num_envs * steps / (time.perf_counter() - start)
+    """Env steps per second of one VecEnv (see `interleaved_steps_per_second`)."""
+    return interleaved_steps_per_second({"venv": venv}, steps)["venv"]
+
+
+def interleaved_steps_per_second(venvs: dict, steps: int) -> dict:
+    """Env steps per second of each VecEnv over `steps` steps of every env with zero actions (the spec's gains,
+    the gait box's middle), after a seeded first reset; resets of finished episodes count, as in training.
+
+    The VecEnvs take their steps in turns, the order reversed every round (A B, B A, ...), so that a slow
+    moment of the machine falls on all of them alike: their ratios are from the same stretch of time.
+    """
+    order = list(venvs)
+    walls = dict.fromkeys(order, 0.0)
+    for venv in venvs.values():
+        venv.seed(0)
+        venv.reset()
+    for k in range(steps):
+        for name in order if k % 2 == 0 else order[::-1]:
+            venv = venvs[name]
+            actions = np.zeros((venv.num_envs, *venv.action_space.shape), dtype=np.float32)
+            start = time.perf_counter()
+            venv.step(actions)
+            walls[name] += time.perf_counter() - start
+    return {name: venvs[name].num_envs * steps / walls[name] for name in order}
 
 
 def vec_env_throughput(env_ids=("QuadManip-Trot-v0", "QuadManip-ForceDisturbance-v0"), n_envs=(1, 2),
                        steps: int = 12, progress=None) -> dict:
     """Env steps per second through SB3's SubprocVecEnv (zero actions: the spec's gains, the gait box's middle),
     per env id, path and number of envs: {env_id: {path: {str(n): steps/s}}}. Each figure counts `steps`
-    steps of every env after a first reset (resets of finished episodes included, as in training); the
-    paths alternate per figure."""
+    steps of every env after a first reset (resets of finished episodes included, as in training); the two
+    paths' VecEnvs are alive together and step in turns (`interleaved_steps_per_second`), so their ratio is
+    from the same stretch of time on this machine."""
     from functools import partial
 
     from stable_baselines3.common.vec_env import SubprocVecEnv
@@ -43,15 +59,17 @@ def vec_env_throughput(env_ids=("QuadManip-Trot-v0", "QuadManip-ForceDisturbance
     for env_id in env_ids:
         out[env_id] = {path: {} for path in PATHS}
         for n in n_envs:
-            for path in PATHS:
-                venv = SubprocVecEnv([partial(_make_env, env_id, {"hot_path": path}) for _ in range(n)],
-                                     start_method="spawn")  # as training makes them
-                try:
-                    out[env_id][path][str(n)] = steps_per_second(venv, steps)
-                finally:
+            venvs = {path: SubprocVecEnv([partial(_make_env, env_id, {"hot_path": path}) for _ in range(n)],
+                                         start_method="spawn")  # as training makes them
+                     for path in PATHS}
+            try:
+                for path, rate in interleaved_steps_per_second(venvs, steps).items():
+                    out[env_id][path][str(n)] = rate
+            finally:
+                for venv in venvs.values():
                     venv.close()
-                if progress is not None:
-                    progress(1)
+            if progress is not None:
+                progress(1)
     return out
 
 
