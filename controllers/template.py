@@ -25,6 +25,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.linalg import expm
 
+from controllers import motion_kernels
+
 if TYPE_CHECKING:
     from controllers.params import ImpedanceParams
 
@@ -69,12 +71,14 @@ class ImpedanceTemplate:
     Args:
         params: masses, stiffnesses and dampings of base and EE (diagonal, per axis).
         dt: integration period [s] (the control period).
+        compiled: step with one kernel (controllers.motion_kernels.template_step, in place) instead of NumPy's
+            matrix products (the reference implementation); they are tested equal.
     """
 
-    def __init__(self, params: ImpedanceParams, dt: float):
+    def __init__(self, params: ImpedanceParams, dt: float, compiled: bool = False):
         if not np.isfinite(dt) or dt <= 0:
             raise ValueError(f"dt must be a finite period > 0 s, got {dt}")
-        self.params = params
+        self.params, self.compiled = params, compiled
         self.dt = float(dt)
         a, b = template_state_matrices(params)
         # Exact zero-order-hold discretisation: expm([[A, B], [0, 0]] dt).
@@ -90,6 +94,8 @@ class ImpedanceTemplate:
         for i in range(3):
             self._bd[4 * i : 4 * i + 4, i] = phi[i, :4, 4]
         self.state = np.zeros((3, 4))  # per axis [x_b, x_e, v_b, v_e]
+        if compiled:  # compile the kernel (or load it from numba's disk cache) now, not at the first step
+            motion_kernels.template_step(self._ad, self._bd, np.zeros((3, 4)), np.zeros(3))
 
     def reset(self, state: np.ndarray | None = None) -> None:
         """Set the state (3, 4) [x_b, x_e, v_b, v_e] per axis; None means at rest at the desired pose."""
@@ -97,6 +103,9 @@ class ImpedanceTemplate:
 
     def step(self, force_in_world: np.ndarray) -> None:
         """Advance one period holding the EE force [N, world frame] constant."""
+        if self.compiled:
+            motion_kernels.template_step(self._ad, self._bd, self.state, force_in_world)
+            return
         self.state = (self._ad.dot(self.state.reshape(12)) + self._bd.dot(force_in_world)).reshape(3, 4)
 
     @property

@@ -148,7 +148,7 @@ class WholeBodyImpedanceController:
         for pattern, _, _ in set(self._per_pattern.values()):  # patterns made so far; new ones set it up
             pattern.set_weight(self.arm_cost, self.arm_cost.weight)
         state = None if self.template is None else self.template.state
-        self.template = ImpedanceTemplate(impedance, self.params.control_period)  # the new gains, the same state
+        self.template = ImpedanceTemplate(impedance, self.params.control_period, self.compiled)  # new gains, same state
         self.template.reset(state)
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> ImpedanceReference:

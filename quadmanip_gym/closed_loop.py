@@ -66,6 +66,7 @@ class ClosedLoop:
         command_velocity=(0.0, 0.0),
         warmup: float = 0.0,
     ):
+        self.compiled = params.hot_path == "compiled"  # the gait and the templates follow the controller's path
         self.sim = Simulation(robot)
         self.gait_params = gait
         self.warmup = float(warmup)  # [s] of trot before t = 0 (with a gait)
@@ -77,7 +78,7 @@ class ClosedLoop:
         self.controller = WholeBodyImpedanceController(
             robot.pin_model, robot.foot_radius, params, impedance, self.sim.torque_limits
         )
-        self.template = ImpedanceTemplate(impedance, params.control_period)
+        self.template = ImpedanceTemplate(impedance, params.control_period, self.compiled)
         self.events = Events()
         self._inverse_speed_limits = 1.0 / robot.velocity_limits
         self._timestep = robot.mj_model.opt.timestep  # [s]
@@ -119,7 +120,7 @@ class ClosedLoop:
             nominal = (self.feet_at_start - dyn.base_pos) @ yaw_matrix(yaw)  # rows: R_yaw^T (p - p_b)
             p = self.params
             self.gait = TrotGait(self.gait_params, p.foot_placement, nominal, p.swing_stiffness, p.swing_damping,
-                                 compiled=p.hot_path == "compiled")
+                                 compiled=self.compiled)
             self.gait.reset(0.0)
         self.t0 = self.sim.time
         if self.gait is not None and self.warmup > 0:
@@ -145,7 +146,7 @@ class ClosedLoop:
         """Render a different template from now on (the reference keeps its state)."""
         self.controller.set_impedance(impedance)
         state = self.template.state
-        self.template = ImpedanceTemplate(impedance, self.params.control_period)
+        self.template = ImpedanceTemplate(impedance, self.params.control_period, self.compiled)
         self.template.reset(state)
 
     def _control_and_step(self, force: np.ndarray, stance, swing_acc) -> tuple[ControlOutput, np.ndarray, np.ndarray]:

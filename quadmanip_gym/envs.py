@@ -152,7 +152,8 @@ class QuadManipEnv(gym.Env):
         noise = cfg.initial_velocity_noise
         if noise > 0:
             self.loop.sim.kick(rng.uniform(-noise, noise, self.loop.sim.model.nv))
-        self._episode = Episode(self.spec_gains, force, command, self.dt, self.cfg, len(self._names))
+        self._episode = Episode(self.spec_gains, force, command, self.dt, self.cfg, len(self._names),
+                                self.loop.compiled)
         if self._logger is not None:
             self._logger.new_episode()
         if self.render_mode is not None:

@@ -18,10 +18,11 @@ from quadmanip_gym.sampling import impedance, push_magnitude
 class Episode:
     """What one episode is about (spec template, push, command) and what the observation carries over."""
 
-    def __init__(self, spec: dict[str, float], force, command: np.ndarray, dt: float, cfg: EnvConfig, n_actions: int):
+    def __init__(self, spec: dict[str, float], force, command: np.ndarray, dt: float, cfg: EnvConfig, n_actions: int,
+                 compiled: bool = False):
         self.force = force
         self.command = np.asarray(command, dtype=float)
-        self.spec_template = ImpedanceTemplate(impedance(spec), dt)
+        self.spec_template = ImpedanceTemplate(impedance(spec), dt, compiled)  # compiled: as the loop's
         self.magnitude = push_magnitude(force)
         self.scale = reward.error_scale(spec, self.magnitude, cfg.reward.scale_floor)
         self.action = np.zeros(n_actions)

@@ -78,3 +78,19 @@ def test_invalid_gains_are_rejected(field, value, message):
 def test_invalid_period_rejected():
     with pytest.raises(ValueError, match="dt"):
         ImpedanceTemplate(NOMINAL, dt=0.0)
+
+
+@pytest.mark.parametrize("masses", [(92.0, 0.4), (46.0, 10.0)])
+def test_compiled_step_equals_the_numpy_step(masses):
+    """The kernel (in place, per axis block) against NumPy's products with the whole transition, over pushes."""
+    base_mass, ee_mass = masses
+    params = ImpedanceParams(base_mass=base_mass, base_stiffness=[1000.0, 700.0, 2000.0], ee_mass=ee_mass,
+                             base_damping=[600.0, 300.0, 900.0], ee_stiffness=[500.0, 300.0, 900.0],
+                             ee_damping=[20.0, 10.0, 40.0])
+    reference, compiled = ImpedanceTemplate(params, 0.001), ImpedanceTemplate(params, 0.001, compiled=True)
+    forces = np.random.default_rng(2).normal(scale=40.0, size=(500, 3))
+    for force in forces:
+        reference.step(force)
+        compiled.step(force)
+        np.testing.assert_allclose(compiled.state, reference.state, rtol=1e-12, atol=1e-15)
+    assert np.abs(reference.state).max() > 1e-3  # the pushes moved it
