@@ -10,9 +10,11 @@ and the record of tick k pairs the robot's x_k with the template's state at t_k.
 
 from __future__ import annotations
 
+import functools
 from typing import Callable, NamedTuple
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from controllers.gait import GaitParams, TrotGait, push_lean
 from controllers.params import ControllerParams, ImpedanceParams
@@ -27,6 +29,26 @@ from quadmanip_gym.sim import Simulation
 FALL_HEIGHT = 0.30  # [m] base height below which the robot has fallen
 FALL_TILT = 0.6  # [rad] base tilt beyond which the robot has fallen
 PROGRESS_EVERY = 100  # ticks between two progress reports of `ClosedLoop.run`
+
+
+_BLAS: ThreadpoolController | None = None  # made at the first use, when numpy's and scipy's BLAS are loaded
+
+
+def one_blas_thread(method):
+    """Run a ClosedLoop method with one BLAS thread in the process (restored after). The loop's matrices are
+    small (at most ~60 x 60): BLAS's other threads gain nothing there, but after a threaded call (scipy's
+    expm of a new template) they spin for ~0.1 s and take a core from the other envs' processes: 1.3x the
+    env steps per second at 2 envs on 2 cores (NOTES.md, session 12)."""
+
+    @functools.wraps(method)
+    def wrapped(*args, **kwargs):
+        global _BLAS
+        if _BLAS is None:
+            _BLAS = ThreadpoolController()
+        with _BLAS.limit(limits=1, user_api="blas"):
+            return method(*args, **kwargs)
+
+    return wrapped
 
 
 class TickRecord(NamedTuple):
@@ -102,6 +124,7 @@ class ClosedLoop:
         """Time since the end of the settle [s]."""
         return self.sim.time - self.t0
 
+    @one_blas_thread
     def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
         """Start at the standing keyframe (or a given state), settle, then anchor controller and template."""
         self.sim.reset(qpos, qvel)
@@ -142,6 +165,7 @@ class ClosedLoop:
         self.command_velocity = np.array([*planar_velocity, 0.0], dtype=float)
         self._moving = bool(self.command_velocity.any())
 
+    @one_blas_thread
     def set_impedance(self, impedance: ImpedanceParams) -> None:
         """Render a different template from now on (the reference keeps its state)."""
         self.controller.set_impedance(impedance)
@@ -200,6 +224,7 @@ class ClosedLoop:
         self._check_fall()
         return TickRecord(t, measured, base, base_ref, ee, ee_ref, out)
 
+    @one_blas_thread
     def run(self, ticks: int, force=None, on_tick: Callable[[int, TickRecord], None] | None = None,
             progress: Callable[[int], None] | None = None, stop_on_fall: bool = True) -> int:
         """The one loop of every experiment, env step, benchmark and demo: up to `ticks` ticks with the push
@@ -208,7 +233,7 @@ class ClosedLoop:
         After each tick `on_tick(k, record)` (k from 0); `progress(n)` every PROGRESS_EVERY ticks and for the
         rest at the end. Stops after the tick of a fall (its reason: `events.fall_reason`) unless
         `stop_on_fall` is False; a simulator divergence raises SimulationDiverged from the tick that diverged.
-        Returns the ticks done.
+        Returns the ticks done. The process uses one BLAS thread during the run (`on_tick` too).
         """
         no_push = np.zeros(3)
         done = 0

@@ -91,3 +91,34 @@ def test_compiled_gait_gives_the_reference_gaits_stance_and_swing_accelerations(
     loop.run(1500, StepForce(magnitude=40.0, direction=(0.0, 1.0, 0.0), onset=0.2))
     assert not loop.events.fell
     assert swing_ticks[0] > 800  # both diagonal pairs swung, several times
+
+
+def test_the_loop_runs_with_one_blas_thread_and_restores_the_count(robot, controller_params, nominal_impedance):
+    """Inside reset, set_impedance and run (on_tick included) every BLAS library of the process has one thread;
+    after them, the count it had before."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def counts():
+        return {lib["filepath"]: lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"}
+
+    seen = {}  # where -> the counts there
+
+    def spy(where, inner):
+        def call(*args):
+            seen[where] = counts()
+            return inner(*args)
+        return call
+
+    with threadpool_limits(2, user_api="blas"):  # as on a 2-core machine, whatever this one has
+        before = counts()
+        loop = ClosedLoop(robot, controller_params, nominal_impedance)
+        loop.controller.reset = spy("reset", loop.controller.reset)
+        loop.controller.set_impedance = spy("set_impedance", loop.controller.set_impedance)
+        loop.reset()
+        loop.set_impedance(nominal_impedance)
+        loop.run(3, on_tick=spy("run", lambda k, record: None))
+        assert counts() == before
+    assert before and set(before.values()) == {2}
+    assert set(seen) == {"reset", "set_impedance", "run"}
+    for where, c in seen.items():
+        assert c.keys() == before.keys() and set(c.values()) == {1}, where
