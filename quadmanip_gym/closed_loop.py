@@ -36,9 +36,9 @@ _BLAS: ThreadpoolController | None = None  # made at the first use, when numpy's
 
 def one_blas_thread(method):
     """Run a ClosedLoop method with one BLAS thread in the process (restored after). The loop's matrices are
-    small (at most ~60 x 60): BLAS's other threads gain nothing there, but after a threaded call (scipy's
-    expm of a new template) they spin for ~0.1 s and take a core from the other envs' processes: 1.3x the
-    env steps per second at 2 envs on 2 cores (NOTES.md, session 12)."""
+    small (at most ~60 x 60): BLAS's other threads gain nothing there, but after a threaded call (in
+    set_impedance, each env step) they spin and take a core from the other envs' processes: 1.3x the env
+    steps per second at 2 envs on 2 cores (NOTES.md, session 12)."""
 
     @functools.wraps(method)
     def wrapped(*args, **kwargs):
