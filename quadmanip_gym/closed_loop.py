@@ -31,7 +31,7 @@ FALL_TILT = 0.6  # [rad] base tilt beyond which the robot has fallen
 PROGRESS_EVERY = 100  # ticks between two progress reports of `ClosedLoop.run`
 
 
-_BLAS: ThreadpoolController | None = None  # made at the first use, when numpy's and scipy's BLAS are loaded
+_BLAS = ThreadpoolController()  # numpy's and scipy's BLAS (scipy's through controllers.template) are loaded by now
 
 
 def one_blas_thread(method):
@@ -42,9 +42,6 @@ def one_blas_thread(method):
 
     @functools.wraps(method)
     def wrapped(*args, **kwargs):
-        global _BLAS
-        if _BLAS is None:
-            _BLAS = ThreadpoolController()
         with _BLAS.limit(limits=1, user_api="blas"):
             return method(*args, **kwargs)
 
