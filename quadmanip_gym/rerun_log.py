@@ -15,10 +15,13 @@ import numpy as np
 
 from controllers.state import ARM_DOF, INDEX, quat_wxyz_to_matrix
 from quadmanip_gym.config import UserError
-from quadmanip_gym.rendering import marker_shapes, markers
+from quadmanip_gym.rendering import Markers, marker_shapes, markers
 from quadmanip_gym.robot import FOOT_SITES, Robot
 
 AXES = "xyz"
+# The markers' entities and their rows of rendering.marker_shapes's spheres and arrows.
+SPHERE_ENTITIES = (("/world/targets/ee", slice(0, 1)), ("/world/targets/base", slice(1, 3)))
+ARROW_ENTITIES = (("/world/ee_force", slice(0, 1)), ("/world/ground_forces", slice(1, 5)))
 
 
 class RerunLogger:
@@ -62,8 +65,11 @@ class RerunLogger:
         self.rec.send_blueprint(_blueprint())
         self._log_static()
         self._tick = 0
-        self.flush_every = 50  # logged ticks per batch of columns
-        self._buffer = {"t": [], "pos": [], "quat": [], "scalars": []}
+        # Logged ticks per batch of columns: a viewer shows a batch when it arrives (50: every 0.5 s of robot time
+        # at the default rate); a file has no one waiting, and a send's cost is mostly per call, not per row.
+        self.flush_every = 500 if mode.startswith("save:") else 50
+        self._buffer = {"t": [], "pos": [], "quat": [], "scalars": [],
+                        "marker_t": [], "spheres": [], "arrows": []}  # markers: at a fifth of the ticks logged
         self._scalar_paths = (
             [f"/plots/{part}/{a}/{kind}" for part, kind in
              (("base", "actual"), ("base", "reference"), ("ee", "actual"), ("ee", "reference")) for a in AXES]
@@ -104,6 +110,15 @@ class RerunLogger:
             else:
                 continue
             rec.log(path, shape, static=True)
+        # The markers' sizes and colours are constants: logged once; their places are sent in columns (_flush).
+        zero = np.zeros(3)
+        spheres, arrows = marker_shapes(Markers(zero, zero, zero, zero, zero, np.zeros((4, 3)), np.zeros((4, 3))))
+        for path, rows in SPHERE_ENTITIES:
+            rec.log(path, rr.Ellipsoids3D.from_fields(half_sizes=[[r] * 3 for _, r, _ in spheres[rows]],
+                                                      colors=[_rgb(c) for _, _, c in spheres[rows]],
+                                                      fill_mode="solid"), static=True)
+        for path, rows in ARROW_ENTITIES:
+            rec.log(path, rr.Arrows3D.from_fields(colors=[_rgb(a[3]) for a in arrows[rows]]), static=True)
         for k in range(ARM_DOF):
             path = f"/plots/arm/joint_{k + 1}"
             rec.log(f"{path}/q", rr.SeriesLines(colors=[[30, 90, 200]], names=["q [rad]"]), static=True)
@@ -142,19 +157,13 @@ class RerunLogger:
             np.asarray(loop.stance, dtype=float) + 1.5 * np.arange(4), [record.control.solve.solve_time_us],
             d.qpos[INDEX.arm_q], d.qvel[INDEX.arm_v],
         ]))
-        if len(buf["t"]) % 5 == 1:  # arrows at a fifth of the rate: they are drawn, not plotted
-            rr = self._rr
-            self.rec.set_time("sim_time", duration=float(record.t))
+        if len(buf["t"]) % 5 == 1:  # markers at a fifth of the rate: they are drawn, not plotted
             base_offset, ee_offset = offsets if offsets is not None else (record.base_ref - record.base,
                                                                           record.ee_ref - record.ee)
             spheres, arrows = marker_shapes(markers(loop.sim, record.ee_force, base_offset, ee_offset))
-            for path, shapes in (("/world/targets/ee", spheres[:1]), ("/world/targets/base", spheres[1:])):
-                self.rec.log(path, rr.Ellipsoids3D(centers=[c for c, _, _ in shapes],
-                                                   half_sizes=[[r] * 3 for _, r, _ in shapes],
-                                                   colors=[_rgb(c) for _, _, c in shapes], fill_mode="solid"))
-            for path, shapes in (("/world/ee_force", arrows[:1]), ("/world/ground_forces", arrows[1:])):
-                self.rec.log(path, rr.Arrows3D(origins=[a[0] for a in shapes], vectors=[a[1] for a in shapes],
-                                               colors=[_rgb(a[3]) for a in shapes]))
+            buf["marker_t"].append(float(record.t))
+            buf["spheres"].append([centre for centre, _, _ in spheres])
+            buf["arrows"].append([(start, vector) for start, vector, _, _ in arrows])
         if record.control.fallback:
             solve = record.control.solve
             self.rec.set_time("sim_time", duration=float(record.t))
@@ -179,6 +188,16 @@ class RerunLogger:
         n = len(buf["t"])
         for path, value, _, _ in self._limit_lines:
             rec.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=np.full(n, value)))
+        if buf["marker_t"]:
+            times, m = [rr.TimeColumn("sim_time", duration=buf["marker_t"])], len(buf["marker_t"])  # marker ticks
+            spheres, arrows = np.array(buf["spheres"]), np.array(buf["arrows"])  # (m, 3, 3), (m, 5, 2, 3)
+            for path, rows in SPHERE_ENTITIES:
+                columns = rr.Ellipsoids3D.columns(centers=spheres[:, rows].reshape(-1, 3))
+                rec.send_columns(path, indexes=times, columns=columns.partition([rows.stop - rows.start] * m))
+            for path, rows in ARROW_ENTITIES:
+                columns = rr.Arrows3D.columns(origins=arrows[:, rows, 0].reshape(-1, 3),
+                                              vectors=arrows[:, rows, 1].reshape(-1, 3))
+                rec.send_columns(path, indexes=times, columns=columns.partition([rows.stop - rows.start] * m))
         for key in buf:
             buf[key].clear()
 

@@ -140,6 +140,35 @@ def test_rerun_blueprint_and_3d_markers_read_back_from_the_recording(make_env, t
     assert {"/world/targets/ee", "/world/targets/base", "/world/ee_force", "/world/ground_forces"} <= paths
 
 
+def test_rerun_markers_are_sent_per_time_with_their_instances(make_env, tmp_path):
+    """The markers' places come in columns, one row per marker time (a fifth of the logged ticks), with the
+    instances of each entity; the stance feet's ground forces point up, the push arrow ends at the EE."""
+    import rerun
+
+    path = tmp_path / "run.rrd"
+    env = make_env(rerun=f"save:{path}")
+    env.reset(seed=0, options={"force": PUSH, "spec": SPEC})
+    env.step(np.zeros(6))  # 0.5 s: 50 logged ticks at 100 Hz, 10 marker times
+    env.close()
+    rows = {}
+    for chunk in rerun.chunk.RrdReader(str(path)).stream().to_chunks():
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name in ("Ellipsoids3D:centers", "Arrows3D:origins", "Arrows3D:vectors"):
+                rows.setdefault((str(chunk.entity_path), name), []).extend(batch.column(name).to_pylist())
+    expected = {("/world/targets/ee", "Ellipsoids3D:centers"): 1, ("/world/targets/base", "Ellipsoids3D:centers"): 2,
+                ("/world/ee_force", "Arrows3D:vectors"): 1, ("/world/ground_forces", "Arrows3D:vectors"): 4}
+    for key, instances in expected.items():
+        assert len(rows[key]) == 10 and {len(r) for r in rows[key]} == {instances}, key
+    ground = np.array(rows[("/world/ground_forces", "Arrows3D:vectors")])  # (10, 4, 3)
+    assert (ground[:, :, 2] > 0).all()
+    push_start = np.array(rows[("/world/ee_force", "Arrows3D:origins")])[:, 0]
+    push = np.array(rows[("/world/ee_force", "Arrows3D:vectors")])[:, 0]
+    assert np.linalg.norm(push[-1]) > 0.1  # the 40 N push is drawn
+    ee_target = np.array(rows[("/world/targets/ee", "Ellipsoids3D:centers")])[:, 0]
+    assert np.linalg.norm(push_start[-1] + push[-1] - ee_target[-1]) < 0.2  # the arrow ends at the EE, near its target
+
+
 def test_rerun_logs_every_nth_episode(make_env, tmp_path):
     import rerun
 
