@@ -77,9 +77,10 @@ def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
     """Env steps per second and real-time factor through `env.step` (Stance, zero actions), Rerun off and saving.
 
     The bare closed loop is timed interleaved with the env, step by step on the same loop and state
-    (one env step, then as many bare ticks), so that machine noise hits both alike; the overheads
-    are medians over those pairs of the env's wall time over the bare loop's (one slow moment of
-    the machine then moves one pair, not the figure).
+    (one env step, then as many bare ticks), so that machine noise hits both alike. The env's overhead
+    is the median over those pairs of the env's wall time over the bare loop's (one slow moment of the
+    machine then moves one pair, not the figure). Rerun's is from the totals: the logger sends its
+    columns every few steps, and a median would leave those steps out.
     """
     import tempfile
 
@@ -87,7 +88,7 @@ def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
 
     import quadmanip_gym  # noqa: F401  (registers the ids)
 
-    out, ratios = {}, {}
+    out, ratios, totals = {}, {}, {}
     with tempfile.TemporaryDirectory(dir=tmp_dir) as tmp:
         for name, rerun in (("rerun_off", None), ("rerun_save", f"save:{tmp}/bench.rrd")):
             env = gym.make("QuadManip-Stance-v0", rerun=rerun, episode_duration=2 * duration + 1.0)
@@ -110,9 +111,10 @@ def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:
                     break
             env.close()
             ratios[name] = float(np.median(np.array(env_walls) / np.array(bare_walls)))
+            totals[name] = sum(env_walls) / sum(bare_walls)
             out[name] = {"env_steps_per_s": len(env_walls) / sum(env_walls), "rtf": simulated / sum(env_walls),
                          "bare_loop_rtf": simulated / sum(bare_walls), "pairs": len(env_walls)}
     out["bare_loop_rtf"] = out["rerun_off"]["bare_loop_rtf"]
     out["env_overhead"] = ratios["rerun_off"] - 1.0  # median over pairs
-    out["rerun_save_overhead"] = ratios["rerun_save"] / ratios["rerun_off"] - 1.0
+    out["rerun_save_overhead"] = totals["rerun_save"] / totals["rerun_off"] - 1.0  # whole runs: sends included
     return out
