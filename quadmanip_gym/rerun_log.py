@@ -137,6 +137,7 @@ class RerunLogger:
         self.episode += 1
         self.logging = (self.episode - 1) % self.episodes_every == 0
         if self.logging:
+            self.rec.set_time("sim_time", duration=0.0)  # where the episode's time starts
             self.rec.log("/events", self._rr.TextLog(f"episode {self.episode} start"))
 
     def log_tick(self, loop, record, offsets=None) -> None:
