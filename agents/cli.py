@@ -106,7 +106,7 @@ def build_parser():
     tr.add_argument("--env-kwargs", help='JSON overrides of the env config, e.g. \'{"episode_duration": 3}\'')
     tr.add_argument("--rerun", help="stream the first env to Rerun: spawn | connect[:URL] | save:PATH.rrd")
     tr.add_argument("--rerun-every", type=positive_int, default=50,
-                    help="with --rerun, log every Nth episode (default 50; ~1.6 MB of file per logged 4 s episode)")
+                    help="with --rerun, log every Nth episode (default 50; ~1.5 MB of file per logged 4 s episode)")
     tr.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
                     help='the envs as Ray actors: a local Ray without ADDRESS, else that cluster\'s (".[cluster]" extra)')
     tr.set_defaults(func=cmd_train)

@@ -76,7 +76,7 @@ class QuadManipEnv(gym.Env):
         render_fps: frames per simulated second (rgb_array_list, human); also `metadata["render_fps"]`.
         render_realtime: human mode paces the run to real time (False: as fast as it goes).
         rerun: None, "spawn", "connect" / "connect:URL", or "save:PATH.rrd": stream to Rerun.
-        rerun_every: with `rerun`, stream every this many episodes (1: all; a 4 s episode costs ~1.6 MB).
+        rerun_every: with `rerun`, stream every this many episodes (1: all; a 4 s episode writes ~1.5 MB).
         config: an EnvConfig, or None for the shipped one; keyword `overrides` replace its keys.
         controller_overrides: keys of `configs/controller.yaml` to replace, e.g. {"hot_path": "reference"}.
     """

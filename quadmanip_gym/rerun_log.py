@@ -32,8 +32,8 @@ class RerunLogger:
         mode: "spawn", "connect[:URL]" or "save:PATH".
         app_id: the recording's application id.
         every: log every this many control ticks (10: 100 Hz at 1 kHz control).
-        episodes_every: log every this many episodes (1: all). A logged 4 s Stance episode costs about
-            1.6 MB of file and 1.5 MB of memory (measured, NOTES.md session 8), so long runs log a few.
+        episodes_every: log every this many episodes (1: all). A logged 4 s Stance episode writes about
+            1.5 MB of file (measured, NOTES.md session 12), so long runs log a few.
     """
 
     def __init__(self, robot: Robot, mode: str, app_id: str = "quadmanip", every: int = 10, episodes_every: int = 1):
