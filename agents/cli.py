@@ -105,9 +105,30 @@ def _add_cluster_bench(sub) -> None:
     bench.set_defaults(func=dispatch)
 
 
+def _add_tuner_demo(sub) -> None:
+    """`demo`: the simulator's demo, then each shipped tuner against the spec's gains on the demo's push
+    (agents.shipped; NumPy only, so the light install shows it too)."""
+    demo = sub.choices["demo"]
+    demo.add_argument("--no-tuner", action="store_true", help="skip the shipped tuners' comparison")
+    simulator_demo = demo.get_default("func")
+
+    def dispatch(args) -> int:
+        code = simulator_demo(args)
+        if not args.no_tuner:
+            from pathlib import Path
+
+            from agents.shipped import demo_comparison
+
+            demo_comparison(Path(args.out))
+        return code
+
+    demo.set_defaults(func=dispatch)
+
+
 def build_parser():
     parser, sub = simulator_parser()
     _add_cluster_bench(sub)
+    _add_tuner_demo(sub)
     tr = sub.add_parser("train", help="train an SB3 tuner (PPO default) over an env")
     tr.add_argument("--env", choices=ENV_IDS, help="default QuadManip-Trot-v0 (with --resume: the checkpoint's)")
     tr.add_argument("--algo", choices=("ppo", "sac"), help="default ppo (with --resume: the checkpoint's)")

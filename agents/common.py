@@ -146,6 +146,14 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, r
                         f"(configs/envs.yaml actions): retrain, or use the same clamp")
 
 
+def check_for_env(meta: dict, env) -> None:
+    """Refuse a checkpoint that was not trained for this env (id, layout, action ranges, gait clamp)."""
+    from quadmanip_gym.envs import action_ranges, gait_clamp
+
+    check_compatible(meta, env.env_id, env.observation_space.shape, env.action_space.shape, action_ranges(env.cfg),
+                     gait_clamp(env.cfg))
+
+
 def save_rng(folder: Path, venv) -> None:
     import torch
 

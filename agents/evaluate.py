@@ -13,17 +13,17 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.common import EVAL_SEED_BASE, check_compatible, read_meta
+from agents.common import EVAL_SEED_BASE, check_for_env, read_meta
 from agents.headroom import HEADROOM_SOBOL, headroom_grid, oracle
 from agents.lookup import LookupPolicy, tune_table
 from agents.optuna_baseline import fixed_policy, optimize_parallel
+from agents.shipped import SHIPPED
 from agents.suite_report import GRID, markdown, plot
 from controllers.gait import PAPER_GAITS
 from quadmanip_gym.baselines import FixedGainPolicy, RandomPolicy, run_episode
 from quadmanip_gym.config import ConfigError, UserError, load_env_config, merge, read_yaml
-from quadmanip_gym.envs import QuadManipEnv, action_ranges, gait_clamp
+from quadmanip_gym.envs import QuadManipEnv
 
-SHIPPED = Path(__file__).parent / "tuners"
 METRICS = ("reward_mean", "reward_std", "render_err_mean", "track_err_mean", "energy_mean", "spec_dev_mean", "falls",
            "qp_failures", "velocity_limit_hits")
 
@@ -39,12 +39,6 @@ def load_suite(env_id: str, names: list[str] | None = None, path: str | Path = "
     if unknown:
         raise ConfigError(f"unknown context(s) {unknown} for {env_id}; known: {', '.join(contexts)}")
     return {n: contexts[n] for n in names}
-
-
-def check_for_env(meta: dict, env: QuadManipEnv) -> None:
-    """Refuse a checkpoint that was not trained for this env (id, layout, action ranges)."""
-    check_compatible(meta, env.env_id, env.observation_space.shape, env.action_space.shape, action_ranges(env.cfg),
-                     gait_clamp(env.cfg))
 
 
 class TunerPolicy:

@@ -50,14 +50,17 @@ class RandomPolicy(_Policy):
         return self.space.sample()
 
 
-def run_episode(env, policy, seed: int, options: dict | None = None) -> dict:
+def run_episode(env, policy, seed: int, options: dict | None = None, on_step=None) -> dict:
     """One episode: its total reward, time-weighted mean errors (against the spec, against the commanded
-    template), energy, commanded deviation from the spec, falls, QP failures and simulated seconds."""
+    template), energy, commanded deviation from the spec, falls, QP failures and simulated seconds.
+    `on_step(info)`, if given, sees every step's info."""
     obs, _ = env.reset(seed=seed, options=options)
     total, steps, simulated, energy, failures, speed_hits, fell, reason = 0.0, 0, 0.0, 0.0, 0, 0, False, ""
     sums = {"render_err": 0.0, "track_err": 0.0, "spec_dev": 0.0}
     while True:
         obs, reward, terminated, truncated, info = env.step(policy(obs))
+        if on_step is not None:
+            on_step(info)
         total += reward
         steps += 1
         seconds = info["segment_seconds"]
