@@ -1,4 +1,4 @@
-"""The `quadmanip` script: the simulator's subcommands (quadmanip_gym.cli) plus the tuner's, `train` and
+"""The `quadmanip` script: the simulator's subcommands (quadmanip_gym.tools.cli) plus the tuner's, `train` and
 `evaluate`. The arrow points one way: agents uses quadmanip_gym, never the reverse."""
 
 from __future__ import annotations
@@ -6,10 +6,10 @@ from __future__ import annotations
 import sys
 
 from quadmanip_gym import ENV_IDS
-from quadmanip_gym.cli import build_parser as simulator_parser
-from quadmanip_gym.cli import count, positive_float, positive_int, run
-from quadmanip_gym.commands import env_kwargs
-from quadmanip_gym.config import require
+from quadmanip_gym.errors import require
+from quadmanip_gym.tools.cli import build_parser as simulator_parser
+from quadmanip_gym.tools.cli import count, positive_float, positive_int, run
+from quadmanip_gym.tools.commands import env_kwargs
 
 
 def _require_rl(command: str) -> None:
@@ -82,7 +82,7 @@ def cmd_bench_cluster(args) -> int:
 
     from tqdm import tqdm
 
-    from agents.cluster import scaling, scaling_markdown
+    from agents.throughput import scaling, scaling_markdown
 
     with tqdm(total=4, desc="bench --cluster") as bar:
         doc = scaling(steps=args.env_steps, progress=bar.update)
@@ -92,15 +92,33 @@ def cmd_bench_cluster(args) -> int:
     return 0
 
 
+def _vec_env_figures(args) -> dict:
+    """`bench`'s env steps per second through SB3's SubprocVecEnv (agents.throughput), if SB3 is installed."""
+    import importlib.util
+
+    if not args.env_steps:
+        return {}
+    if importlib.util.find_spec("stable_baselines3") is None:
+        print("env steps/s through SB3's SubprocVecEnv skipped: they need the [rl] extra (pip install -e '.[rl]')")
+        return {}
+    from tqdm import tqdm
+
+    from agents.throughput import vec_env_throughput
+
+    with tqdm(total=2 * 2, unit="figure", desc="env steps/s (both paths in turns)") as bar:
+        return {"env_throughput": vec_env_throughput(steps=args.env_steps, progress=bar.update)}
+
+
 def _add_cluster_bench(sub) -> None:
-    """`bench --cluster`: the simulator's bench subcommand, extended here (quadmanip_gym never imports Ray)."""
+    """`bench`: the simulator's bench subcommand, extended here with the vector envs' throughput and `--cluster`
+    (quadmanip_gym never imports SB3 or Ray)."""
     bench = sub.choices["bench"]
     bench.add_argument("--cluster", action="store_true",
                        help="instead: Ray actors vs SubprocVecEnv, the actor round trip, a projection (.[cluster])")
     simulator_bench = bench.get_default("func")
 
     def dispatch(args) -> int:
-        return cmd_bench_cluster(args) if args.cluster else simulator_bench(args)
+        return cmd_bench_cluster(args) if args.cluster else simulator_bench(args, extra=_vec_env_figures)
 
     bench.set_defaults(func=dispatch)
 

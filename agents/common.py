@@ -15,7 +15,8 @@ from pydantic import Field
 
 import quadmanip_gym  # noqa: F401  (registers the env ids)
 from controllers.params import Strict
-from quadmanip_gym.config import UserError, load_section
+from quadmanip_gym.config import load_section
+from quadmanip_gym.errors import UserError
 
 # Seeds: training env k of run seed s resets from s * 1000 + k; evaluation episodes use 10**6 + i;
 # Optuna trials 2 * 10**6 + trial * 100 + episode. The three never meet.
@@ -115,11 +116,11 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, r
                      clamp: dict | None = None) -> None:
     """Refuse a checkpoint made for another env id, observation / action layout, action ranges or gait clamp.
 
-    `ranges`: the env's `quadmanip_gym.envs.action_ranges`; an action of the same shape means
+    `ranges`: the env's `quadmanip_gym.envs.layout.action_ranges`; an action of the same shape means
     other gains under other ranges, so a policy trained on one set would act wrongly on another.
     `clamp`: the env's `gait_clamp`; a checkpoint from before clamps were recorded is accepted with a warning.
     """
-    from quadmanip_gym.layout import LAYOUT
+    from quadmanip_gym.envs.layout import LAYOUT
 
     if meta["env_id"] != env_id:
         raise UserError(f"checkpoint was trained on {meta['env_id']}, not {env_id}")
@@ -148,7 +149,7 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, r
 
 def check_for_env(meta: dict, env) -> None:
     """Refuse a checkpoint that was not trained for this env (id, layout, action ranges, gait clamp)."""
-    from quadmanip_gym.envs import action_ranges, gait_clamp
+    from quadmanip_gym.envs.layout import action_ranges, gait_clamp
 
     check_compatible(meta, env.env_id, env.observation_space.shape, env.action_space.shape, action_ranges(env.cfg),
                      gait_clamp(env.cfg))

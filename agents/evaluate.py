@@ -20,9 +20,10 @@ from agents.optuna_baseline import fixed_policy, optimize_parallel
 from agents.shipped import SHIPPED
 from agents.suite_report import GRID, markdown, plot
 from controllers.gait import PAPER_GAITS
-from quadmanip_gym.baselines import FixedGainPolicy, RandomPolicy, run_episode
-from quadmanip_gym.config import ConfigError, UserError, load_env_config, merge, read_yaml
-from quadmanip_gym.envs import QuadManipEnv
+from quadmanip_gym.config import load_env_config, merge, read_yaml
+from quadmanip_gym.envs.baselines import FixedGainPolicy, RandomPolicy, run_episode
+from quadmanip_gym.envs.env import QuadManipEnv
+from quadmanip_gym.errors import ConfigError, UserError
 
 METRICS = ("reward_mean", "reward_std", "render_err_mean", "track_err_mean", "energy_mean", "spec_dev_mean", "falls",
            "qp_failures", "velocity_limit_hits")

@@ -14,9 +14,9 @@ from scipy.stats import qmc
 
 from agents.suite_report import GRID
 from controllers.gait import PAPER_GAITS
-from quadmanip_gym.envs import QuadManipEnv
-from quadmanip_gym.layout import GAIN_ACTIONS, action_names, to_action
-from quadmanip_gym.sampling import clamp_gait
+from quadmanip_gym.envs.env import QuadManipEnv
+from quadmanip_gym.envs.layout import GAIN_ACTIONS, action_names, to_action
+from quadmanip_gym.envs.sampling import clamp_gait
 
 HEADROOM_GAITS = tuple((df, fs) for df in (0.6, 0.65, 0.7) for fs in (1.6, 1.8, 2.0, 2.3, 2.6))
 HEADROOM_SCALES = (0.67, 0.8, 1.25, 1.5)  # a gain alone

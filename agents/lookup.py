@@ -14,7 +14,7 @@ import numpy as np
 
 from agents.optuna_baseline import optimize_parallel
 from quadmanip_gym.config import merge
-from quadmanip_gym.layout import OBSERVATION
+from quadmanip_gym.envs.layout import OBSERVATION
 
 EE_MASS_BINS = (("light", 0.4, 1.5), ("medium", 1.5, 5.0), ("heavy", 5.0, 10.0))  # [kg]
 WALKING_SPEED = 0.05  # [m/s] a commanded forward speed above it is walking
@@ -62,7 +62,7 @@ class LookupPolicy:
     """Plays the table's vector of the observation's family (action entries by name)."""
 
     def __init__(self, env, table: dict[str, dict]):
-        from quadmanip_gym.layout import action_names
+        from quadmanip_gym.envs.layout import action_names
 
         self.trot = env.trot
         names = action_names(env.trot)

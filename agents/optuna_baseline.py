@@ -16,10 +16,10 @@ import math
 import numpy as np
 
 from agents.common import OPTUNA_SEED_BASE
-from quadmanip_gym.baselines import FixedActionPolicy, FixedGainPolicy, run_episode
-from quadmanip_gym.config import UserError
-from quadmanip_gym.envs import QuadManipEnv
-from quadmanip_gym.layout import action_names
+from quadmanip_gym.envs.baselines import FixedActionPolicy, FixedGainPolicy, run_episode
+from quadmanip_gym.envs.env import QuadManipEnv
+from quadmanip_gym.envs.layout import action_names
+from quadmanip_gym.errors import UserError
 
 
 def fixed_policy(env: QuadManipEnv, params: dict[str, float]) -> FixedActionPolicy:

@@ -23,7 +23,8 @@ import numpy as np
 
 from agents.common import check_for_env, read_meta
 from agents.export import NumpyPolicy
-from quadmanip_gym.config import UserError, load_plant_ranges
+from quadmanip_gym.errors import UserError
+from quadmanip_gym.sim.plant_params import load_plant_ranges
 
 SHIPPED = Path(__file__).parent / "tuners"
 MAX_BYTES = 5 * 2**20
@@ -130,8 +131,8 @@ def compare_on_push(env_id: str, folder: str | Path, seed: int = 0, options: dic
     """One episode of `env_id` on the realistic plant, `options` pinned (reset options), played with the spec's
     gains and with the tuner in `folder`: per policy its episode summary and per segment (time, rendering error
     base and EE, the commanded gains)."""
-    from quadmanip_gym.baselines import FixedGainPolicy, run_episode
-    from quadmanip_gym.envs import QuadManipEnv
+    from quadmanip_gym.envs.baselines import FixedGainPolicy, run_episode
+    from quadmanip_gym.envs.env import QuadManipEnv
 
     env = QuadManipEnv(env_id, **((env_kwargs or {}) | {"plant": "realistic"}))
     try:
@@ -151,8 +152,8 @@ def demo_comparison(out: Path) -> list[Path]:
     """For each env with a shipped tuner: `compare_on_push` on the demo's push (50 N along x at t = 1 s, the
     paper's nominal spec, the realistic plant), its table printed and written with a plot to `out`."""
     from quadmanip_gym import ENV_IDS
-    from quadmanip_gym.demo import PUSH
-    from quadmanip_gym.envs import PAPER_SPEC
+    from quadmanip_gym.envs.env import PAPER_SPEC
+    from quadmanip_gym.experiments.demo import PUSH
 
     written = []
     options = {"spec": dict(PAPER_SPEC), "force": PUSH.model_dump()}
@@ -194,7 +195,7 @@ def comparison_figure(env_id: str, doc: dict, path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from quadmanip_gym.envs import PAPER_SPEC
+    from quadmanip_gym.envs.env import PAPER_SPEC
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     for name, row in doc.items():

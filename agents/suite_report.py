@@ -34,7 +34,7 @@ def markdown(doc: dict) -> str:
     """Tables per context and overall; cost = minus the reward; errors are dimensionless (reward's scale)."""
     lines = [f"# {doc['env']}: {doc['episodes']} held-out episodes per context", "",
              "cost = minus the episode reward; render err = time-mean dimensionless error against the spec's "
-             "template, track err = against the commanded one (quadmanip_gym.reward); std = episode-to-episode.", ""]
+             "template, track err = against the commanded one (quadmanip_gym.envs.reward); std = episode-to-episode.", ""]
     for c, ctx in doc["contexts"].items():
         lines += [f"## {c}", "", f"overrides: `{json.dumps(ctx['overrides'])}`", "", *HEADER]
         lines += [_row(n, ctx["policies"][n]) for n in _shown(doc)]

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.cluster import start_ray
-from quadmanip_gym.config import UserError
+from quadmanip_gym.errors import UserError
 
 PROBE_SEED_BASE = 5 * 10**6
 METRIC = "render_err"  # mean over the probe episodes of the time-mean error against the spec (lower is better)
@@ -40,8 +40,8 @@ def search_space(spec: dict[str, dict[str, list]]) -> dict:
 def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> float:
     """The tuner in `folder` on `episodes` probe episodes: its mean rendering error against the spec."""
     from agents.evaluate import TunerPolicy
-    from quadmanip_gym.baselines import run_episode
-    from quadmanip_gym.envs import QuadManipEnv
+    from quadmanip_gym.envs.baselines import run_episode
+    from quadmanip_gym.envs.env import QuadManipEnv
 
     env = QuadManipEnv(env_id, **(env_kwargs or {}))
     try:

@@ -19,11 +19,7 @@ from typing import Callable
 import numpy as np
 from stable_baselines3.common.callbacks import CallbackList
 
-from quadmanip_gym.config import ConfigError, UserError, load_env_config
-from quadmanip_gym.envs import action_ranges, gait_clamp
-from quadmanip_gym.layout import LAYOUT, action_names
 from agents.callbacks import Checkpoint, LearningCurve, ProgressBar, StopOnSignal
-from agents.export import export_policy
 from agents.common import (
     ALGOS,
     check_compatible,
@@ -34,6 +30,10 @@ from agents.common import (
     save_rng,
     write_meta,
 )
+from agents.export import export_policy
+from quadmanip_gym.config import load_env_config
+from quadmanip_gym.envs.layout import LAYOUT, action_names, action_ranges, gait_clamp
+from quadmanip_gym.errors import ConfigError, UserError
 
 
 @dataclass

@@ -1,4 +1,4 @@
-# The plant between the controller and MuJoCo (quadmanip_gym.plant.PlantParams): sensors, actuators, estimator
+# The plant between the controller and MuJoCo (quadmanip_gym.sim.plant.PlantParams): sensors, actuators, estimator
 # and model mismatch. `ideal` is the simulator itself (the paper's figures); `realistic` is one HyQ + Gen3 as
 # documented below; the envs draw a plant per episode from `ranges` (each leaf [low, high], uniform; a value
 # not in `ranges` is the realistic one). Sources: [S] a datasheet or paper gives the figure; [E] an estimate,

@@ -11,7 +11,16 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from controllers.template import critical_damping
+
+def damping(mass, stiffness, ratio=1.0):
+    """[N s/m] the damping of mass [kg] and stiffness [N/m] at damping ratio `ratio` (1: critical): 2 ratio sqrt(M K)."""
+    mass = np.asarray(mass, dtype=float)
+    stiffness = np.asarray(stiffness, dtype=float)
+    if np.any(~np.isfinite(mass)) or np.any(mass <= 0):
+        raise ValueError(f"mass must be finite and > 0 kg, got {mass}")
+    if np.any(~np.isfinite(stiffness)) or np.any(stiffness <= 0):
+        raise ValueError(f"stiffness must be finite and > 0 N/m, got {stiffness}")
+    return 2.0 * ratio * np.sqrt(mass * stiffness)
 
 
 class Strict(BaseModel):
@@ -62,10 +71,10 @@ class ImpedanceParams(Strict):
         return cls(
             base_mass=base_mass,
             base_stiffness=base_stiffness,
-            base_damping=tuple(critical_damping(_broadcast3(base_mass), _broadcast3(base_stiffness))),
+            base_damping=tuple(damping(_broadcast3(base_mass), _broadcast3(base_stiffness))),
             ee_mass=ee_mass,
             ee_stiffness=ee_stiffness,
-            ee_damping=tuple(critical_damping(_broadcast3(ee_mass), _broadcast3(ee_stiffness))),
+            ee_damping=tuple(damping(_broadcast3(ee_mass), _broadcast3(ee_stiffness))),
         )
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from controllers.qp import QPProblem
 
+
 class SolveResult(NamedTuple):
     """The outcome of one solve; `x` is None unless `ok`."""
 

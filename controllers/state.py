@@ -50,7 +50,7 @@ def quat_wxyz_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
     """Rotation matrix of a quaternion (w, x, y, z), normalised first (pinocchio's conversion).
 
     The project's one rotation helper off the hot path; the simulator's per-tick conversion of its own
-    state stays MuJoCo's in-place `mju_quat2Mat` (quadmanip_gym.sim), which is cheaper per call.
+    state stays MuJoCo's in-place `mju_quat2Mat` (quadmanip_gym.sim.simulation), which is cheaper per call.
     """
     w, x, y, z = np.asarray(quat_wxyz, dtype=float)
     return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()

@@ -20,26 +20,11 @@ The integrator is exact under a zero-order hold on F_e (matrix exponential), so 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from scipy.linalg import expm
 
 from controllers import motion_kernels
-
-if TYPE_CHECKING:
-    from controllers.params import ImpedanceParams
-
-
-def critical_damping(mass, stiffness):
-    """Damping [N s/m] that makes mass [kg] and stiffness [N/m] critically damped: 2 sqrt(M K)."""
-    mass = np.asarray(mass, dtype=float)
-    stiffness = np.asarray(stiffness, dtype=float)
-    if np.any(~np.isfinite(mass)) or np.any(mass <= 0):
-        raise ValueError(f"mass must be finite and > 0 kg, got {mass}")
-    if np.any(~np.isfinite(stiffness)) or np.any(stiffness <= 0):
-        raise ValueError(f"stiffness must be finite and > 0 N/m, got {stiffness}")
-    return 2.0 * np.sqrt(mass * stiffness)
+from controllers.params import ImpedanceParams
 
 
 def template_state_matrices(params: ImpedanceParams) -> tuple[np.ndarray, np.ndarray]:

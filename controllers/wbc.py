@@ -19,7 +19,6 @@ import pinocchio as pin
 
 from controllers import kernels
 from controllers.dynamics import RobotDynamics
-from controllers.params import ControllerParams, ImpedanceParams
 from controllers.ingredients import (
     ArmAccelerationCost,
     BaseWrenchCost,
@@ -30,6 +29,7 @@ from controllers.ingredients import (
     Regularization,
     TorqueLimits,
 )
+from controllers.params import ControllerParams, ImpedanceParams
 from controllers.qp import PatternQP, QPLayout, QPProblem, Tick
 from controllers.references import TemplateReferences
 from controllers.solver import SolveResult, make_solver, solve_with_fallbacks

@@ -14,32 +14,12 @@ import yaml
 from pydantic import Field, ValidationError, model_validator
 
 from controllers.params import Strict
-from quadmanip_gym.plant_params import PlantParams
+from quadmanip_gym.errors import ConfigError
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vec3 = tuple[Finite, Finite, Finite]
 
 ModelT = TypeVar("ModelT", bound=Strict)
-
-
-class UserError(ValueError):
-    """Bad input from a user: a file, a flag, an option, a checkpoint. The CLI prints it as one line;
-    anything else that goes wrong is a bug and keeps its traceback."""
-
-
-def require(module: str, extra: str, what: str):
-    """Import an optional dependency, or fail in one line naming the extra that installs it."""
-    import importlib
-
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        raise UserError(f"{what} needs the [{extra}] extra: pip install 'quadmanip-gym[{extra}]' "
-                        f"(in a checkout: pip install -e '.[{extra}]')") from None
-
-
-class ConfigError(UserError):
-    """A config value is missing, unknown or out of its valid range."""
 
 
 class MountPose(Strict):
@@ -266,29 +246,3 @@ def load_section(model: type[ModelT], section: str, name_or_path: str | Path, **
 def load_env_config(env_id: str, name_or_path: str | Path = "envs", **overrides) -> EnvConfig:
     """The config of one env id (`configs/envs.yaml`)."""
     return load_section(EnvConfig, env_id, name_or_path, **overrides)
-
-
-PLANT_PROFILES = ("ideal", "realistic")
-
-
-def load_plant(profile: str = "ideal", name_or_path: str | Path = "plant") -> PlantParams:
-    """A plant profile of `configs/plant.yaml` ("ideal" or "realistic"), validated."""
-    profiles = read_yaml(name_or_path).get("profiles", {})
-    if profile not in profiles:
-        raise ConfigError(f"no plant profile {profile!r} in {name_or_path}; known: {', '.join(sorted(profiles))}")
-    return validate(PlantParams, profiles[profile] or {}, f"{name_or_path}[profiles.{profile}]")
-
-
-def load_plant_ranges(name_or_path: str | Path = "plant") -> dict[str, tuple[float, float]]:
-    """The envs' plant ranges, flat ("sensor.delay_ms": (low, high)), each checked against PlantParams."""
-    ranges = read_yaml(name_or_path).get("ranges", {})
-    flat = {}
-    for group, entries in ranges.items():
-        for key, pair in (entries or {}).items():
-            name = f"{group}.{key}"
-            if not (isinstance(pair, list) and len(pair) == 2 and pair[0] <= pair[1]):
-                raise ConfigError(f"{name_or_path}: ranges.{name} must be [low, high], got {pair!r}")
-            for value in pair:  # each end must be a valid value of the field
-                validate(PlantParams, {group: {key: value}}, f"{name_or_path}[ranges.{name}]")
-            flat[name] = (float(pair[0]), float(pair[1]))
-    return flat

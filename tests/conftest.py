@@ -14,7 +14,7 @@ def robot_config():
 
 @pytest.fixture(scope="session")
 def robot(robot_config):
-    from quadmanip_gym.robot import build_robot
+    from quadmanip_gym.sim.robot import build_robot
 
     return build_robot(robot_config)
 
@@ -45,7 +45,7 @@ def stand_state(robot):
 def paper_config():
     """The paper's experiments (configs/paper.yaml)."""
     from quadmanip_gym.config import load
-    from quadmanip_gym.paper import PaperConfig
+    from quadmanip_gym.experiments.paper import PaperConfig
 
     return load(PaperConfig, "paper")
 

@@ -12,7 +12,7 @@ from agents.evaluate import TunerPolicy, _run, evaluate
 from agents.optuna_baseline import optimize, optimize_parallel, storage_from
 from agents.train import train
 from quadmanip_gym.config import load_env_config
-from quadmanip_gym.envs import action_ranges
+from quadmanip_gym.envs.layout import action_ranges
 
 TINY = {"episode_duration": 0.6, "settle": 0.1, "trot_warmup": 0.1, "segment_duration": 0.2}
 SMOKE = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
@@ -95,7 +95,7 @@ def test_sac_resume_keeps_its_replay_buffer(tmp_path):
 
 
 def test_the_gait_clamp_is_recorded_and_checked(trained):
-    from quadmanip_gym.envs import gait_clamp
+    from quadmanip_gym.envs.layout import gait_clamp
 
     meta = read_meta(trained)
     assert meta["gait_clamp"] == {}  # a Stance run: no gait
@@ -226,7 +226,8 @@ def test_initial_action_std_per_entry(tmp_path):
     from stable_baselines3 import PPO
 
     from agents.train import _set_initial_std
-    from quadmanip_gym.config import ConfigError, read_yaml
+    from quadmanip_gym.config import read_yaml
+    from quadmanip_gym.errors import ConfigError
 
     config = read_yaml("agents")
     config["QuadManip-Stance-v0"] = {"initial_action_std": {"ee_mass_scale": 0.05}}
@@ -252,8 +253,8 @@ def test_the_oracle_takes_each_episodes_best_grid_vector():
 
 def test_the_headroom_grid_spans_joint_moves_and_the_whole_box():
     from agents.headroom import HEADROOM_PAIR_SCALES, headroom_grid
-    from quadmanip_gym.envs import QuadManipEnv
-    from quadmanip_gym.layout import GAIN_ACTIONS, to_action
+    from quadmanip_gym.envs.env import QuadManipEnv
+    from quadmanip_gym.envs.layout import GAIN_ACTIONS, to_action
 
     env = QuadManipEnv("QuadManip-ForceDisturbance-v0", plant="ideal")
     try:

@@ -100,7 +100,7 @@ def test_an_evaluation_on_ray_equals_the_local_one(local_ray, tmp_path):
 
 
 def test_the_scaling_projection_by_hand():
-    from agents.cluster import project
+    from agents.throughput import project
 
     # 0.5 s env steps, 10 ms round trips: N / (0.5 + 0.01 + N 0.005)
     assert project(0.5, 0.01, (8, 100)) == {"8": pytest.approx(8 / 0.55), "100": pytest.approx(100 / 1.01)}

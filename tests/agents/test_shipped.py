@@ -9,8 +9,8 @@ import pytest
 from agents import shipped
 from agents.evaluate import TunerPolicy, evaluate
 from agents.train import train
-from quadmanip_gym.config import UserError
-from quadmanip_gym.envs import QuadManipEnv
+from quadmanip_gym.envs.env import QuadManipEnv
+from quadmanip_gym.errors import UserError
 
 TINY = {"episode_duration": 0.6, "settle": 0.1, "trot_warmup": 0.1, "segment_duration": 0.2}
 SMOKE = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}

@@ -43,7 +43,7 @@ def test_every_ingredient_fills_the_rows_of_its_formula(controller, stand_state)
     controller.template.reset(rng.normal(0, 0.01, (3, 4)))  # the template away from rest (read if anchored to it)
     out = controller.compute(q, v, ee_force, stance=TWO_FEET, swing_acc_des=swing)
     assert out.solve.ok
-    p, layout, dyn = controller.problem, controller.layout, controller.dyn
+    p, dyn = controller.problem, controller.dyn
     M, h, Jf, Je = dyn.mass_matrix, dyn.bias, dyn.foot_jac, dyn.ee_jac
     st = np.r_[0:3, 9:12]  # lf, rh rows
     # Base rows of the dynamics (eq. 10).

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from controllers.dynamics import cross
-from controllers.state import quat_wxyz_to_matrix, yaw_angle, yaw_matrix
 from controllers.references import det3
+from controllers.state import quat_wxyz_to_matrix, yaw_angle, yaw_matrix
 
 
 @pytest.mark.parametrize("seed", range(5))

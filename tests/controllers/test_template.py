@@ -4,18 +4,19 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controllers.params import ImpedanceParams
-from controllers.template import ImpedanceTemplate, critical_damping, template_state_matrices
+from controllers.params import ImpedanceParams, damping
+from controllers.template import ImpedanceTemplate, template_state_matrices
 
 NOMINAL = ImpedanceParams.critically_damped(base_mass=92, base_stiffness=1000, ee_mass=4, ee_stiffness=500)
 
 
 def test_critical_damping_matches_paper():
-    np.testing.assert_allclose(critical_damping(92, 1000), 606.6, atol=0.1)  # the paper rounds to 610
-    np.testing.assert_allclose(critical_damping(4, 500), 89.44, atol=0.01)
+    np.testing.assert_allclose(damping(92, 1000), 606.6, atol=0.1)  # the paper rounds to 610
+    np.testing.assert_allclose(damping(4, 500), 89.44, atol=0.01)
     np.testing.assert_allclose(NOMINAL.ee_damping, (89.4427191,) * 3)
     with pytest.raises(ValueError, match="mass"):
-        critical_damping(-1, 10)
+        damping(-1, 10)
+    np.testing.assert_allclose(damping(4, 500, 0.5), 44.72136, atol=1e-5)  # a damping ratio of 0.5
 
 
 def test_steady_state_under_constant_force():

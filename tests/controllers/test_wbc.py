@@ -6,8 +6,9 @@ import pytest
 
 from controllers.params import ControllerParams
 from controllers.state import INDEX, mujoco_to_pinocchio, quat_wxyz_to_matrix
-from quadmanip_gym.config import ConfigError, load
-from quadmanip_gym.robot import FOOT_SITES
+from quadmanip_gym.config import load
+from quadmanip_gym.errors import ConfigError
+from quadmanip_gym.sim.robot import FOOT_SITES
 
 
 @pytest.mark.parametrize("hot_path", ["reference", "compiled"])

@@ -6,10 +6,10 @@ import pytest
 
 from controllers.state import INDEX
 from quadmanip_gym import metrics
-from quadmanip_gym.events import Events
-from quadmanip_gym.experiments import run_metrics, simulate
-from quadmanip_gym.hyq import hyq_urdf_model
-from quadmanip_gym.robot import gen3_table
+from quadmanip_gym.experiments.runs import run_metrics, simulate
+from quadmanip_gym.sim.events import Events
+from quadmanip_gym.sim.hyq import hyq_urdf_model
+from quadmanip_gym.sim.robot import gen3_table
 
 
 def test_the_model_carries_the_speed_limits_and_the_urdf_damping(robot):

@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from quadmanip_gym.campaign import run_jobs
-from quadmanip_gym.feasibility import CONDITIONS, feasibility_summary, gait_feasibility, grid
+from quadmanip_gym.experiments.gaits import CONDITIONS, feasibility_summary, gait_feasibility, grid
+from quadmanip_gym.experiments.jobs import run_jobs
 
 
 def test_jobs_in_processes_equal_jobs_in_order():

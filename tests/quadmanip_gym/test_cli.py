@@ -66,7 +66,7 @@ def test_bad_numeric_flags_are_refused_by_the_parser(capsys, flag):
 
 
 def test_a_bug_keeps_its_traceback(monkeypatch):
-    import quadmanip_gym.cli as cli
+    import quadmanip_gym.tools.cli as cli
 
     def broken(args):
         raise ValueError("a bug deep inside NumPy")
@@ -89,7 +89,7 @@ runs:
 def test_reproduce_writes_csvs_metrics_figures_and_summary(tmp_path, capsys):
     import json
 
-    from quadmanip_gym.experiments import CSV_COLUMNS
+    from quadmanip_gym.experiments.results import CSV_COLUMNS
 
     paper = tmp_path / "paper.yaml"
     paper.write_text(TINY_PAPER)
@@ -147,45 +147,8 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
     assert "compiled vs reference" in printed and "load average" in printed
 
 
-def test_vec_env_throughput_has_a_figure_per_env_path_and_size():
-    from quadmanip_gym.throughput import vec_env_throughput
-
-    figures = vec_env_throughput(env_ids=("QuadManip-Stance-v0",), n_envs=(1,), steps=1)
-    assert set(figures) == {"QuadManip-Stance-v0"}
-    assert set(figures["QuadManip-Stance-v0"]) == {"compiled", "reference"}
-    assert all(figures["QuadManip-Stance-v0"][path]["1"] > 0 for path in ("compiled", "reference"))
-
-
-def test_interleaved_throughput_steps_the_vec_envs_in_turns_reversing_each_round():
-    from types import SimpleNamespace
-
-    from quadmanip_gym.throughput import interleaved_steps_per_second
-
-    calls = []
-
-    class FakeVecEnv:
-        def __init__(self, name, num_envs):
-            self.name, self.num_envs = name, num_envs
-            self.action_space = SimpleNamespace(shape=(3,))
-
-        def seed(self, seed):
-            calls.append((self.name, "seed", seed))
-
-        def reset(self):
-            calls.append((self.name, "reset"))
-
-        def step(self, actions):
-            assert actions.shape == (self.num_envs, 3) and not actions.any()
-            calls.append((self.name, "step"))
-
-    rates = interleaved_steps_per_second({"a": FakeVecEnv("a", 1), "b": FakeVecEnv("b", 2)}, steps=3)
-    assert calls[:4] == [("a", "seed", 0), ("a", "reset"), ("b", "seed", 0), ("b", "reset")]
-    assert [name for name, *_ in calls[4:]] == ["a", "b", "b", "a", "a", "b"]
-    assert set(rates) == {"a", "b"} and all(rate > 0 for rate in rates.values())
-
-
 def test_mujoco_settings_time_every_variant_with_slip_and_rendering(robot_config, controller_params):
-    from quadmanip_gym.bench import MUJOCO_VARIANTS, mujoco_settings
+    from quadmanip_gym.tools.bench import MUJOCO_VARIANTS, mujoco_settings
 
     figures = mujoco_settings(robot_config, controller_params, duration=0.05)
     assert set(figures) == set(MUJOCO_VARIANTS)
@@ -202,7 +165,7 @@ def _in_a_fresh_interpreter(prelude: str, *lines: str):
 
     import quadmanip_gym
 
-    modules = [f"quadmanip_gym.{m.name}" for m in pkgutil.iter_modules(quadmanip_gym.__path__)]
+    modules = [m.name for m in pkgutil.walk_packages(quadmanip_gym.__path__, "quadmanip_gym.")]  # sub-packages too
     code = "\n".join([prelude, f"for name in {modules!r}: importlib.import_module(name)", *lines]) + "\n"
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
 
@@ -211,7 +174,7 @@ def test_the_simulator_never_imports_the_tuner():
     """quadmanip_gym works with agents unimportable: every module imports, its CLI runs, and `train` is agents'."""
     out = _in_a_fresh_interpreter(
         "import importlib, sys; sys.modules['agents'] = None",
-        "from quadmanip_gym.cli import main",
+        "from quadmanip_gym.tools.cli import main",
         "assert main(['model', 'info']) == 0",
         "try:\n    main(['train'])\nexcept SystemExit as e:\n    assert e.code == 2\nelse:\n    raise AssertionError",
     )
@@ -224,7 +187,7 @@ def test_the_light_install_imports_no_tuner_stack():
     and an env step import neither torch, SB3, Optuna nor moviepy (a fresh interpreter's sys.modules)."""
     out = _in_a_fresh_interpreter(
         "import importlib, sys",
-        "import agents.cli, gymnasium as gym, numpy as np",
+        "import agents.cli, agents.shipped, gymnasium as gym, numpy as np",
         "env = gym.make('QuadManip-Stance-v0', episode_duration=0.2, settle=0.05, segment_duration=0.1)",
         "env.reset(seed=0); env.step(np.zeros(6))",
         "heavy = sorted(m for m in ('torch', 'stable_baselines3', 'optuna', 'moviepy', 'ray') if m in sys.modules)",
@@ -234,7 +197,7 @@ def test_the_light_install_imports_no_tuner_stack():
 
 
 def test_a_command_that_needs_an_extra_names_it(monkeypatch):
-    from quadmanip_gym.config import UserError, require
+    from quadmanip_gym.errors import UserError, require
 
     monkeypatch.setitem(sys.modules, "moviepy", None)  # as if not installed
     with pytest.raises(UserError, match=r"writing a video needs the \[video\] extra: pip install"):
@@ -244,7 +207,7 @@ def test_a_command_that_needs_an_extra_names_it(monkeypatch):
 def test_the_plant_flag_reaches_the_env_based_commands():
     from argparse import Namespace
 
-    from quadmanip_gym.commands import env_kwargs
+    from quadmanip_gym.tools.commands import env_kwargs
 
     assert env_kwargs(Namespace(env_kwargs='{"episode_duration": 1.0}', plant="ideal")) == {
         "episode_duration": 1.0, "plant": "ideal"}
@@ -252,15 +215,15 @@ def test_the_plant_flag_reaches_the_env_based_commands():
 
 
 def test_the_demo_honours_its_paper_config_and_the_plant_flag(tmp_path, monkeypatch):
-    import quadmanip_gym.demo
+    import quadmanip_gym.experiments.demo
 
     seen = {}
-    monkeypatch.setattr(quadmanip_gym.demo, "run_demo", lambda *a, **kw: seen.update(kw) or 0)
+    monkeypatch.setattr(quadmanip_gym.experiments.demo, "run_demo", lambda *a, **kw: seen.update(kw) or 0)
     paper = tmp_path / "paper.yaml"
     paper.write_text(TINY_PAPER)
     assert main(["--plant", "realistic", "demo", "--paper-config", str(paper), "--out", str(tmp_path)]) == 0
     from quadmanip_gym.config import load
-    from quadmanip_gym.paper import PaperConfig
+    from quadmanip_gym.experiments.paper import PaperConfig
 
     assert seen["warmup"] == load(PaperConfig, paper).trot_warmup
     assert seen["plant"].sensor.delay_ms == 2.0  # the realistic profile

@@ -2,8 +2,9 @@
 
 import pytest
 
-from quadmanip_gym.config import ConfigError, load_robot_config
-from quadmanip_gym.robot import build_robot
+from quadmanip_gym.config import load_robot_config
+from quadmanip_gym.errors import ConfigError
+from quadmanip_gym.sim.robot import build_robot
 
 
 def test_shipped_defaults_load():

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import quadmanip_gym
-from quadmanip_gym.config import ConfigError
-from quadmanip_gym.baselines import FixedGainPolicy
-from quadmanip_gym.layout import OBSERVATION
+from quadmanip_gym.envs.baselines import FixedGainPolicy
+from quadmanip_gym.envs.layout import OBSERVATION
+from quadmanip_gym.errors import ConfigError
 
 IDS = quadmanip_gym.ENV_IDS
 SHORT = {"episode_duration": 1.2, "settle": 0.2, "trot_warmup": 0.3}  # CI-sized episodes

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from controllers.gait import PAPER_GAITS, GaitParams
-from quadmanip_gym.closed_loop import ClosedLoop
-from quadmanip_gym.scenarios import StepForce
+from quadmanip_gym.sim.closed_loop import ClosedLoop
+from quadmanip_gym.sim.pushes import StepForce
 
 
 def record_states(robot, params, impedance, gait, ticks: int, every: int) -> list[dict]:

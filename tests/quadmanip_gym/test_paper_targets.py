@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from quadmanip_gym.experiments import run_experiments
+from quadmanip_gym.experiments.runs import run_experiments
 
 pytestmark = pytest.mark.slow
 
@@ -71,8 +71,8 @@ def test_realistic_plant_stance_targets(robot, controller_params, paper_config, 
     """Issue 28: under the realistic plant (drives that lag: the speed bound 5 ms ahead), against the true push,
     the 4 kg and 10 kg EE render within 1.5 % on every one of four plant noise seeds."""
     from quadmanip_gym import metrics
-    from quadmanip_gym.closed_loop import ClosedLoop
-    from quadmanip_gym.config import load_plant
+    from quadmanip_gym.sim.closed_loop import ClosedLoop
+    from quadmanip_gym.sim.plant_params import load_plant
 
     params = controller_params.model_copy(update={"speed_limit_horizon": 0.005})
     run = paper_config.runs[run_id]

@@ -4,9 +4,9 @@ and the envs' per-episode plant."""
 import numpy as np
 import pytest
 
-from quadmanip_gym.plant import DelayLine, ForceSensor, LowPass
-from quadmanip_gym.plant_params import PlantParams, SensorModel
-from quadmanip_gym.scenarios import StepForce
+from quadmanip_gym.sim.plant import DelayLine, ForceSensor, LowPass
+from quadmanip_gym.sim.plant_params import PlantParams, SensorModel
+from quadmanip_gym.sim.pushes import StepForce
 
 DT = 0.001
 
@@ -56,8 +56,8 @@ def test_force_sensor_noise_has_its_standard_deviation():
 
 
 def test_ideal_profile_is_no_plant(robot, controller_params, nominal_impedance):
-    from quadmanip_gym.closed_loop import ClosedLoop
-    from quadmanip_gym.config import load_plant
+    from quadmanip_gym.sim.closed_loop import ClosedLoop
+    from quadmanip_gym.sim.plant_params import load_plant
 
     assert load_plant("ideal").ideal and not load_plant("realistic").ideal
     loop = ClosedLoop(robot, controller_params, nominal_impedance, plant=load_plant("ideal"))
@@ -65,7 +65,7 @@ def test_ideal_profile_is_no_plant(robot, controller_params, nominal_impedance):
 
 
 def _stance_loop(robot, params, impedance, plant, ticks=400, force=None, settle=0.3):
-    from quadmanip_gym.closed_loop import ClosedLoop
+    from quadmanip_gym.sim.closed_loop import ClosedLoop
 
     loop = ClosedLoop(robot, params, impedance, settle=settle, plant=plant)
     loop.reset()
@@ -133,7 +133,7 @@ def test_momentum_observer_tracks_a_step_push(robot, controller_params, nominal_
 
 def test_actuator_lag_and_friction_change_the_robot_not_the_controller_model(robot, controller_params,
                                                                            nominal_impedance):
-    from quadmanip_gym.closed_loop import ClosedLoop
+    from quadmanip_gym.sim.closed_loop import ClosedLoop
 
     plant = PlantParams(legs={"bandwidth_hz": 20, "coulomb_nm": 0.5}, mismatch={"payload_kg": 1.0})
     loop = ClosedLoop(robot, controller_params, nominal_impedance, settle=0.2, plant=plant)
@@ -153,7 +153,7 @@ def test_actuator_lag_and_friction_change_the_robot_not_the_controller_model(rob
 
 
 def test_env_draws_reports_and_pins_the_plant(make_env):
-    from quadmanip_gym.sampling import OptionError
+    from quadmanip_gym.errors import OptionError
 
     env = make_env("QuadManip-ForceDisturbance-v0")
     _, info_a = env.reset(seed=5)
@@ -166,7 +166,7 @@ def test_env_draws_reports_and_pins_the_plant(make_env):
     assert info["plant"]["sensor"]["delay_ms"] == 4.0 and info["plant"]["mismatch"]["payload_kg"] == 0.2
     with pytest.raises(OptionError, match=r"sensor.delay_ms = 30 is outside its range \[0.0, 6.0\]"):
         env.reset(options={"plant": {"sensor": {"delay_ms": 30}}})
-    from quadmanip_gym.config import UserError
+    from quadmanip_gym.errors import UserError
 
     assert issubclass(OptionError, UserError)  # a bad reset option is the user's: one line on the CLI
     with pytest.raises(OptionError, match="unknown plant option 'sensor.gain'"):
@@ -193,7 +193,7 @@ def test_a_payload_is_identified_at_standstill_and_kept_out_of_the_template(robo
 
 
 def test_the_limits_grid_runs_and_reports_each_cell(robot, controller_params):
-    from quadmanip_gym.limits import limits_markdown, rendering_limits
+    from quadmanip_gym.experiments.limits import limits_markdown, rendering_limits
 
     doc = rendering_limits(robot, controller_params, delays=(0.0, 10.0), cutoffs=(500.0,), masses=(4.0,))
     fast, late = doc["runs"]
@@ -205,7 +205,7 @@ def test_the_limits_grid_runs_and_reports_each_cell(robot, controller_params):
 def test_the_estimators_rotation_is_pinocchios_exp3_after_the_true_one():
     import pinocchio as pin
 
-    from quadmanip_gym.plant import _rotated
+    from quadmanip_gym.sim.plant import _rotated
 
     rng = np.random.default_rng(3)
     for _ in range(50):

@@ -6,7 +6,7 @@ import pinocchio as pin
 import pytest
 
 from controllers.state import INDEX, mujoco_to_pinocchio, pinocchio_to_mujoco
-from quadmanip_gym.robot import EE_SITE, FOOT_SITES, FORCE_SENSOR, TORQUE_SENSOR
+from quadmanip_gym.sim.robot import EE_SITE, FOOT_SITES, FORCE_SENSOR, TORQUE_SENSOR
 
 SITES = (*FOOT_SITES, EE_SITE)
 
@@ -94,8 +94,8 @@ def test_mujoco_and_pinocchio_agree(robot, seed):
 
 
 def test_visual_meshes_change_the_looks_not_the_physics(robot, robot_config, controller_params, nominal_impedance):
-    from quadmanip_gym.closed_loop import ClosedLoop
-    from quadmanip_gym.robot import build_robot
+    from quadmanip_gym.sim.closed_loop import ClosedLoop
+    from quadmanip_gym.sim.robot import build_robot
 
     m = robot.mj_model
     meshes = [g for g in range(m.ngeom) if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH]

@@ -7,7 +7,7 @@ from pydantic import ValidationError
 from controllers.params import ImpedanceParams
 from controllers.template import ImpedanceTemplate, template_state_matrices
 from quadmanip_gym import metrics
-from quadmanip_gym.scenarios import ChirpForce, StepForce
+from quadmanip_gym.sim.pushes import ChirpForce, StepForce
 
 
 def test_step_profile():

@@ -5,9 +5,10 @@ import pytest
 
 import quadmanip_gym  # noqa: F401
 from controllers.template import ImpedanceTemplate
-from quadmanip_gym import reward
-from quadmanip_gym.layout import OBSERVATION, SPEC_KEYS, Entry, Layout
-from quadmanip_gym.sampling import OptionError, impedance
+from quadmanip_gym.envs import reward
+from quadmanip_gym.envs.layout import OBSERVATION, SPEC_KEYS, Entry, Layout
+from quadmanip_gym.envs.sampling import impedance
+from quadmanip_gym.errors import OptionError
 
 SHORT = {"episode_duration": 1.2, "settle": 0.2, "trot_warmup": 0.3}
 SPEC = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0,
@@ -120,7 +121,7 @@ def test_a_pushs_magnitude_is_capped_at_what_the_spec_can_render(make_env):
     ("gp4", (0.65, 1.8), []),  # a swing of 0.19 s at 1.8 Hz: its own gait
 ])
 def test_the_unsafe_gait_corner_is_clamped_and_reported(trot, gait, run_as, clamped):
-    from quadmanip_gym.baselines import FixedGainPolicy
+    from quadmanip_gym.envs.baselines import FixedGainPolicy
 
     trot.reset(seed=0)
     _, _, _, _, info = trot.step(FixedGainPolicy(trot.unwrapped, gait)(None))
@@ -133,7 +134,7 @@ def test_the_unsafe_gait_corner_is_clamped_and_reported(trot, gait, run_as, clam
 
 def test_gain_scales_are_one_at_zero_and_map_both_ways():
     from quadmanip_gym.config import load_env_config
-    from quadmanip_gym.layout import to_action, to_physical
+    from quadmanip_gym.envs.layout import to_action, to_physical
 
     ranges = load_env_config("QuadManip-Trot-v0").actions
     low, high = ranges.base_mass_scale
@@ -166,7 +167,7 @@ def test_an_old_layout_checkpoint_is_refused_naming_the_change():
 
 def test_box_corners_and_random_policy_are_safe_ci_sized():
     """A short version of `quadmanip safety` (the 50-episode campaign is in NOTES.md)."""
-    from quadmanip_gym.safety import box_safety, is_safe
+    from quadmanip_gym.experiments.safety import box_safety, is_safe
 
     # The env's own settle and warm-up (a 0.3 s warm-up starts the gait too abruptly to judge a corner by).
     doc = box_safety("QuadManip-Trot-v0", episodes=4, env_kwargs={"episode_duration": 2.0}, n_jobs=2)

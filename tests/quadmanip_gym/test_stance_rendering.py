@@ -2,7 +2,7 @@
 
 import pytest
 
-from quadmanip_gym.experiments import run_metrics, simulate
+from quadmanip_gym.experiments.runs import run_metrics, simulate
 
 
 @pytest.mark.parametrize("run_id", ["fig2-nominal", "fig5-low"])

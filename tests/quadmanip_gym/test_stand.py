@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 
 from controllers.state import INDEX
-from quadmanip_gym.sim import Simulation
+from quadmanip_gym.sim.simulation import Simulation
 
 
 def stand_torques(sim: Simulation, q_ref: np.ndarray, kp=300.0, kd=10.0) -> np.ndarray:

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from controllers.gait import GaitParams
-from quadmanip_gym.closed_loop import ClosedLoop
-from quadmanip_gym.scenarios import StepForce
+from quadmanip_gym.sim.closed_loop import ClosedLoop
+from quadmanip_gym.sim.pushes import StepForce
 
 
 def test_short_trot_with_a_push(robot, controller_params, nominal_impedance):

@@ -77,10 +77,10 @@ def test_markers_show_the_push_both_targets_and_the_ground_forces(make_env):
 
 
 def test_ground_forces_are_the_floors_push_on_the_feet():
-    from quadmanip_gym.closed_loop import ClosedLoop
     from controllers.params import ControllerParams, ImpedanceParams
     from quadmanip_gym.config import load, load_robot_config
-    from quadmanip_gym.robot import build_robot
+    from quadmanip_gym.sim.closed_loop import ClosedLoop
+    from quadmanip_gym.sim.robot import build_robot
 
     robot = build_robot(load_robot_config("robot"))
     loop = ClosedLoop(robot, load(ControllerParams, "controller"), ImpedanceParams.paper_nominal(), settle=0.3)
@@ -188,7 +188,7 @@ def test_the_demo_writes_a_real_time_video_with_the_markers(tmp_path):
     import imageio.v3 as iio
     import imageio_ffmpeg
 
-    from quadmanip_gym.cli import main
+    from quadmanip_gym.tools.cli import main
 
     video = tmp_path / "demo.mp4"  # the demo's push starts at 1 s: 1.2 s shows it
     assert main(["demo", "--duration", "1.2", "--fps", "10", "--video", str(video), "--out", str(tmp_path)]) == 0

@@ -1,0 +1,1 @@
+"""The Gymnasium environments: the env, its observation/action layout, sampling, episodes, reward and the baseline policies."""

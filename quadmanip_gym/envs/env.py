@@ -1,0 +1,281 @@
+"""Gymnasium environments: the QP controller is the low-level policy, the agent tunes it per segment.
+
+Each episode a user asks for a template, the *spec*: base (M_b, K_b, zeta_b) and EE (M_e, K_e,
+zeta_e), sampled over `configs/envs.yaml`'s ranges or pinned by `reset(options=...)`. The agent
+commands gains as scales of the spec (and, in trot, the gait); the reward compares the robot with
+the spec's template, whatever it commanded (`quadmanip_gym.envs.reward`).
+
+One env step is one control segment: a fixed window in stance (`segment_duration`), one gait
+cycle (1 / fs) in trot. Inside it the whole-body controller runs at 1 kHz in MuJoCo.
+
+Action (Box [-1, 1]^n, `quadmanip_gym.envs.layout.action_names`): the six gain scales
+(commanded / spec; zero = the spec), trot only duty factor and step frequency (zero = the gait
+box's centre). Every point of the box is safe (`quadmanip safety`). Observation: `quadmanip_gym.envs.layout.OBSERVATION` (`describe()` lists it).
+
+The commanded EE gains are raised where the push would ask the arm for more than the spec's caps
+allow (`sampling.clamp_to_renderable`; `info["clamped"]` names them).
+
+reset(options=...) keys: "spec" (any of the six gains), "force" (a force profile's own fields,
+e.g. {"kind": "step", "magnitude": 40, "direction": [0, 1, 0], "onset": 1.0}), "command" ([vx,
+vy] m/s, trot), "plant" (any ranged value of configs/plant.yaml, e.g. {"sensor": {"delay_ms": 3}},
+or a "sensor_fault"). The plant (`plant`: ideal | realistic | random, per episode) stands between the
+controller and MuJoCo; the reward reads the truth. `info` of reset: the spec, the force profile, the
+command and the plant; of step: every
+reward term, the errors against the spec (dimensionless and per axis in mm) and against the
+commanded template, the commanded deviation from the spec, and the actuators' figures.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from controllers.gait import PAPER_GAITS, GaitParams
+from controllers.params import ControllerParams
+from quadmanip_gym.config import EnvConfig, load, load_env_config, load_robot_config
+from quadmanip_gym.envs import reward
+from quadmanip_gym.envs.episode import Counters, Episode, score
+from quadmanip_gym.envs.layout import GAIN_ACTIONS, OBSERVATION, SPEC_KEYS, action_names, to_physical
+from quadmanip_gym.envs.sampling import (
+    check_options,
+    clamp_gait,
+    clamp_to_renderable,
+    impedance,
+    sample_command,
+    sample_force,
+    sample_plant,
+    sample_spec,
+)
+from quadmanip_gym.errors import ConfigError
+from quadmanip_gym.sim.closed_loop import ClosedLoop
+from quadmanip_gym.sim.plant_params import load_plant, load_plant_ranges
+from quadmanip_gym.sim.robot import build_robot
+from quadmanip_gym.sim.simulation import SimulationDiverged
+from quadmanip_gym.viz.rendering import RENDER_MODES, EnvRenderer, markers
+
+PAPER_SPEC = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0,
+              "ee_mass": 4.0, "ee_stiffness": 500.0, "ee_damping_ratio": 1.0}  # before the first reset
+
+
+class QuadManipEnv(gym.Env):
+    """HyQ + Gen3 under the whole-body impedance controller; the agent chooses gains (and gait).
+
+    Args:
+        env_id: which section of `configs/envs.yaml` to use.
+        render_mode: None, "rgb_array" (a frame of the current state, headless via EGL), "rgb_array_list"
+            (every frame since the last render(), `render_fps` per simulated second) or "human" (MuJoCo's
+            viewer, synced at `render_fps`; needs a display). Frames carry markers (`quadmanip_gym.viz.rendering`).
+        render_fps: frames per simulated second (rgb_array_list, human); also `metadata["render_fps"]`.
+        render_realtime: human mode paces the run to real time (False: as fast as it goes).
+        rerun: None, "spawn", "connect" / "connect:URL", or "save:PATH.rrd": stream to Rerun.
+        rerun_every: with `rerun`, stream every this many episodes (1: all; a 4 s episode writes ~1.5 MB).
+        config: an EnvConfig, or None for the shipped one; keyword `overrides` replace its keys.
+        controller_overrides: keys of `configs/controller.yaml` to replace, e.g. {"hot_path": "reference"}.
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 30}
+
+    def __init__(self, env_id: str = "QuadManip-Stance-v0", render_mode: str | None = None, rerun: str | None = None,
+                 config: EnvConfig | None = None, robot_config: str = "robot", controller_config: str = "controller",
+                 controller_overrides: dict | None = None, render_fps: float = 30.0, render_realtime: bool = True,
+                 rerun_every: int = 1, **overrides):
+        if render_mode not in (None, *RENDER_MODES):
+            raise ValueError(f"{env_id}: render_mode {render_mode!r} is not one of None, "
+                             f"{', '.join(map(repr, RENDER_MODES))}")
+        if config is not None and overrides:
+            raise ConfigError(f"{env_id}: pass either config or keyword overrides, not both")
+        self.env_id = env_id
+        self.cfg = config if config is not None else load_env_config(env_id, **overrides)
+        self.render_mode = render_mode
+        self.trot = self.cfg.mode == "trot"
+        robot = build_robot(load_robot_config(robot_config))
+        self.params = load(ControllerParams, controller_config, **(self.cfg.controller | (controller_overrides or {})))
+        self.dt = self.params.control_period
+        self._plant_profile = load_plant("ideal" if self.cfg.plant == "ideal" else "realistic")
+        self._plant_ranges = load_plant_ranges()
+        self._names = action_names(self.trot)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self._names),), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBSERVATION.size,), dtype=np.float32)
+        gait = _paper_gait("gp2") if self.trot else None
+        self.loop = ClosedLoop(robot, self.params, impedance(PAPER_SPEC), settle=self.cfg.settle, gait=gait,
+                               warmup=self.cfg.trot_warmup)
+        self._renderer = EnvRenderer(self.loop.sim, render_mode, fps=render_fps, realtime=render_realtime)
+        self.metadata = {**self.metadata, "render_fps": self._renderer.fps}
+        self._logger = None
+        if rerun:
+            from quadmanip_gym.viz.rerun_log import RerunLogger
+
+            self._logger = RerunLogger(robot, rerun, app_id=env_id, episodes_every=rerun_every)
+        self.spec_gains = dict(PAPER_SPEC)  # this episode's spec (`spec` is Gymnasium's EnvSpec)
+        self._episode = None  # set by reset
+
+    # ----- mapping between actions and gains -----
+
+    def physical(self, action: np.ndarray) -> dict[str, float]:
+        """The commanded parameters of an action in [-1, 1]: each gain scale and its gain (scale x spec), the gait."""
+        out = {}
+        for name, a in zip(self._names, action):
+            out[name] = to_physical(self.cfg.actions, name, float(a))
+            if name in GAIN_ACTIONS:
+                key = name.removesuffix("_scale")
+                out[key] = self.spec_gains[key] * out[name]
+        return out
+
+    @property
+    def force_profile(self):
+        """This episode's push (a force profile of `quadmanip_gym.sim.pushes`)."""
+        if self._episode is None:
+            raise RuntimeError(f"{self.env_id}: no episode yet; call reset() first")
+        return self._episode.force
+
+    # ----- Gymnasium API -----
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng, cfg = self.np_random, self.cfg
+        pinned = check_options(options, cfg, self.env_id, self._plant_ranges)
+        plant, plant_seed = sample_plant(rng, self._plant_profile, self._plant_ranges, cfg.plant == "random",
+                                         pinned.get("plant", {}))
+        self.loop.set_plant(plant, plant_seed)
+        self.spec_gains = sample_spec(rng, cfg) | pinned.get("spec", {})
+        force = pinned["force"] if "force" in pinned else sample_force(rng, cfg, self.spec_gains)
+        command = sample_command(rng, cfg) if self.trot else np.zeros(2)
+        command = pinned.get("command", command)
+        if self.trot:
+            self.loop.set_command(command)
+            self.loop.gait_params = _paper_gait("gp2")
+        self.loop.set_impedance(impedance(self.spec_gains))
+        self.loop.reset()
+        noise = cfg.initial_velocity_noise
+        if noise > 0:
+            self.loop.sim.kick(rng.uniform(-noise, noise, self.loop.sim.model.nv))
+        self._episode = Episode(self.spec_gains, force, command, self.dt, self.cfg, len(self._names),
+                                self.loop.compiled)
+        if self._logger is not None:
+            self._logger.new_episode()
+        if self.render_mode is not None:
+            zero = np.zeros(3)
+            self._renderer.restart(self.loop.time, markers(self.loop.sim, force.force(self.loop.time), zero, zero))
+        return self._observation(), {"spec": dict(self.spec_gains), "force_profile": force.model_dump(),
+                                     "command_velocity": command.tolist(), "plant": plant.model_dump(),
+                                     "error_scale_m": list(self._episode.scale)}
+
+    def step(self, action):
+        if self._episode is None:
+            raise RuntimeError(f"{self.env_id}: call reset() before step()")
+        action, clipped = self._check_action(action)
+        values, ticks, clamped = self._apply(action)
+        before = Counters(self.loop)
+        rows, reason = self._run_segment(ticks, before)
+        info = score(rows, reason, before, self.loop, self.cfg, self._episode, self.spec_gains, values, clipped)
+        info |= {"clamped": clamped}
+        terminated = bool(reason)
+        truncated = (not terminated) and self.loop.time >= self.cfg.episode_duration - 1e-9
+        return self._observation(), info["reward"], terminated, truncated, info
+
+    # ----- the stages of a step -----
+
+    def _check_action(self, action) -> tuple[np.ndarray, bool]:
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"{self.env_id}: action has shape {a.shape}, expected {self.action_space.shape}")
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"{self.env_id}: action entry {i} ({self._names[i]}) is {a[i]}; actions must be finite, "
+                             f"in [-1, 1]")
+        clipped = np.clip(a, -1.0, 1.0)
+        return clipped, bool(np.any(clipped != a))
+
+    def _apply(self, action: np.ndarray) -> tuple[dict[str, float], int, list[str]]:
+        """Command the action's gains (and gait), the EE's clamped to what the push may ask of the arm;
+        the commanded values, the segment's length in ticks and the names of the clamped gains."""
+        self._episode.action = action
+        values, clamped = clamp_to_renderable(self.cfg, self.physical(action), self._episode.magnitude)
+        values, clamped_gait = clamp_gait(self.cfg, values)
+        clamped += clamped_gait
+        self.loop.set_impedance(impedance(values))
+        duration = self.cfg.segment_duration
+        if self.trot:
+            gait = GaitParams(duty_factor=values["duty_factor"], step_frequency=values["step_frequency"])
+            self.loop.gait.set_params(gait, self.loop.time)
+            duration = 1.0 / gait.step_frequency
+        return values, max(1, round(duration / self.dt)), clamped
+
+    def _run_segment(self, ticks: int, before: Counters) -> tuple[np.ndarray, str]:
+        """Run the loop for `ticks` (or until a fall or a divergence): per tick a row (reward.N_COLUMNS)."""
+        ep, loop, renderer, logger = self._episode, self.loop, self._renderer, self._logger
+        rows = np.empty((ticks, reward.N_COLUMNS))
+        filled = 0
+
+        def on_tick(k: int, rec) -> None:
+            nonlocal filled
+            spec_base, spec_ee = ep.spec_template.base_displacement, ep.spec_template.ee_displacement  # at t_k
+            sensed = ep.sensed_template
+            rows[k] = np.concatenate((rec.base, rec.ee, rec.base_ref, rec.ee_ref, spec_base, spec_ee, rec.ee_force,
+                                      rec.base_seen, rec.ee_seen, sensed.base_displacement, sensed.ee_displacement))
+            ep.spec_template.step(rec.push)  # the force that acted (the truth)
+            sensed.step(rec.ee_force)  # the force the controller used (what the robot knows)
+            ep.last_record, filled = rec, k + 1
+            frame_due = renderer.mode is not None and renderer.due(loop.time)
+            if frame_due or logger is not None:
+                # Markers and Rerun's targets are the *spec's* template, the one the reward measures against.
+                offsets = (spec_base - rec.base, spec_ee - rec.ee)
+                if frame_due:
+                    renderer.capture(loop.time, markers(loop.sim, ep.force.force(rec.t), *offsets))
+                if logger is not None:
+                    logger.log_tick(loop, rec, offsets)
+
+        reason = ""
+        try:
+            loop.run(ticks, ep.force, on_tick)
+        except SimulationDiverged as err:
+            reason = f"simulator divergence: {err}"
+        if not reason and loop.events.fell:
+            reason = f"fall: {loop.events.fall_reason}"
+        held = loop.events.held_torques - before.held
+        if not reason and held > self.cfg.max_failures_per_segment:
+            reason = f"repeated QP failure: {held} ticks held the previous torques in one segment"
+        return rows[:filled], reason
+
+    def _observation(self) -> np.ndarray:
+        ep, loop = self._episode, self.loop
+        dyn, ref, rec = loop.controller.dyn, loop.controller.reference, ep.last_record  # the controller's view
+        v = loop.measured_velocity
+        phase = loop.gait.phase(loop.time)[0] if self.trot and loop.gait is not None else None
+        action = np.zeros(8)
+        action[: len(ep.action)] = ep.action
+        return OBSERVATION.pack(
+            spec=np.log10([self.spec_gains[k] for k in SPEC_KEYS]),
+            force_mean=ep.force_stats[:3] / 50.0, force_std=ep.force_stats[3:] / 50.0,
+            base_displacement=10.0 * (dyn.base_pos - ref.base_pos),
+            base_velocity=dyn.base_rotation @ v[:3],
+            ee_displacement=10.0 * (rec.ee_seen if rec is not None else np.zeros(3)),
+            ee_velocity=dyn.ee_jac @ v,
+            gait_phase=(0.0, 0.0) if phase is None else (math.sin(2 * math.pi * phase), math.cos(2 * math.pi * phase)),
+            stance=np.asarray(loop.stance, dtype=float),
+            seen_error=ep.errors,
+            action=action,
+            command=ep.command,
+            time=loop.time / self.cfg.episode_duration,
+        )
+
+    def set_rng(self, generator: np.random.Generator) -> None:
+        """Continue from a saved random stream (resuming training)."""
+        self.np_random = generator  # Gymnasium's public setter
+
+    def render(self):
+        return self._renderer.render()
+
+    def close(self):
+        self._renderer.close()
+        if self._logger is not None:
+            self._logger.close()
+            self._logger = None
+
+
+def _paper_gait(name: str) -> GaitParams:
+    df, fs = PAPER_GAITS[name]
+    return GaitParams(duty_factor=df, step_frequency=fs)

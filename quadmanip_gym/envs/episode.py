@@ -1,0 +1,90 @@
+"""One env step's bookkeeping: what an episode is about, the loop's counters at a segment's start, and the
+segment's score (the reward's terms and every figure `info` reports), measured against the spec's template."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers.template import ImpedanceTemplate
+from quadmanip_gym import metrics
+from quadmanip_gym.config import EnvConfig
+from quadmanip_gym.envs import reward
+from quadmanip_gym.envs.layout import SPEC_KEYS
+from quadmanip_gym.envs.sampling import impedance, push_magnitude
+from quadmanip_gym.sim.closed_loop import ClosedLoop
+
+
+class Episode:
+    """What one episode is about (spec template, push, command) and what the observation carries over."""
+
+    def __init__(self, spec: dict[str, float], force, command: np.ndarray, dt: float, cfg: EnvConfig, n_actions: int,
+                 compiled: bool = False):
+        self.force = force
+        self.command = np.asarray(command, dtype=float)
+        self.spec_template = ImpedanceTemplate(impedance(spec), dt, compiled)  # compiled: as the loop's
+        self.sensed_template = ImpedanceTemplate(impedance(spec), dt, compiled)  # the same, driven by the used force
+        self.magnitude = push_magnitude(force)
+        self.scale = reward.error_scale(spec, self.magnitude, cfg.reward.scale_floor)
+        self.action = np.zeros(n_actions)
+        self.force_stats = np.zeros(6)
+        self.errors = (0.0, 0.0)
+        self.last_record = None
+
+
+class Counters:
+    """The loop's event counters at the start of a segment."""
+
+    def __init__(self, loop: ClosedLoop):
+        e = loop.events
+        self.qp_failures, self.saturated, self.speed_hits = e.qp_failures, e.torque_limit_hits, e.velocity_limit_hits
+        self.energy, self.held = e.energy, e.held_torques
+        self.position = loop.sim.base_position()
+
+
+def score(rows: np.ndarray, reason: str, before: Counters, loop: ClosedLoop, cfg: EnvConfig, ep: Episode,
+          spec: dict[str, float], values: dict, clipped: bool) -> dict:
+    """A segment's `info`: its reward and terms, the errors against the spec and against the commanded
+    template, the commanded deviation from the spec, the actuators' figures. `rows` are the segment's
+    ticks (reward.N_COLUMNS each); the episode's carried-over figures (force statistics, errors) are updated."""
+    events = loop.events
+    n = len(rows)
+    seconds = n * loop.params.control_period  # rates x duration: an episode's reward does not depend on its steps
+    forces = rows[:, reward.FORCE]
+    ep.force_stats = np.r_[forces.mean(axis=0), forces.std(axis=0)] if n else np.zeros(6)
+    errors = reward.segment_errors(rows, ep.scale)
+    ep.errors = errors.seen  # what the observation may carry: the robot's own view
+    travel = float(np.linalg.norm((loop.sim.base_position() - before.position)[:2]))
+    energy = metrics.energy_figures(events.energy - before.energy, seconds, loop.controller.weight, travel)
+    qp_failures = events.qp_failures - before.qp_failures
+    saturation = (events.torque_limit_hits - before.saturated) / max(n, 1)
+    fell = bool(reason) and not reason.startswith("repeated")  # a diverged simulation is as bad as a fall
+    terms = reward.reward_terms(cfg.reward, errors, seconds, energy["energy_J"], fell, qp_failures, saturation)
+    deviation = float(np.mean([abs(math.log(values[k] / spec[k])) for k in SPEC_KEYS]))
+    return {
+        "reward": float(sum(terms.values())),
+        "reward_terms": terms,
+        "render_error": reward.combined(errors.render, cfg.reward),
+        "render_error_base": errors.render[0], "render_error_ee": errors.render[1],
+        "track_error": reward.combined(errors.track, cfg.reward),
+        "track_error_base": errors.track[0], "track_error_ee": errors.track[1],
+        "seen_error": reward.combined(errors.seen, cfg.reward),
+        "render_error_mm": errors.render_mm,
+        "spec_deviation": deviation,
+        "spec": dict(spec),
+        "parameters": values,
+        "action_clipped": clipped,
+        "qp_failures": qp_failures,
+        "torque_saturation": saturation,
+        "velocity_limit_hits": events.velocity_limit_hits - before.speed_hits,
+        "sensor_faults": dict(events.sensor_faults),  # ticks of failed wrist readings this episode, by kind
+        "sensor_fault_reason": events.sensor_fault_reason,
+        "energy_J": energy["energy_J"],
+        "mechanical_power_W": energy["mean_power_W"],
+        "cost_of_transport": energy["cost_of_transport"],
+        "fell": fell,
+        "termination_reason": reason,
+        "simulated_time": loop.time,
+        "segment_seconds": seconds,
+    }

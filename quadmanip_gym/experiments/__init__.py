@@ -1,0 +1,1 @@
+"""The paper's experiments and the campaigns: runs, results, report, plots, demo, robustness, gaits, safety, limits and the job pool."""

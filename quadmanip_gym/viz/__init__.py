@@ -1,0 +1,1 @@
+"""Seeing it: offscreen rendering and video, and the Rerun recording."""
