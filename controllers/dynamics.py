@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from controllers import motion_kernels
+from controllers.kernels import motion as motion_kernels
 from controllers.state import LEGS
 
 EE_FRAME = "end_effector"

@@ -22,8 +22,8 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field
 
-from controllers import motion_kernels
 from controllers.dynamics import RobotDynamics
+from controllers.kernels import gait as gait_kernels
 from controllers.params import FootPlacement, Strict
 from controllers.state import yaw_angle, yaw_matrix
 
@@ -123,7 +123,7 @@ class TrotGait:
             pattern's centre under the centre of mass, so that two diagonal feet carry the
             weight without a tipping moment [m].
         swing_stiffness, swing_damping: Cartesian PD of the swing task [1/s^2, 1/s].
-        compiled: the per-leg loop of `update` in one kernel (controllers.motion_kernels.gait_swings) instead of
+        compiled: the per-leg loop of `update` in one kernel (controllers.kernels.gait.gait_swings) instead of
             Python and NumPy per foot (the reference implementation).
     """
 
@@ -147,7 +147,7 @@ class TrotGait:
         self._swinging, self._elapsed = np.zeros(4, dtype=bool), np.zeros(4)  # buffers of the compiled path
         self._acc, self._no_lean = np.zeros((4, 3)), np.zeros(3)
         if compiled:  # compile (or load from numba's disk cache) now, not at the first swing
-            motion_kernels.gait_swings(self.in_stance.copy(), self.swing_start, 0.0, self.in_stance, False,
+            gait_kernels.gait_swings(self.in_stance.copy(), self.swing_start, 0.0, self.in_stance, False,
                                        self._no_lean, self.foothold, self.liftoff, self.foothold, 0.0, 1.0, 0.0, 0.0,
                                        0.0, 0.0, self.foothold, np.zeros((12, 1)), np.zeros(1), self._swinging,
                                        self._elapsed, self._acc)
@@ -223,7 +223,7 @@ class TrotGait:
         return (bool(self.in_stance[0]), bool(self.in_stance[1]), bool(self.in_stance[2]), bool(self.in_stance[3])), acc
 
     def _update_compiled(self, t, dyn, v, touching, command_vel, lean, previous, planned):
-        """`update` with the per-leg loop in one kernel (motion_kernels.gait_swings); the lift-offs stay here.
+        """`update` with the per-leg loop in one kernel (gait_kernels.gait_swings); the lift-offs stay here.
         A leg lifted off this tick has its foothold moved by the lean once more, to the same values."""
         if previous != planned:
             for leg in range(4):
@@ -231,7 +231,7 @@ class TrotGait:
                     self._lift_off(leg, t, dyn, v, command_vel, lean)
         p, fp = self.params, self.placement
         retarget = fp.retarget_swing and lean is not None
-        swinging = motion_kernels.gait_swings(
+        swinging = gait_kernels.gait_swings(
             self.in_stance, self.swing_start, t, touching, retarget, self._no_lean if lean is None else lean,
             self._planned_foothold, self.liftoff, self.foothold, fp.swing_height, p.swing_duration,
             fp.max_touchdown_delay, fp.touchdown_speed, self.kp, self.kd, dyn.foot_points, dyn.foot_jac, v,

@@ -1,13 +1,13 @@
 """The QP's ingredients (eqs. 5-22): the base wrench and arm costs, the regularisation, the base
 dynamics, the feet's tasks, friction, joint and torque limits. Each follows controllers.qp's protocol
-(`rows`, `setup`, `update`, optionally `update_compiled`, its numba twin in controllers.kernels).
+(`rows`, `setup`, `update`, optionally `update_compiled`, its numba twin in controllers.kernels.qp_rows).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from controllers import kernels
+from controllers.kernels import qp_rows
 from controllers.qp import INF, Ingredient, Rows
 from controllers.state import INDEX
 
@@ -41,7 +41,7 @@ class BaseWrenchCost(Ingredient):
         block.b[3:] = tick.torque_des
 
     def update_compiled(self, tick, layout, block):
-        kernels.base_wrench_rows(tick.dyn.base_rotation, self.mass, self.inertia, tick.coriolis, tick.force_des,
+        qp_rows.base_wrench_rows(tick.dyn.base_rotation, self.mass, self.inertia, tick.coriolis, tick.force_des,
                                  tick.torque_des, block.A, block.b)
 
 
@@ -70,7 +70,7 @@ class ArmAccelerationCost(Ingredient):
 
     def update_compiled(self, tick, layout, block):
         dyn = tick.dyn
-        kernels.arm_rows(tick.pinv, dyn.ee_jac, tick.ee_acc_des, dyn.ee_drift, tick.null_posture_acc, block.A, block.b)
+        qp_rows.arm_rows(tick.pinv, dyn.ee_jac, tick.ee_acc_des, dyn.ee_drift, tick.null_posture_acc, block.A, block.b)
 
 
 class Regularization(Ingredient):
@@ -112,7 +112,7 @@ class DynamicsConsistency(Ingredient):
 
     def update_compiled(self, tick, layout, block):
         dyn = tick.dyn
-        kernels.base_dynamics_rows(dyn.mass_matrix, dyn.bias, dyn.foot_jac, dyn.ee_jac, tick.ee_force,
+        qp_rows.base_dynamics_rows(dyn.mass_matrix, dyn.bias, dyn.foot_jac, dyn.ee_jac, tick.ee_force,
                                    layout.stance_rows, layout.stance_force_columns, block.eq_A, block.eq_b)
 
 
@@ -133,7 +133,7 @@ class FootTasks(Ingredient):
 
     def update_compiled(self, tick, layout, block):
         dyn = tick.dyn
-        kernels.foot_rows(dyn.foot_jac, dyn.foot_drift, tick.swing_acc_des, layout.stance_row_mask, block.eq_A, block.eq_b)
+        qp_rows.foot_rows(dyn.foot_jac, dyn.foot_drift, tick.swing_acc_des, layout.stance_row_mask, block.eq_A, block.eq_b)
 
 
 class FrictionPyramids(Ingredient):
@@ -210,7 +210,7 @@ class JointLimits(Ingredient):
         block.lo[layout.acc], block.hi[layout.acc] = self.lo, self.hi
 
     def update_compiled(self, tick, layout, block):
-        self.position_active = kernels.joint_limit_bounds(
+        self.position_active = qp_rows.joint_limit_bounds(
             tick.q[INDEX.joints_q], tick.v[INDEX.joints_v], self._packed, self.dt, self.speed_dt, self.horizon,
             _LIMIT_MARGIN,
             self._joint_lo, self._joint_hi, self._speed_lo, self._speed_hi,
@@ -282,5 +282,5 @@ class TorqueLimits(Ingredient):
 
     def update_compiled(self, tick, layout, block):
         dyn = tick.dyn
-        kernels.torque_rows(dyn.mass_matrix, dyn.bias, dyn.foot_jac, dyn.ee_jac, tick.ee_force, layout.stance_rows,
+        qp_rows.torque_rows(dyn.mass_matrix, dyn.bias, dyn.foot_jac, dyn.ee_jac, tick.ee_force, layout.stance_rows,
                             layout.stance_force_columns, self.tau_max, block.G, block.g_lo, block.g_hi, self.offset)

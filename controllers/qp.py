@@ -16,7 +16,7 @@ with half the rows.
 An ingredient declares its rows for a layout (`rows`), fills what depends on the contact
 pattern only once (`setup`) and the rest every tick (`update`, NumPy: the reference
 implementation), into views of the pattern's problem (a `Block`). An optional
-`update_compiled` with the same signature is its numba twin (controllers.kernels). A
+`update_compiled` with the same signature is its numba twin (controllers.kernels.qp_rows). A
 `static` ingredient depends on the pattern only and is never updated. `PatternQP` builds
 a pattern's problem from any list of ingredients and only multiplies and stacks, so a new
 task is one class. The controller's ingredients are in controllers.ingredients.
@@ -29,8 +29,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controllers import kernels
 from controllers.dynamics import RobotDynamics
+from controllers.kernels import qp_rows
 
 INF = np.inf
 
@@ -160,7 +160,7 @@ class QPProblem:
 
 
 def gram(H0, c0, A, w2, b, H, c) -> None:
-    """H = H0 + A' diag(w2) A and c = c0 - A' diag(w2) b (NumPy; kernels.gram is its twin)."""
+    """H = H0 + A' diag(w2) A and c = c0 - A' diag(w2) b (NumPy; qp_rows.gram is its twin)."""
     weighted = A.T * w2
     np.add(H0, weighted @ A, out=H)
     np.subtract(c0, weighted @ b, out=c)
@@ -214,7 +214,7 @@ class PatternQP:
                 self._updates.append((update or ingredient.update, block))
             self.blocks[id(ingredient)] = block
         self.cost_w2 = 2.0 * cost_w  # the weights as they enter the 1/2 x'Hx form
-        self._gram = kernels.gram if compiled else gram
+        self._gram = qp_rows.gram if compiled else gram
 
     def set_weight(self, ingredient: Ingredient, weight: float) -> None:
         """A new weight for a (per-tick) cost ingredient's rows, in both forms (e.g. when the template changes)."""

@@ -12,8 +12,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv
 
-from controllers import motion_kernels
 from controllers.dynamics import RobotDynamics, cross
+from controllers.kernels import motion as motion_kernels
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.qp import Tick
 from controllers.state import INDEX

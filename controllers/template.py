@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from controllers import motion_kernels
+from controllers.kernels import template as template_kernels
 from controllers.params import ImpedanceParams
 
 
@@ -80,7 +80,7 @@ class ImpedanceTemplate:
             self._bd[4 * i : 4 * i + 4, i] = phi[i, :4, 4]
         self.state = np.zeros((3, 4))  # per axis [x_b, x_e, v_b, v_e]
         if compiled:  # compile the kernel (or load it from numba's disk cache) now, not at the first step
-            motion_kernels.template_step(self._ad, self._bd, np.zeros((3, 4)), np.zeros(3))
+            template_kernels.template_step(self._ad, self._bd, np.zeros((3, 4)), np.zeros(3))
 
     def reset(self, state: np.ndarray | None = None) -> None:
         """Set the state (3, 4) [x_b, x_e, v_b, v_e] per axis; None means at rest at the desired pose."""
@@ -89,7 +89,7 @@ class ImpedanceTemplate:
     def step(self, force_in_world: np.ndarray) -> None:
         """Advance one period holding the EE force [N, world frame] constant."""
         if self.compiled:
-            motion_kernels.template_step(self._ad, self._bd, self.state, force_in_world)
+            template_kernels.template_step(self._ad, self._bd, self.state, force_in_world)
             return
         self.state = (self._ad.dot(self.state.reshape(12)) + self._bd.dot(force_in_world)).reshape(3, 4)
 

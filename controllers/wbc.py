@@ -17,7 +17,6 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from controllers import kernels
 from controllers.dynamics import RobotDynamics
 from controllers.ingredients import (
     ArmAccelerationCost,
@@ -29,6 +28,7 @@ from controllers.ingredients import (
     Regularization,
     TorqueLimits,
 )
+from controllers.kernels import qp_rows
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.qp import PatternQP, QPLayout, QPProblem, Tick
 from controllers.references import TemplateReferences
@@ -248,7 +248,7 @@ class WholeBodyImpedanceController:
             return np.clip(torques, -limits.tau_max, limits.tau_max), np.zeros((4, 3)), np.full(3, np.nan), saturated
         layout, G = pattern.layout, pattern.block(limits).G
         if self.compiled:
-            saturated = kernels.solution_outputs(
+            saturated = qp_rows.solution_outputs(
                 x, G, limits.offset, limits.tau_max, self._saturation, layout.stance_rows, layout.stance_force_columns,
                 self.dyn.base_rotation, self._mb, tick.coriolis, self._torques, self._forces, self._applied)
             return self._torques.copy(), self._forces.reshape(4, 3).copy(), self._applied.copy(), saturated

@@ -4,9 +4,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controllers import kernels, motion_kernels
 from controllers.dynamics import RobotDynamics
 from controllers.gait import swing_reference
+from controllers.kernels import gait as gait_kernels
+from controllers.kernels import motion as motion_kernels
+from controllers.kernels import qp_rows
 from controllers.qp import gram
 
 
@@ -31,7 +33,7 @@ def test_gram_equals_the_numpy_stacking():
     c0 = rng.normal(size=37)
     out = [(np.zeros((37, 37)), np.zeros(37)) for _ in range(2)]
     gram(H0, c0, A, w2, b, *out[0])
-    kernels.gram(H0, c0, A, w2, b, *out[1])
+    qp_rows.gram(H0, c0, A, w2, b, *out[1])
     np.testing.assert_allclose(out[1][0], out[0][0], rtol=1e-13, atol=1e-13)
     np.testing.assert_allclose(out[1][1], out[0][1], rtol=1e-13, atol=1e-13)
     np.testing.assert_array_equal(out[1][0], out[1][0].T)
@@ -65,7 +67,7 @@ def test_swing_accelerations_equal_the_numpy_swing_pd(s):
     swinging = np.array([True, False, False, True])
     elapsed = np.full(4, s * duration)
     acc = np.full((4, 3), np.nan)
-    motion_kernels.swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, speed, kp, kd, foot_pos,
+    gait_kernels.swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, speed, kp, kd, foot_pos,
                                 foot_jac, v, acc)
     for leg in range(4):
         if not swinging[leg]:

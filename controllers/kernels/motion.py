@@ -1,8 +1,6 @@
-"""The compiled hot path's motion kernels: the template's references (with log3 and the damped
-pseudo-inverse), the feet's and the EE's point kinematics, the swing feet's PD. Same rules as
-controllers.kernels (the QP's kernels): each fills preallocated arrays in place, is cached on disk, and
-is the twin of a NumPy reference tested equal to it.
-"""
+"""The motion kernels: the template's references with log3 and the damped pseudo-inverse (twin:
+controllers.references.TemplateReferences), the feet's and the EE's point kinematics (twin:
+controllers.dynamics)."""
 
 from __future__ import annotations
 
@@ -12,7 +10,6 @@ from controllers.kernels import jit
 from controllers.state import INDEX
 
 ARM0, ARM1 = INDEX.arm_v.start, INDEX.arm_v.stop
-
 
 @jit
 def log3(rotation):
@@ -44,7 +41,6 @@ def log3(rotation):
         out *= theta / (2.0 * np.sin(theta))
     return out
 
-
 @jit
 def _solve_spd3(matrix, rhs):
     """matrix^-1 rhs for a 3x3 symmetric positive definite matrix, by Cholesky (rhs: 3 x k)."""
@@ -64,7 +60,6 @@ def _solve_spd3(matrix, rhs):
         out[0, k] = (y0 - l10 * out[1, k] - l20 * out[2, k]) / l00
     return out
 
-
 @jit
 def _matvec(matrix, vector):
     """matrix @ vector by loops (BLAS calls cost more than the arithmetic at these sizes)."""
@@ -73,7 +68,6 @@ def _matvec(matrix, vector):
         for j in range(matrix.shape[1]):
             out[i] += matrix[i, j] * vector[j]
     return out
-
 
 @jit
 def references(v, q_arm, base_pos, base_rotation, ee_pos, ee_jac, arm_mass_matrix, anchor, base_rotation_des,
@@ -143,7 +137,6 @@ def references(v, q_arm, base_pos, base_rotation, ee_pos, ee_jac, arm_mass_matri
             null_posture -= pinv_t[i, j] * jac_posture[i]
         out[12 + 3 * n_arm + j] = null_posture
 
-
 @jit
 def _point_motion(rotation, translation, velocity, acceleration, offset, point):
     """A point fixed `offset` (joint frame) from a joint's origin: its world position into point[0:3], its
@@ -163,7 +156,6 @@ def _point_motion(rotation, translation, velocity, acceleration, offset, point):
         point[i] = translation[i] + rotation[i, 0] * r0 + rotation[i, 1] * r1 + rotation[i, 2] * r2
         point[3 + i] = rotation[i, 0] * a0 + rotation[i, 1] * a1 + rotation[i, 2] * a2
         point[6 + i] = rotation[i, 0] * al0 + rotation[i, 1] * al1 + rotation[i, 2] * al2
-
 
 @jit
 def frame_points(joint_jac, rotations, translations, velocities, accelerations, offsets, support, radius,
@@ -200,88 +192,3 @@ def frame_points(joint_jac, rotations, translations, velocities, accelerations, 
                 jac[row + 2, j] = joint_jac[2, j] + x0 * p1 - x1 * p0
             else:
                 jac[row, j] = jac[row + 1, j] = jac[row + 2, j] = 0.0
-
-
-@jit
-def swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, foot_pos,
-                        foot_jac, v, acc):
-    """The swing feet's desired contact-point accelerations (4, 3) [m/s^2, world], zero on the other feet: the
-    PD of controllers.gait.TrotGait.update around `swing_reference` (late touch-down: descending at
-    `touchdown_speed` below the foothold), at `elapsed` seconds into each swing."""
-    acc[:, :] = 0.0
-    rate = 1.0 / duration
-    ref_pos, ref_vel, ref_acc = np.empty(3), np.empty(3), np.empty(3)
-    for leg in range(4):
-        if not swinging[leg]:
-            continue
-        s = elapsed[leg] / duration
-        if s <= 1.0:
-            s = max(s, 0.0)
-            b = 10 * s**3 - 15 * s**4 + 6 * s**5  # _blend and _bump of controllers.gait
-            db = 30 * s**2 - 60 * s**3 + 30 * s**4
-            ddb = 60 * s - 180 * s**2 + 120 * s**3
-            h = 64 * s**3 * (1 - s) ** 3
-            dh = 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s)
-            ddh = 192 * (2 * s * (1 - s) ** 2 * (1 - 2 * s) - 2 * s**2 * (1 - s) * (1 - 2 * s) - 2 * s**2 * (1 - s) ** 2)
-            vel_scale, acc_scale = db * rate, ddb * rate * rate
-            for i in range(3):
-                d = foothold[leg, i] - liftoff[leg, i]
-                ref_pos[i] = liftoff[leg, i] + d * b
-                ref_vel[i] = d * vel_scale
-                ref_acc[i] = d * acc_scale
-            ref_pos[2] += height * h
-            ref_vel[2] += height * dh * rate
-            ref_acc[2] += height * ddh * rate * rate
-        else:
-            ref_pos[:] = foothold[leg]
-            ref_pos[2] -= touchdown_speed * (elapsed[leg] - duration)
-            ref_vel[:] = 0.0
-            ref_vel[2] = -touchdown_speed
-            ref_acc[:] = 0.0
-        for i in range(3):
-            vel = 0.0
-            row = 3 * leg + i
-            for j in range(v.size):
-                vel += foot_jac[row, j] * v[j]
-            acc[leg, i] = ref_acc[i] + kp * (ref_pos[i] - foot_pos[leg, i]) + kd * (ref_vel[i] - vel)
-
-
-@jit
-def gait_swings(in_stance, swing_start, t, touching, retarget, lean, planned_foothold, liftoff, foothold, height,
-                duration, max_delay, touchdown_speed, kp, kd, foot_pos, foot_jac, v, swinging, elapsed, acc):
-    """controllers.gait.TrotGait.update's per-leg loop once the tick's lift-offs are done: each swing foot's
-    foothold follows the lean (`retarget`), a swing foot that touched down past half its swing, or is late beyond
-    `max_delay`, stands (`in_stance` is updated), and the others get their swing PD (`swing_accelerations`).
-    Returns whether any foot swings (`acc` is then filled)."""
-    any_swinging = False
-    for leg in range(4):
-        swinging[leg] = False
-        if in_stance[leg]:
-            continue
-        if retarget:
-            foothold[leg, 0] = planned_foothold[leg, 0] + lean[0]
-            foothold[leg, 1] = planned_foothold[leg, 1] + lean[1]
-        into_swing = t - swing_start[leg]
-        s = into_swing / duration
-        if (touching[leg] and s > 0.5) or (s > 1.0 and into_swing - duration > max_delay):
-            in_stance[leg] = True
-            continue
-        swinging[leg], elapsed[leg], any_swinging = True, into_swing, True
-    if any_swinging:
-        swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, foot_pos,
-                            foot_jac, v, acc)
-    return any_swinging
-
-
-@jit
-def template_step(ad, bd, state, force):
-    """controllers.template.ImpedanceTemplate.step in place: each axis's state [x_b, x_e, v_b, v_e] (a row of
-    `state`, (3, 4)) <- its 4 x 4 block of the transition `ad` (12 x 12) times it, plus its column of `bd` times
-    that axis's force."""
-    for axis in range(3):
-        r = 4 * axis
-        s0, s1, s2, s3 = state[axis, 0], state[axis, 1], state[axis, 2], state[axis, 3]
-        f = force[axis]
-        for i in range(4):
-            state[axis, i] = (ad[r + i, r] * s0 + ad[r + i, r + 1] * s1 + ad[r + i, r + 2] * s2
-                              + ad[r + i, r + 3] * s3 + bd[r + i, axis] * f)

@@ -1,30 +1,15 @@
-"""The compiled hot path: numba kernels for the controller's per-tick numeric glue. These are the QP's
-(each ingredient's rows, the stacking, the solution's outputs); controllers.motion_kernels has the
-references, the point kinematics and the swing PD.
-
-Each kernel fills preallocated arrays in place and is the compiled twin of a NumPy
-method that stays the reference implementation (`hot_path: reference` in
-configs/controller.yaml). Tests check the pairs equal: tests/controllers/test_kernels.py (log3, stacking,
-dynamics), test_qp.py (every ingredient's rows against their formula on both paths, joint limits) and
-tests/quadmanip_gym/test_hot_path.py (whole ticks on recorded closed-loop states).
-Python calls a kernel once per ingredient, instead of ~130 small NumPy calls a tick.
-
-Kernels are compiled on first use and cached on disk by numba (`cache=True`), so
-only the first run on a machine pays the compile; `WholeBodyImpedanceController`
-warms them when it is built. No fastmath: results equal NumPy's to rounding.
-"""
+"""The QP's kernels: each ingredient's rows (twins: the `rows` methods of controllers.ingredients), the joint-limit
+bounds, the stacking into the normal equations (controllers.qp.PatternQP) and the solution's torques and
+forces (controllers.wbc)."""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from controllers.kernels import jit
 from controllers.state import INDEX
 
-jit = numba.njit(cache=True, nogil=True)  # every kernel's: cached on disk, no fastmath
-
 BASE_V = INDEX.base_v.stop  # 6: the unactuated rows and columns come first
-
 
 @jit
 def base_wrench_rows(base_rotation, mass3, inertia3, coriolis, force_des, torque_des, A, b):
@@ -37,7 +22,6 @@ def base_wrench_rows(base_rotation, mass3, inertia3, coriolis, force_des, torque
         b[i] = force_des[i] - (A[i, 0] * coriolis[0] + A[i, 1] * coriolis[1] + A[i, 2] * coriolis[2])
         b[3 + i] = torque_des[i]
 
-
 @jit
 def arm_rows(pinv, ee_jac, ee_acc_des, ee_drift, null_posture_acc, A, b):
     """ArmAccelerationCost.update."""
@@ -46,7 +30,6 @@ def arm_rows(pinv, ee_jac, ee_acc_des, ee_drift, null_posture_acc, A, b):
             A[r, j] = pinv[r, 0] * ee_jac[0, j] + pinv[r, 1] * ee_jac[1, j] + pinv[r, 2] * ee_jac[2, j]
         b[r] = (pinv[r, 0] * (ee_acc_des[0] - ee_drift[0]) + pinv[r, 1] * (ee_acc_des[1] - ee_drift[1])
                 + pinv[r, 2] * (ee_acc_des[2] - ee_drift[2])) + null_posture_acc[r]
-
 
 @jit
 def base_dynamics_rows(mass_matrix, bias, foot_jac, ee_jac, ee_force, stance_rows, force_columns, A, b):
@@ -59,7 +42,6 @@ def base_dynamics_rows(mass_matrix, bias, foot_jac, ee_jac, ee_force, stance_row
         for k in range(stance_rows.size):
             A[i, force_columns[k]] = -foot_jac[stance_rows[k], i]
 
-
 @jit
 def foot_rows(foot_jac, foot_drift, swing_acc_des, stance_row_mask, A, b):
     """FootTasks.update (the slack columns are set once per pattern)."""
@@ -68,7 +50,6 @@ def foot_rows(foot_jac, foot_drift, swing_acc_des, stance_row_mask, A, b):
         for j in range(nv):
             A[i, j] = foot_jac[i, j]
         b[i] = (0.0 if stance_row_mask[i] else swing_acc_des[i]) - foot_drift[i]
-
 
 @jit
 def torque_rows(mass_matrix, bias, foot_jac, ee_jac, ee_force, stance_rows, force_columns, tau_max, G, lo, hi, offset):
@@ -83,7 +64,6 @@ def torque_rows(mass_matrix, bias, foot_jac, ee_jac, ee_force, stance_rows, forc
         offset[r] = bias[i] - (ee_force[0] * ee_jac[0, i] + ee_force[1] * ee_jac[1, i] + ee_force[2] * ee_jac[2, i])
         lo[r] = -tau_max[r] - offset[r]
         hi[r] = tau_max[r] - offset[r]
-
 
 @jit
 def joint_limit_bounds(q, v, limits, dt, speed_dt, horizon, margin, lo, hi, speed_lo, speed_hi):
@@ -114,7 +94,6 @@ def joint_limit_bounds(q, v, limits, dt, speed_dt, horizon, margin, lo, hi, spee
         hi[i] = max(hi[i], speed_lo[i])
     return True
 
-
 @jit
 def gram(H0, c0, A, w2, b, H, c):
     """H = H0 + A' diag(w2) A and c = c0 - A' diag(w2) b over each row's nonzeros only (the costs' stacking)."""
@@ -138,7 +117,6 @@ def gram(H0, c0, A, w2, b, H, c):
     for i in range(n):
         for j in range(i + 1, n):
             H[j, i] = H[i, j]
-
 
 @jit
 def solution_outputs(x, G, offset, tau_max, saturation, stance_rows, force_columns, base_rotation, base_mass,

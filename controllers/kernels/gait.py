@@ -1,0 +1,77 @@
+"""The trot's kernels: the swing feet's PD and the per-leg loop of a tick (twin: controllers.gait.TrotGait.update)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.kernels import jit
+
+
+@jit
+def swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, foot_pos,
+                        foot_jac, v, acc):
+    """The swing feet's desired contact-point accelerations (4, 3) [m/s^2, world], zero on the other feet: the
+    PD of controllers.gait.TrotGait.update around `swing_reference` (late touch-down: descending at
+    `touchdown_speed` below the foothold), at `elapsed` seconds into each swing."""
+    acc[:, :] = 0.0
+    rate = 1.0 / duration
+    ref_pos, ref_vel, ref_acc = np.empty(3), np.empty(3), np.empty(3)
+    for leg in range(4):
+        if not swinging[leg]:
+            continue
+        s = elapsed[leg] / duration
+        if s <= 1.0:
+            s = max(s, 0.0)
+            b = 10 * s**3 - 15 * s**4 + 6 * s**5  # _blend and _bump of controllers.gait
+            db = 30 * s**2 - 60 * s**3 + 30 * s**4
+            ddb = 60 * s - 180 * s**2 + 120 * s**3
+            h = 64 * s**3 * (1 - s) ** 3
+            dh = 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s)
+            ddh = 192 * (2 * s * (1 - s) ** 2 * (1 - 2 * s) - 2 * s**2 * (1 - s) * (1 - 2 * s) - 2 * s**2 * (1 - s) ** 2)
+            vel_scale, acc_scale = db * rate, ddb * rate * rate
+            for i in range(3):
+                d = foothold[leg, i] - liftoff[leg, i]
+                ref_pos[i] = liftoff[leg, i] + d * b
+                ref_vel[i] = d * vel_scale
+                ref_acc[i] = d * acc_scale
+            ref_pos[2] += height * h
+            ref_vel[2] += height * dh * rate
+            ref_acc[2] += height * ddh * rate * rate
+        else:
+            ref_pos[:] = foothold[leg]
+            ref_pos[2] -= touchdown_speed * (elapsed[leg] - duration)
+            ref_vel[:] = 0.0
+            ref_vel[2] = -touchdown_speed
+            ref_acc[:] = 0.0
+        for i in range(3):
+            vel = 0.0
+            row = 3 * leg + i
+            for j in range(v.size):
+                vel += foot_jac[row, j] * v[j]
+            acc[leg, i] = ref_acc[i] + kp * (ref_pos[i] - foot_pos[leg, i]) + kd * (ref_vel[i] - vel)
+
+@jit
+def gait_swings(in_stance, swing_start, t, touching, retarget, lean, planned_foothold, liftoff, foothold, height,
+                duration, max_delay, touchdown_speed, kp, kd, foot_pos, foot_jac, v, swinging, elapsed, acc):
+    """controllers.gait.TrotGait.update's per-leg loop once the tick's lift-offs are done: each swing foot's
+    foothold follows the lean (`retarget`), a swing foot that touched down past half its swing, or is late beyond
+    `max_delay`, stands (`in_stance` is updated), and the others get their swing PD (`swing_accelerations`).
+    Returns whether any foot swings (`acc` is then filled)."""
+    any_swinging = False
+    for leg in range(4):
+        swinging[leg] = False
+        if in_stance[leg]:
+            continue
+        if retarget:
+            foothold[leg, 0] = planned_foothold[leg, 0] + lean[0]
+            foothold[leg, 1] = planned_foothold[leg, 1] + lean[1]
+        into_swing = t - swing_start[leg]
+        s = into_swing / duration
+        if (touching[leg] and s > 0.5) or (s > 1.0 and into_swing - duration > max_delay):
+            in_stance[leg] = True
+            continue
+        swinging[leg], elapsed[leg], any_swinging = True, into_swing, True
+    if any_swinging:
+        swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, foot_pos,
+                            foot_jac, v, acc)
+    return any_swinging
