@@ -58,6 +58,7 @@ class RobotDynamics:
         self.ee_jac = np.zeros((3, nv))
         self.ee_drift = np.zeros(3)
         self.compiled = compiled
+        self._points = self._points_numba if compiled else self._points_numpy  # the path, chosen once
         r = self.foot_radius
         if compiled:  # motion_kernels.frame_points reads each frame's parent joint straight from pinocchio's data
             frames = [*self.foot_frames, self.ee_frame]
@@ -84,12 +85,17 @@ class RobotDynamics:
         pin.computeAllTerms(model, data, q, v)  # also leaves data.a at zero u_dot (the drifts)
         if self._damping is not None:  # nle leaves out the joints' viscous damping, which MuJoCo applies
             self.bias += self._damping * v
-        if self.compiled:
-            rotations, translations, velocities, accelerations = self._views
-            motion_kernels.frame_points(data.J, rotations, translations, velocities, accelerations, self._offsets,
-                                        self._support, self.foot_radius, self.foot_jac, self.foot_drift,
-                                        self._foot_points, self.ee_jac, self.ee_drift, self.ee_pos)
-            return
+        self._points(model, data)
+
+    def _points_numba(self, model: pin.Model, data: pin.Data) -> None:
+        """The feet's and the EE's points in one kernel (the twin of `_points_numpy`)."""
+        rotations, translations, velocities, accelerations = self._views
+        motion_kernels.frame_points(data.J, rotations, translations, velocities, accelerations, self._offsets,
+                                    self._support, self.foot_radius, self.foot_jac, self.foot_drift,
+                                    self._foot_points, self.ee_jac, self.ee_drift, self.ee_pos)
+
+    def _points_numpy(self, model: pin.Model, data: pin.Data) -> None:
+        """The feet's contact-point Jacobians and drifts, the EE's Jacobian and drift (pinocchio, the reference)."""
         pin.updateFramePlacements(model, data)
         world = pin.LOCAL_WORLD_ALIGNED
         jac = np.array([pin.getFrameJacobian(model, data, f, world) for f in self.foot_frames])  # (4, 6, nv)

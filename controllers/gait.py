@@ -144,6 +144,7 @@ class TrotGait:
         self._t_offset = 0.0
         self._planned = (True, True, True, True)  # the schedule's stance at the previous tick
         self.compiled = compiled
+        self._legs = self._legs_numba if compiled else self._legs_numpy  # the per-leg loop's path, chosen once
         self._swinging, self._elapsed = np.zeros(4, dtype=bool), np.zeros(4)  # buffers of the compiled path
         self._acc, self._no_lean = np.zeros((4, 3)), np.zeros(3)
         if compiled:  # compile (or load from numba's disk cache) now, not at the first swing
@@ -189,12 +190,14 @@ class TrotGait:
         `lean` [m, world] shifts new footholds, e.g. so that gravity balances the moment of an
         external push (see `push_lean`).
         """
-        p, fp = self.params, self.placement
-        first, second = _pair_stance(t - self._t_offset, p)
+        first, second = _pair_stance(t - self._t_offset, self.params)
         planned = (first, second, second, first)  # lf, lh, rf, rh
         previous, self._planned = self._planned, planned
-        if self.compiled:
-            return self._update_compiled(t, dyn, v, touching, command_vel, lean, previous, planned)
+        return self._legs(t, dyn, v, touching, command_vel, lean, previous, planned)
+
+    def _legs_numpy(self, t, dyn, v, touching, command_vel, lean, previous, planned):
+        """`update`'s per-leg loop: lift-offs, touch-downs and the swing PD (Python and NumPy, the reference)."""
+        p, fp = self.params, self.placement
         acc = None
         for leg in range(4):
             if self.in_stance[leg]:
@@ -222,8 +225,8 @@ class TrotGait:
             acc[leg] = ref_acc + self.kp * (ref_pos - pos) + self.kd * (ref_vel - vel)
         return (bool(self.in_stance[0]), bool(self.in_stance[1]), bool(self.in_stance[2]), bool(self.in_stance[3])), acc
 
-    def _update_compiled(self, t, dyn, v, touching, command_vel, lean, previous, planned):
-        """`update` with the per-leg loop in one kernel (gait_kernels.gait_swings); the lift-offs stay here.
+    def _legs_numba(self, t, dyn, v, touching, command_vel, lean, previous, planned):
+        """`_legs_numpy` with the loop in one kernel (gait_kernels.gait_swings); the lift-offs stay here.
         A leg lifted off this tick has its foothold moved by the lean once more, to the same values."""
         if previous != planned:
             for leg in range(4):

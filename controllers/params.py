@@ -154,9 +154,9 @@ class ControllerParams(Strict):
     solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # "daqp", "piqp" or any qpsolvers name
     fallback_solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # tried when `solver` fails
     fallback_regularization: PositiveFloat  # added to the Hessian diagonal on the fallback try
-    # The per-tick numeric glue: "compiled" (numba kernels, controllers.kernels) or "reference" (NumPy, the
+    # The per-tick numeric glue: "numba" (compiled kernels, controllers.kernels) or "numpy" (their NumPy twins, the
     # implementation the compiled one is tested equal to).
-    hot_path: Literal["compiled", "reference"]
+    hot_path: Literal["numba", "numpy"]
     # Where the EE force the controller renders comes from: "sensor" (the wrist F/T sensor, guarded against
     # failed readings) or "observer" (the arm's momentum observer, controllers.observer, from joint torques).
     force_source: Literal["sensor", "observer"] = "sensor"

@@ -126,6 +126,8 @@ class Ingredient(ABC):
     def update(self, tick: Tick, layout: QPLayout, block: Block) -> None:
         """Fill the rest from this tick's state and references (NumPy, the reference implementation)."""
 
+    update_compiled = None  # its numba twin, a method with `update`'s signature, where it has one
+
 
 class QPProblem:
     """min 1/2 x'Hx + c'x  s.t.  A x = b,  g_lo <= G x <= g_hi,  x_lo <= x <= x_hi (dense, preallocated).
@@ -210,7 +212,7 @@ class PatternQP:
             if ingredient.static:
                 gram(self.H0, self.c0, block.A, 2.0 * block.w, block.b, self.H0, self.c0)
             elif not ingredient.static:
-                update = getattr(ingredient, "update_compiled", None) if compiled else None
+                update = ingredient.update_compiled if compiled else None
                 self._updates.append((update or ingredient.update, block))
             self.blocks[id(ingredient)] = block
         self.cost_w2 = 2.0 * cost_w  # the weights as they enter the 1/2 x'Hx form

@@ -38,6 +38,7 @@ class TemplateReferences:
 
     def __init__(self, params: ControllerParams, compiled: bool):
         self.params, self.compiled = params, compiled
+        self.tick = self._numba if compiled else self._numpy  # the path, chosen once
         self.template_anchor = params.ee_spring_anchor == "template"
         self._kinematic_pinv = params.arm_pseudo_inverse == "kinematic"
         self._kr, self._dr = (np.array(x, dtype=float) for x in (params.orientation_stiffness, params.orientation_damping))
@@ -64,22 +65,21 @@ class TemplateReferences:
         """x_b^d, xd_b^d [m, m/s] and the EE's desired offset from the base x_be^d [m] (world)."""
         self._anchor[:3] = base_pos, base_vel, ee_offset
 
-    def __call__(self, dyn: RobotDynamics, reference, template_state: np.ndarray, q, v, ee_force, swing) -> Tick:
-        """The references at the state `dyn` was refreshed at; `reference` is the controller's
-        ImpedanceReference and `template_state` the template's (3, 4) state [x_b, x_e, v_b, v_e]."""
-        if self.compiled:
-            if self.template_anchor:
-                np.add(reference.base_pos, template_state[:, 0], out=self._anchor[3])
-                np.add(reference.base_vel, template_state[:, 2], out=self._anchor[4])
-            motion_kernels.references(
-                v, q[INDEX.arm_q], dyn.base_pos, dyn.base_rotation, dyn.ee_pos, dyn.ee_jac,
-                dyn.mass_matrix[INDEX.arm_v, INDEX.arm_v], self._anchor, reference.base_rotation,
-                reference.arm_posture, self._gains, self._settings, ee_force, self._refs)
-            return Tick(dyn, q, v, ee_force, swing, *self._ref_views)
-        return self._numpy(dyn, reference, template_state, q, v, ee_force, swing)
+    def _numba(self, dyn: RobotDynamics, reference, template_state: np.ndarray, q, v, ee_force, swing) -> Tick:
+        """`tick` in one kernel call (the twin of `_numpy`)."""
+        if self.template_anchor:
+            np.add(reference.base_pos, template_state[:, 0], out=self._anchor[3])
+            np.add(reference.base_vel, template_state[:, 2], out=self._anchor[4])
+        motion_kernels.references(
+            v, q[INDEX.arm_q], dyn.base_pos, dyn.base_rotation, dyn.ee_pos, dyn.ee_jac,
+            dyn.mass_matrix[INDEX.arm_v, INDEX.arm_v], self._anchor, reference.base_rotation,
+            reference.arm_posture, self._gains, self._settings, ee_force, self._refs)
+        return Tick(dyn, q, v, ee_force, swing, *self._ref_views)
 
     def _numpy(self, dyn, ref, state, q, v, ee_force, swing) -> Tick:
-        """The references (eqs. 5-9), world frame: the reference implementation."""
+        """`tick`: the references (eqs. 5-9), world frame, at the state `dyn` was refreshed at; `ref` is the
+        controller's ImpedanceReference and `state` the template's (3, 4) state [x_b, x_e, v_b, v_e] (NumPy, the
+        reference implementation)."""
         p = self.params
         base_vel, base_omega = dyn.base_world_velocity(v)
         ee_vel = dyn.ee_jac @ v

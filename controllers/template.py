@@ -56,8 +56,8 @@ class ImpedanceTemplate:
     Args:
         params: masses, stiffnesses and dampings of base and EE (diagonal, per axis).
         dt: integration period [s] (the control period).
-        compiled: step with one kernel (controllers.motion_kernels.template_step, in place) instead of NumPy's
-            matrix products (the reference implementation); they are tested equal.
+        compiled: `step` with one kernel (controllers.kernels.template.template_step, in place) instead of
+            NumPy's matrix products (the reference implementation); they are tested equal.
     """
 
     def __init__(self, params: ImpedanceParams, dt: float, compiled: bool = False):
@@ -79,6 +79,7 @@ class ImpedanceTemplate:
         for i in range(3):
             self._bd[4 * i : 4 * i + 4, i] = phi[i, :4, 4]
         self.state = np.zeros((3, 4))  # per axis [x_b, x_e, v_b, v_e]
+        self.step = self._step_numba if compiled else self._step_numpy  # the path, chosen once
         if compiled:  # compile the kernel (or load it from numba's disk cache) now, not at the first step
             template_kernels.template_step(self._ad, self._bd, np.zeros((3, 4)), np.zeros(3))
 
@@ -86,12 +87,13 @@ class ImpedanceTemplate:
         """Set the state (3, 4) [x_b, x_e, v_b, v_e] per axis; None means at rest at the desired pose."""
         self.state = np.zeros((3, 4)) if state is None else np.array(state, dtype=float).reshape(3, 4)
 
-    def step(self, force_in_world: np.ndarray) -> None:
-        """Advance one period holding the EE force [N, world frame] constant."""
-        if self.compiled:
-            template_kernels.template_step(self._ad, self._bd, self.state, force_in_world)
-            return
+    def _step_numpy(self, force_in_world: np.ndarray) -> None:
+        """`step`: advance one period holding the EE force [N, world frame] constant (NumPy, the reference)."""
         self.state = (self._ad.dot(self.state.reshape(12)) + self._bd.dot(force_in_world)).reshape(3, 4)
+
+    def _step_numba(self, force_in_world: np.ndarray) -> None:
+        """`step` in one kernel, in place (the twin of `_step_numpy`)."""
+        template_kernels.template_step(self._ad, self._bd, self.state, force_in_world)
 
     @property
     def base_displacement(self) -> np.ndarray:

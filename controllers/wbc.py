@@ -5,7 +5,7 @@ Each tick: refresh the dynamics at (q, v); compute the desired base wrench (eqs.
 floating-base EE Jacobian; the EE spring's other end is the template's base, which the
 controller integrates from the measured force, or the actual base as in the paper);
 update the QP ingredients of the tick's contact pattern; solve; return the joint
-torques of eq. 26. `hot_path` picks the compiled kernels or the NumPy reference. A failed
+torques of eq. 26. `hot_path` picks the numba kernels or their NumPy twins. A failed
 solve goes down `solver.solve_with_fallbacks`; every fallback is reported.
 """
 
@@ -90,7 +90,8 @@ class WholeBodyImpedanceController:
         torque_limits: np.ndarray,
     ):
         self.params = params
-        self.compiled = params.hot_path == "compiled"
+        self.compiled = params.hot_path == "numba"
+        self._solution_outputs = self._solution_outputs_numba if self.compiled else self._solution_outputs_numpy
         self.dyn = RobotDynamics(model, foot_radius, self.compiled)
         self.weight = float(pin.computeTotalMass(model) * np.linalg.norm(model.gravity.linear))  # [N]
         w = params.weights
@@ -246,12 +247,21 @@ class WholeBodyImpedanceController:
             torques = self._last_torques.copy()
             saturated = bool((np.abs(torques) >= self._saturation).any())
             return np.clip(torques, -limits.tau_max, limits.tau_max), np.zeros((4, 3)), np.full(3, np.nan), saturated
-        layout, G = pattern.layout, pattern.block(limits).G
-        if self.compiled:
-            saturated = qp_rows.solution_outputs(
-                x, G, limits.offset, limits.tau_max, self._saturation, layout.stance_rows, layout.stance_force_columns,
-                self.dyn.base_rotation, self._mb, tick.coriolis, self._torques, self._forces, self._applied)
-            return self._torques.copy(), self._forces.reshape(4, 3).copy(), self._applied.copy(), saturated
+        return self._solution_outputs(x, pattern, tick)
+
+    def _solution_outputs_numba(self, x: np.ndarray, pattern: PatternQP, tick: Tick):
+        """`_solution_outputs_numpy` in one kernel (its twin)."""
+        limits, layout = self.torque_limits, pattern.layout
+        saturated = qp_rows.solution_outputs(
+            x, pattern.block(limits).G, limits.offset, limits.tau_max, self._saturation, layout.stance_rows,
+            layout.stance_force_columns, self.dyn.base_rotation, self._mb, tick.coriolis, self._torques, self._forces,
+            self._applied)
+        return self._torques.copy(), self._forces.reshape(4, 3).copy(), self._applied.copy(), saturated
+
+    def _solution_outputs_numpy(self, x: np.ndarray, pattern: PatternQP, tick: Tick):
+        """Torques, ground forces and M_b^des xdd_b at a solution x, and whether a torque saturated (NumPy)."""
+        limits, layout = self.torque_limits, pattern.layout
+        G = pattern.block(limits).G
         torques = G @ x + limits.offset
         saturated = bool((np.abs(torques) >= self._saturation).any())
         if saturated:
@@ -265,7 +275,7 @@ class WholeBodyImpedanceController:
         ee_force = np.ascontiguousarray(ee_force, dtype=float)
         if self.refs.template_anchor:
             self.template.step(ee_force)  # the template at this tick: driven by the force measured up to now
-        tick = self.refs(self.dyn, self.reference, self.template.state, q, v, ee_force, swing)
+        tick = self.refs.tick(self.dyn, self.reference, self.template.state, q, v, ee_force, swing)
         if self._ee_load is not None:
             tick = tick._replace(ee_force=ee_force + self._ee_load)
         entry = self._pattern(stance)

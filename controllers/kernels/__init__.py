@@ -8,7 +8,7 @@
 - `template`: one step of the double mass-spring-damper (twin: controllers.template.ImpedanceTemplate).
 
 Each kernel fills preallocated arrays in place and is the compiled twin of a NumPy method that stays the
-reference implementation (`hot_path: reference` in configs/controller.yaml). Tests check the pairs equal:
+reference implementation (`hot_path: numpy` in configs/controller.yaml). Tests check the pairs equal:
 tests/controllers/test_kernels.py (log3, stacking, dynamics), test_qp.py (every ingredient's rows against
 their formula on both paths, joint limits) and tests/quadmanip_gym/test_hot_path.py (whole ticks on recorded
 closed-loop states). Python calls a kernel once per ingredient, instead of ~130 small NumPy calls a tick.

@@ -72,7 +72,7 @@ class QuadManipEnv(gym.Env):
         rerun: None, "spawn", "connect" / "connect:URL", or "save:PATH.rrd": stream to Rerun.
         rerun_every: with `rerun`, stream every this many episodes (1: all; a 4 s episode writes ~1.5 MB).
         config: an EnvConfig, or None for the shipped one; keyword `overrides` replace its keys.
-        controller_overrides: keys of `configs/controller.yaml` to replace, e.g. {"hot_path": "reference"}.
+        controller_overrides: keys of `configs/controller.yaml` to replace, e.g. {"hot_path": "numpy"}.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 30}

@@ -80,7 +80,7 @@ class ClosedLoop:
         plant: PlantParams | None = None,
         plant_seed: int = 0,
     ):
-        self.compiled = params.hot_path == "compiled"  # the gait and the templates follow the controller's path
+        self.compiled = params.hot_path == "numba"  # the gait and the templates follow the controller's path
         self.sim = Simulation(robot)
         self.gait_params = gait
         self.warmup = float(warmup)  # [s] of trot before t = 0 (with a gait)

@@ -1,13 +1,13 @@
-"""`quadmanip bench`: controller tick time, its breakdown, the reference and naive baselines, real-time factors,
+"""`quadmanip bench`: controller tick time, its breakdown, the numpy and naive baselines, real-time factors,
 env throughput.
 
-The compiled hot path and the NumPy reference path (`hot_path` in configs/controller.yaml) each drive
+The numba hot path and its NumPy twin (`hot_path: numba | numpy` in configs/controller.yaml) each drive
 their own closed loop on the same scenario, a 10 s stance with a 50 N step at the EE (and a 10 s trot
 in place for the trot figures); the two loops advance in alternating chunks of ticks, so that machine
 noise hits both alike, and every figure of one is comparable with the other's from the same run.
-Every 10th QP of the compiled run is copied, and after the run the same QPs are solved the naive way
+Every 10th QP of the numba run is copied, and after the run the same QPs are solved the naive way
 (fresh one-sided matrices and `qpsolvers.solve_qp(..., solver="piqp")` per tick); the naive tick is the
-reference path's other stages plus that solve. Env throughput is env steps per second through
+numpy path's other stages plus that solve. Env throughput is env steps per second through
 SB3's `SubprocVecEnv`, as a tuner sees it. Figures are printed; nothing here is a pass/fail test.
 """
 
@@ -54,7 +54,7 @@ def interleaved_runs(robot: Robot, params: ControllerParams, impedance: Impedanc
     """Both paths' closed loops on one scenario (a 50 N step along x at `onset`), advanced in alternating chunks.
 
     Returns, per path: `timings` (ticks x 4 stage times [us]), `wall` [s] of its ticks alone, its loop, and
-    for the compiled path every `sample_every`-th QP with its solution (`samples`).
+    for the numba path every `sample_every`-th QP with its solution (`samples`).
     """
     step = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=onset)
     ticks = round(duration / params.control_period)
@@ -66,7 +66,7 @@ def interleaved_runs(robot: Robot, params: ControllerParams, impedance: Impedanc
     for start in range(0, ticks, CHUNK):
         for path in PATHS:
             run, loop = runs[path], runs[path]["loop"]
-            sample = sample_every if path == "compiled" else 0
+            sample = sample_every if path == "numba" else 0
 
             def on_tick(k: int, rec, run=run, loop=loop, start=start, sample=sample) -> None:
                 run["timings"][start + k] = rec.control.timing
@@ -83,8 +83,8 @@ def interleaved_runs(robot: Robot, params: ControllerParams, impedance: Impedanc
 
 def run_benchmark(robot: Robot, params: ControllerParams, duration: float = 10.0, sample_every: int = 10,
                   progress=None) -> dict:
-    """The figures of `quadmanip bench` as a dict (see the module docstring); the compiled path's under the
-    keys of earlier versions, the reference path's under `reference_*`."""
+    """The figures of `quadmanip bench` as a dict (see the module docstring); the numba path's under the
+    keys of earlier versions, the numpy path's under `numpy_*`."""
     load_before = os.getloadavg()[0]  # other work on the machine moves every figure here
     impedance = ImpedanceParams.paper_nominal()
     stance = interleaved_runs(robot, params, impedance, None, 0.2, duration, sample_every, progress)
@@ -99,36 +99,36 @@ def run_benchmark(robot: Robot, params: ControllerParams, duration: float = 10.0
     # the split of the weight among four feet is set only by the tiny force regularisation.
     naive_times, disagreement = [], 0.0
     torque_rows = slice(-robot.mj_model.nu, None)
-    for problem, x_ours in stance["compiled"]["samples"]:
+    for problem, x_ours in stance["numba"]["samples"]:
         x, us = naive_solve(problem)
         naive_times.append(us)
         if x is not None and x_ours is not None:
             delta = problem.G[torque_rows] @ (x - x_ours)
             disagreement = max(disagreement, float(np.max(np.abs(delta))))
-    reference_non_solve = float(np.median(stance["reference"]["timings"][:, [0, 1, 3]].sum(axis=1)))
-    naive_tick = reference_non_solve + float(np.median(naive_times))
+    numpy_non_solve = float(np.median(stance["numpy"]["timings"][:, [0, 1, 3]].sum(axis=1)))
+    naive_tick = numpy_non_solve + float(np.median(naive_times))
     final = {path: stance[path]["loop"].controller.problem for path in PATHS}
     return {
-        "tick_us": stats(ticks["compiled"]),
-        "breakdown_us": {name: float(np.median(stance["compiled"]["timings"][:, i])) for i, name in enumerate(STAGES)},
-        "reference_tick_us": stats(ticks["reference"]),
-        "reference_breakdown_us": {name: float(np.median(stance["reference"]["timings"][:, i]))
+        "tick_us": stats(ticks["numba"]),
+        "breakdown_us": {name: float(np.median(stance["numba"]["timings"][:, i])) for i, name in enumerate(STAGES)},
+        "numpy_tick_us": stats(ticks["numpy"]),
+        "numpy_breakdown_us": {name: float(np.median(stance["numpy"]["timings"][:, i]))
                                    for i, name in enumerate(STAGES)},
-        "speedup_vs_reference": median["reference"] / median["compiled"],
+        "speedup_vs_numpy": median["numpy"] / median["numba"],
         "trot_tick_us": {path: stats(trot_ticks[path]) for path in PATHS},
-        "trot_speedup_vs_reference": float(np.median(trot_ticks["reference"]) / np.median(trot_ticks["compiled"])),
+        "trot_speedup_vs_numpy": float(np.median(trot_ticks["numpy"]) / np.median(trot_ticks["numba"])),
         "naive_tick_us": naive_tick,
         "naive_solve_us": stats(np.array(naive_times)),
-        "speedup_vs_naive": naive_tick / median["compiled"],
+        "speedup_vs_naive": naive_tick / median["numba"],
         "naive_max_torque_difference_nm": disagreement,
-        "rtf": {"stance": duration / stance["compiled"]["wall"], "trot": duration / trot["compiled"]["wall"]},
-        "reference_rtf": {"stance": duration / stance["reference"]["wall"], "trot": duration / trot["reference"]["wall"]},
+        "rtf": {"stance": duration / stance["numba"]["wall"], "trot": duration / trot["numba"]["wall"]},
+        "numpy_rtf": {"stance": duration / stance["numpy"]["wall"], "trot": duration / trot["numpy"]["wall"]},
         "paths_max_base_difference_m": _max_difference(stance, trot),
         "solver": params.solver,
-        "qp_size": {"variables": int(final["compiled"].c.size), "equalities": int(final["compiled"].b.size),
-                    "inequalities": int(final["compiled"].g_lo.size)},
-        "events": stance["compiled"]["loop"].events.as_dict(),
-        "trot_events": trot["compiled"]["loop"].events.as_dict(),
+        "qp_size": {"variables": int(final["numba"].c.size), "equalities": int(final["numba"].b.size),
+                    "inequalities": int(final["numba"].g_lo.size)},
+        "events": stance["numba"]["loop"].events.as_dict(),
+        "trot_events": trot["numba"]["loop"].events.as_dict(),
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "processor": platform.machine(),
                     "load_average_1min": load_before},
         "duration_s": duration,
@@ -137,7 +137,7 @@ def run_benchmark(robot: Robot, params: ControllerParams, duration: float = 10.0
 
 def _max_difference(*runs) -> float:
     """Largest distance between the two paths' final base positions over the runs [m] (the same physics)."""
-    return max(float(np.linalg.norm(run["compiled"]["loop"].sim.base_position() - run["reference"]["loop"].sim.base_position()))
+    return max(float(np.linalg.norm(run["numba"]["loop"].sim.base_position() - run["numpy"]["loop"].sim.base_position()))
                for run in runs)
 
 
@@ -201,22 +201,22 @@ def mujoco_settings(robot_config, params: ControllerParams, duration: float = 4.
 
 def report(figures: dict) -> str:
     """Human-readable lines of the benchmark figures."""
-    t, r, b = figures["tick_us"], figures["reference_tick_us"], figures["breakdown_us"]
-    rb = figures["reference_breakdown_us"]
+    t, r, b = figures["tick_us"], figures["numpy_tick_us"], figures["breakdown_us"]
+    rb = figures["numpy_breakdown_us"]
     lines = [
-        f"controller tick, compiled [us]: median {t['median']:.0f}, p99 {t['p99']:.0f}, max {t['max']:.0f}"
+        f"controller tick, numba [us]: median {t['median']:.0f}, p99 {t['p99']:.0f}, max {t['max']:.0f}"
         f"   (targets: median <= 100, p99 <= 250)",
         "  breakdown (median us): " + ", ".join(f"{k} {v:.0f}" for k, v in b.items()),
-        f"controller tick, reference (NumPy) [us]: median {r['median']:.0f}, p99 {r['p99']:.0f}, max {r['max']:.0f}",
+        f"controller tick, numpy [us]: median {r['median']:.0f}, p99 {r['p99']:.0f}, max {r['max']:.0f}",
         "  breakdown (median us): " + ", ".join(f"{k} {v:.0f}" for k, v in rb.items()),
-        f"compiled vs reference, same run: {figures['speedup_vs_reference']:.2f}x in stance, "
-        f"{figures['trot_speedup_vs_reference']:.2f}x in trot   (target >= 1.8x)",
+        f"numba vs numpy, same run: {figures['speedup_vs_numpy']:.2f}x in stance, "
+        f"{figures['trot_speedup_vs_numpy']:.2f}x in trot   (target >= 1.8x)",
         f"naive path (NumPy glue + fresh matrices + qpsolvers.solve_qp piqp) [us/tick]: {figures['naive_tick_us']:.0f}"
-        f"  -> compiled is {figures['speedup_vs_naive']:.2f}x faster   (target >= 4x)",
+        f"  -> numba is {figures['speedup_vs_naive']:.2f}x faster   (target >= 4x)",
         f"  naive and ours give the same torques to {figures['naive_max_torque_difference_nm']:.1e} N m; the two "
         f"paths' base positions differ by {figures['paths_max_base_difference_m']:.1e} m after the runs",
     ]
-    lines += [f"real-time factor {k}: compiled {v:.2f}, reference {figures['reference_rtf'][k]:.2f}"
+    lines += [f"real-time factor {k}: numba {v:.2f}, numpy {figures['numpy_rtf'][k]:.2f}"
               f"   (targets: stance >= 6, trot >= 5)" for k, v in figures["rtf"].items()]
     for scenario, y in figures.get("yardstick", {}).items():
         t, m = y["loop_tick_us"], y["mujoco_step_us"]
@@ -234,10 +234,10 @@ def report(figures: dict) -> str:
                      f" (target < 25 %)")
     for env_id, paths in figures.get("env_throughput", {}).items():
         cells = []
-        for n in paths["compiled"]:
-            compiled, reference = paths["compiled"][n], paths["reference"][n]
-            cells.append(f"{n} env(s) {compiled:.2f} vs {reference:.2f} ({compiled / reference:.2f}x)")
-        lines.append(f"env steps/s {env_id}, compiled vs reference (SubprocVecEnv): " + "; ".join(cells)
+        for n in paths["numba"]:
+            numba, numpy = paths["numba"][n], paths["numpy"][n]
+            cells.append(f"{n} env(s) {numba:.2f} vs {numpy:.2f} ({numba / numpy:.2f}x)")
+        lines.append(f"env steps/s {env_id}, numba vs numpy (SubprocVecEnv): " + "; ".join(cells)
                      + ("   (target >= 1.6x in trot)" if "Trot" in env_id else ""))
     lines.append(f"solver {figures['solver']}, last stance QP {figures['qp_size']}")
     for name in ("events", "trot_events"):

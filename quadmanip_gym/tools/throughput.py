@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-PATHS = ("compiled", "reference")  # the controller's hot paths (configs/controller.yaml `hot_path`)
+PATHS = ("numba", "numpy")  # the controller's hot paths (configs/controller.yaml `hot_path`)
 
 
 def env_throughput(duration: float = 5.0, tmp_dir: str | None = None) -> dict:

@@ -6,8 +6,8 @@ def test_vec_env_throughput_has_a_figure_per_env_path_and_size():
 
     figures = vec_env_throughput(env_ids=("QuadManip-Stance-v0",), n_envs=(1,), steps=1)
     assert set(figures) == {"QuadManip-Stance-v0"}
-    assert set(figures["QuadManip-Stance-v0"]) == {"compiled", "reference"}
-    assert all(figures["QuadManip-Stance-v0"][path]["1"] > 0 for path in ("compiled", "reference"))
+    assert set(figures["QuadManip-Stance-v0"]) == {"numba", "numpy"}
+    assert all(figures["QuadManip-Stance-v0"][path]["1"] > 0 for path in ("numba", "numpy"))
 
 
 def test_interleaved_throughput_steps_the_vec_envs_in_turns_reversing_each_round():

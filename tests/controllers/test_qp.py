@@ -12,7 +12,7 @@ from controllers.state import INDEX
 TWO_FEET = (True, False, False, True)  # a trot's diagonal pair: lf and rh in stance
 
 
-@pytest.fixture(params=[("reference", "base"), ("compiled", "base"), ("reference", "template"), ("compiled", "template")])
+@pytest.fixture(params=[("numpy", "base"), ("numba", "base"), ("numpy", "template"), ("numba", "template")])
 def controller(request, make_controller, stand_state):
     hot_path, anchor = request.param
     ctrl = make_controller(hot_path=hot_path, ee_spring_anchor=anchor)

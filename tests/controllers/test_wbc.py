@@ -11,7 +11,7 @@ from quadmanip_gym.errors import ConfigError
 from quadmanip_gym.sim.robot import FOOT_SITES
 
 
-@pytest.mark.parametrize("hot_path", ["reference", "compiled"])
+@pytest.mark.parametrize("hot_path", ["numpy", "numba"])
 def test_torques_equal_mujoco_inverse_dynamics(robot, make_controller, hot_path):
     """tau of eq. 26 at the optimum, fed back through mj_inverse with the QP's forces, balances exactly."""
     m = mujoco.MjModel.from_xml_string(robot.xml)  # a private copy: contacts get disabled below

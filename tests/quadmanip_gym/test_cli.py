@@ -133,10 +133,10 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--duration", "0.3", "--env-steps", "0", "--json", str(out)]) == 0
     figures = json.loads(out.read_text())
-    assert {"tick_us", "breakdown_us", "naive_tick_us", "speedup_vs_naive", "rtf", "env", "reference_tick_us",
-            "speedup_vs_reference"} <= set(figures)
+    assert {"tick_us", "breakdown_us", "naive_tick_us", "speedup_vs_naive", "rtf", "env", "numpy_tick_us",
+            "speedup_vs_numpy"} <= set(figures)
     assert set(figures["rtf"]) == {"stance", "trot"} and figures["tick_us"]["median"] > 0
-    assert figures["reference_tick_us"]["median"] > 0 and figures["speedup_vs_reference"] > 0
+    assert figures["numpy_tick_us"]["median"] > 0 and figures["speedup_vs_numpy"] > 0
     assert figures["paths_max_base_difference_m"] < 1e-6  # the two paths simulate the same robot
     assert figures["machine"]["load_average_1min"] >= 0
     for scenario in ("stance", "trot"):

@@ -39,7 +39,7 @@ def test_compiled_and_reference_torques_agree_on_recorded_states(robot, controll
     gait = None if gait is None else GaitParams(duty_factor=PAPER_GAITS[gait][0], step_frequency=PAPER_GAITS[gait][1])
     controller_params = controller_params.model_copy(update={"ee_spring_anchor": anchor})
     states = record_states(robot, controller_params, nominal_impedance, gait, ticks=60, every=10)
-    controllers = [make_controller(hot_path=path, ee_spring_anchor=anchor) for path in ("reference", "compiled")]
+    controllers = [make_controller(hot_path=path, ee_spring_anchor=anchor) for path in ("numpy", "numba")]
     for ctrl in controllers:
         ctrl.reset(states[0]["q"], states[0]["v"])
     patterns = set()
