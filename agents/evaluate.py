@@ -23,6 +23,7 @@ from controllers.gait import PAPER_GAITS
 from quadmanip_gym.config import load_env_config, merge, read_yaml
 from quadmanip_gym.envs.baselines import FixedGainPolicy, RandomPolicy, run_episode
 from quadmanip_gym.envs.env import QuadManipEnv
+from quadmanip_gym.envs.factory import make_env
 from quadmanip_gym.errors import ConfigError, UserError
 
 METRICS = ("reward_mean", "reward_std", "render_err_mean", "track_err_mean", "energy_mean", "spec_dev_mean", "falls",
@@ -82,7 +83,7 @@ def _init_worker(env_id: str, env_kwargs: dict | None) -> None:
 def _env(context: str, overrides: dict) -> QuadManipEnv:
     envs = _process["envs"]
     if context not in envs:
-        envs[context] = QuadManipEnv(_process["env_id"], **merge(_process["env_kwargs"], overrides))
+        envs[context] = make_env(_process["env_id"], **merge(_process["env_kwargs"], overrides))
     return envs[context]
 
 
@@ -183,7 +184,7 @@ def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool
     """(the tuner's meta or None, policy name -> what builds it): the tuner if `folder` holds one made for this
     env, the paper's gaits (trot) or the spec (stance), random, and with `headroom` the grid. The specs are
     picklable, for worker processes."""
-    env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    env = make_env(env_id, **(env_kwargs or {}))
     meta, specs = None, {}
     try:
         if (folder / "meta.json").exists():

@@ -18,6 +18,7 @@ import numpy as np
 from agents.common import OPTUNA_SEED_BASE
 from quadmanip_gym.envs.baselines import FixedActionPolicy, FixedGainPolicy, run_episode
 from quadmanip_gym.envs.env import QuadManipEnv
+from quadmanip_gym.envs.factory import make_env
 from quadmanip_gym.envs.layout import action_names
 from quadmanip_gym.errors import UserError
 
@@ -60,7 +61,7 @@ def optimize(
 
     _check_budget(budget_seconds)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    env = make_env(env_id, **(env_kwargs or {}))
     study = optuna.create_study(
         direction="maximize", storage=storage_from(storage), study_name=study_name or f"quadmanip-{env_id}",
         load_if_exists=True, sampler=optuna.samplers.TPESampler(seed=seed),

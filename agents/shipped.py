@@ -132,9 +132,9 @@ def compare_on_push(env_id: str, folder: str | Path, seed: int = 0, options: dic
     gains and with the tuner in `folder`: per policy its episode summary and per segment (time, rendering error
     base and EE, the commanded gains)."""
     from quadmanip_gym.envs.baselines import FixedGainPolicy, run_episode
-    from quadmanip_gym.envs.env import QuadManipEnv
+    from quadmanip_gym.envs.factory import make_env
 
-    env = QuadManipEnv(env_id, **((env_kwargs or {}) | {"plant": "realistic"}))
+    env = make_env(env_id, **((env_kwargs or {}) | {"plant": "realistic"}))
     try:
         out = {}
         for name, policy in (("spec", FixedGainPolicy(env)), ("tuner", load(folder, env))):

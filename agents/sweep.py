@@ -41,9 +41,9 @@ def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> 
     """The tuner in `folder` on `episodes` probe episodes: its mean rendering error against the spec."""
     from agents.evaluate import TunerPolicy
     from quadmanip_gym.envs.baselines import run_episode
-    from quadmanip_gym.envs.env import QuadManipEnv
+    from quadmanip_gym.envs.factory import make_env
 
-    env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    env = make_env(env_id, **(env_kwargs or {}))
     try:
         policy = TunerPolicy(folder, env)
         return float(np.mean([run_episode(env, policy, PROBE_SEED_BASE + i)["render_err"] for i in range(episodes)]))

@@ -27,7 +27,7 @@ def register_envs() -> None:
 
     for env_id in ENV_IDS:
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point="quadmanip_gym.envs.env:QuadManipEnv", kwargs={"env_id": env_id},
+            gymnasium.register(id=env_id, entry_point="quadmanip_gym.envs.factory:make_env", kwargs={"env_id": env_id},
                                max_episode_steps=None)
 
 

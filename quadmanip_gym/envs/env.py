@@ -28,13 +28,14 @@ commanded template, the commanded deviation from the spec, and the actuators' fi
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 from controllers.gait import PAPER_GAITS, GaitParams
 from controllers.params import ControllerParams
-from quadmanip_gym.config import EnvConfig, load, load_env_config, load_robot_config
+from quadmanip_gym.config import EnvConfig
 from quadmanip_gym.envs import reward
 from quadmanip_gym.envs.episode import Counters, Episode, score
 from quadmanip_gym.envs.layout import GAIN_ACTIONS, OBSERVATION, SPEC_KEYS, action_names, to_physical
@@ -48,10 +49,9 @@ from quadmanip_gym.envs.sampling import (
     sample_plant,
     sample_spec,
 )
-from quadmanip_gym.errors import ConfigError
 from quadmanip_gym.sim.closed_loop import ClosedLoop
-from quadmanip_gym.sim.plant_params import load_plant, load_plant_ranges
-from quadmanip_gym.sim.robot import build_robot
+from quadmanip_gym.sim.plant_params import PlantParams
+from quadmanip_gym.sim.robot import Robot
 from quadmanip_gym.sim.simulation import SimulationDiverged
 from quadmanip_gym.viz.rendering import RENDER_MODES, EnvRenderer, markers
 
@@ -59,11 +59,24 @@ PAPER_SPEC = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio":
               "ee_mass": 4.0, "ee_stiffness": 500.0, "ee_damping_ratio": 1.0}  # before the first reset
 
 
+@dataclass(frozen=True)
+class EnvSetup:
+    """What an env is made of, typed (`make_env` reads it from the configs): its id, its config, the robot, the
+    controller's settings, the plant profile it starts from and the ranges it draws plants in."""
+
+    env_id: str
+    config: EnvConfig
+    robot: Robot
+    params: ControllerParams
+    plant_profile: PlantParams
+    plant_ranges: dict[str, tuple[float, float]]
+
+
 class QuadManipEnv(gym.Env):
     """HyQ + Gen3 under the whole-body impedance controller; the agent chooses gains (and gait).
 
     Args:
-        env_id: which section of `configs/envs.yaml` to use.
+        setup: what the env is made of (`make_env` builds it from the configs).
         render_mode: None, "rgb_array" (a frame of the current state, headless via EGL), "rgb_array_list"
             (every frame since the last render(), `render_fps` per simulated second) or "human" (MuJoCo's
             viewer, synced at `render_fps`; needs a display). Frames carry markers (`quadmanip_gym.viz.rendering`).
@@ -71,30 +84,25 @@ class QuadManipEnv(gym.Env):
         render_realtime: human mode paces the run to real time (False: as fast as it goes).
         rerun: None, "spawn", "connect" / "connect:URL", or "save:PATH.rrd": stream to Rerun.
         rerun_every: with `rerun`, stream every this many episodes (1: all; a 4 s episode writes ~1.5 MB).
-        config: an EnvConfig, or None for the shipped one; keyword `overrides` replace its keys.
-        controller_overrides: keys of `configs/controller.yaml` to replace, e.g. {"hot_path": "numpy"}.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 30}
 
-    def __init__(self, env_id: str = "QuadManip-Stance-v0", render_mode: str | None = None, rerun: str | None = None,
-                 config: EnvConfig | None = None, robot_config: str = "robot", controller_config: str = "controller",
-                 controller_overrides: dict | None = None, render_fps: float = 30.0, render_realtime: bool = True,
-                 rerun_every: int = 1, **overrides):
+    def __init__(self, setup: EnvSetup, render_mode: str | None = None, rerun: str | None = None,
+                 render_fps: float = 30.0, render_realtime: bool = True, rerun_every: int = 1):
+        env_id = setup.env_id
         if render_mode not in (None, *RENDER_MODES):
             raise ValueError(f"{env_id}: render_mode {render_mode!r} is not one of None, "
                              f"{', '.join(map(repr, RENDER_MODES))}")
-        if config is not None and overrides:
-            raise ConfigError(f"{env_id}: pass either config or keyword overrides, not both")
         self.env_id = env_id
-        self.cfg = config if config is not None else load_env_config(env_id, **overrides)
+        self.cfg = setup.config
         self.render_mode = render_mode
         self.trot = self.cfg.mode == "trot"
-        robot = build_robot(load_robot_config(robot_config))
-        self.params = load(ControllerParams, controller_config, **(self.cfg.controller | (controller_overrides or {})))
+        robot = setup.robot
+        self.params = setup.params
         self.dt = self.params.control_period
-        self._plant_profile = load_plant("ideal" if self.cfg.plant == "ideal" else "realistic")
-        self._plant_ranges = load_plant_ranges()
+        self._plant_profile = setup.plant_profile
+        self._plant_ranges = setup.plant_ranges
         self._names = action_names(self.trot)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self._names),), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBSERVATION.size,), dtype=np.float32)

@@ -30,11 +30,11 @@ _envs: dict = {}  # one env per process and config, built once
 
 def _episode(job: tuple) -> dict:
     env_id, env_kwargs, policy, seed = job
-    from quadmanip_gym.envs.env import QuadManipEnv
+    from quadmanip_gym.envs.factory import make_env
 
     key = (env_id, repr(sorted(env_kwargs.items())))
     if key not in _envs:
-        _envs[key] = QuadManipEnv(env_id, **env_kwargs)
+        _envs[key] = make_env(env_id, **env_kwargs)
     env = _envs[key]
     act = RandomPolicy(env, seed=seed) if policy == "random" else FixedActionPolicy(policy)
     r = run_episode(env, act, seed)
@@ -46,9 +46,9 @@ def _episode(job: tuple) -> dict:
 def box_safety(env_id: str, episodes: int = 50, n_jobs: int = 1, env_kwargs: dict | None = None,
                progress=None) -> dict:
     """`episodes` at the corners (in turn) and `episodes` of the random policy; the verdict per group."""
-    from quadmanip_gym.envs.env import QuadManipEnv
+    from quadmanip_gym.envs.factory import make_env
 
-    env = QuadManipEnv(env_id, **(env_kwargs or {}))
+    env = make_env(env_id, **(env_kwargs or {}))
     n = env.action_space.shape[0]
     env.close()
     box = corners(n)

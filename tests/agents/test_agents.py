@@ -253,10 +253,10 @@ def test_the_oracle_takes_each_episodes_best_grid_vector():
 
 def test_the_headroom_grid_spans_joint_moves_and_the_whole_box():
     from agents.headroom import HEADROOM_PAIR_SCALES, headroom_grid
-    from quadmanip_gym.envs.env import QuadManipEnv
+    from quadmanip_gym.envs.factory import make_env
     from quadmanip_gym.envs.layout import GAIN_ACTIONS, to_action
 
-    env = QuadManipEnv("QuadManip-ForceDisturbance-v0", plant="ideal")
+    env = make_env("QuadManip-ForceDisturbance-v0", plant="ideal")
     try:
         grid = headroom_grid(env, sobol=64)
     finally:

@@ -9,7 +9,7 @@ import pytest
 from agents import shipped
 from agents.evaluate import TunerPolicy, evaluate
 from agents.train import train
-from quadmanip_gym.envs.env import QuadManipEnv
+from quadmanip_gym.envs.factory import make_env
 from quadmanip_gym.errors import UserError
 
 TINY = {"episode_duration": 0.6, "settle": 0.1, "trot_warmup": 0.1, "segment_duration": 0.2}
@@ -49,8 +49,8 @@ def test_a_shipped_folder_holds_the_policy_its_reports_and_how_it_was_made(shipp
 
 
 def test_the_numpy_policy_acts_as_sb3_and_another_env_refuses_it(shipped_folder):
-    env = QuadManipEnv(ENV, **TINY)
-    other = QuadManipEnv("QuadManip-ForceDisturbance-v0", **TINY)
+    env = make_env(ENV, **TINY)
+    other = make_env("QuadManip-ForceDisturbance-v0", **TINY)
     try:
         policy, reference = shipped.load(shipped_folder, env), TunerPolicy(shipped_folder, env)
         obs, _ = env.reset(seed=0)
