@@ -78,7 +78,7 @@ class TemplateReferences:
 
     def _numpy(self, dyn, ref, state, q, v, ee_force, swing) -> Tick:
         """`tick`: the references (eqs. 5-9), world frame, at the state `dyn` was refreshed at; `ref` is the
-        controller's ImpedanceReference and `state` the template's (3, 4) state [x_b, x_e, v_b, v_e] (NumPy, the
+        controller's TemplateAnchor and `state` the template's (3, 4) state [x_b, x_e, v_b, v_e] (NumPy, the
         reference implementation)."""
         p = self.params
         base_vel, base_omega = dyn.base_world_velocity(v)

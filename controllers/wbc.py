@@ -60,7 +60,7 @@ class ControlOutput(NamedTuple):
     timing: TickTiming
 
 
-class ImpedanceReference(NamedTuple):
+class TemplateAnchor(NamedTuple):
     """Where the template is anchored: desired base position/velocity and EE offset from the base (world)."""
 
     base_pos: np.ndarray  # x_b^d [m]
@@ -122,7 +122,7 @@ class WholeBodyImpedanceController:
         self.refs = TemplateReferences(params, self.compiled)
         self.template: ImpedanceTemplate | None = None  # the template's own state, integrated from the measured force
         self.set_impedance(impedance)
-        self.reference: ImpedanceReference | None = None
+        self.anchor: TemplateAnchor | None = None
         self._last_torques = np.zeros(INDEX.nv - 6)
         self._ee_load: np.ndarray | None = None  # a static force at the EE that is not the push (set_ee_load)
         self._dynamics_us = 0.0
@@ -138,7 +138,7 @@ class WholeBodyImpedanceController:
         self.reset(q, v)
         for stance in (ALL_STANCE, (True, False, False, True)):
             self._build(q, v, np.zeros(3), stance, np.zeros((4, 3)))
-        self.reference, self.problem, self.layout = None, None, None
+        self.anchor, self.problem, self.layout = None, None, None
 
     def set_impedance(self, impedance: ImpedanceParams) -> None:
         """Change the rendered template (masses, stiffnesses, dampings)."""
@@ -153,7 +153,7 @@ class WholeBodyImpedanceController:
         self.template = ImpedanceTemplate(impedance, self.params.control_period, self.compiled)  # new gains, same state
         self.template.reset(state)
 
-    def reset(self, q: np.ndarray, v: np.ndarray) -> ImpedanceReference:
+    def reset(self, q: np.ndarray, v: np.ndarray) -> TemplateAnchor:
         """Anchor the template at the current state and hold the current torques as the fallback.
 
         The base's rotational inertia in the cost is the robot's composite rotational
@@ -163,7 +163,7 @@ class WholeBodyImpedanceController:
         model, data = self.dyn.model, self.dyn.data
         pin.ccrba(model, data, q, v)
         self.base_cost.inertia = np.diag(data.Ig.inertia).copy()
-        self._set_reference(ImpedanceReference(
+        self.set_anchor(TemplateAnchor(
             base_pos=self.dyn.base_pos.copy(),
             base_vel=np.zeros(3),
             ee_offset=self.dyn.ee_pos - self.dyn.base_pos,
@@ -172,7 +172,7 @@ class WholeBodyImpedanceController:
         ))
         self._last_torques = self.dyn.bias[INDEX.joints_v].copy()
         self.template.reset()
-        return self.reference
+        return self.anchor
 
     def set_ee_load(self, load: np.ndarray | None) -> None:
         """A static force [N, world] at the EE besides the push, e.g. a payload's weight identified at standstill
@@ -196,13 +196,14 @@ class WholeBodyImpedanceController:
         self.dyn.update(q, v)
         self._dynamics_us = 1e6 * (perf_counter() - t0)
 
-    def move_reference(self, base_pos: np.ndarray, base_vel: np.ndarray) -> None:
+    def move_anchor(self, base_pos: np.ndarray, base_vel: np.ndarray) -> None:
         """Move the base template's anchor (a commanded walk): x_b^d and xd_b^d [m, m/s, world]."""
-        self._set_reference(self.reference._replace(base_pos=np.asarray(base_pos, float), base_vel=np.asarray(base_vel, float)))
+        self.set_anchor(self.anchor._replace(base_pos=np.asarray(base_pos, float), base_vel=np.asarray(base_vel, float)))
 
-    def _set_reference(self, reference: ImpedanceReference) -> None:
-        self.reference = reference
-        self.refs.set_anchor(reference.base_pos, reference.base_vel, reference.ee_offset)
+    def set_anchor(self, anchor: TemplateAnchor) -> None:
+        """Anchor the template here (what `reset` and `move_anchor` do; also to replay a recorded state)."""
+        self.anchor = anchor
+        self.refs.set_anchor(anchor.base_pos, anchor.base_vel, anchor.ee_offset)
 
     def compute(
         self,
@@ -222,7 +223,7 @@ class WholeBodyImpedanceController:
             swing_acc_des: (4, 3) desired contact-point accelerations of swing feet [m/s^2, world].
             refresh: recompute the dynamics at (q, v); False when `refresh(q, v)` was called this tick already.
         """
-        if self.reference is None:
+        if self.anchor is None:
             raise RuntimeError("call reset(q, v) before compute()")
         if refresh:
             self.refresh(q, v)
@@ -275,7 +276,7 @@ class WholeBodyImpedanceController:
         ee_force = np.ascontiguousarray(ee_force, dtype=float)
         if self.refs.template_anchor:
             self.template.step(ee_force)  # the template at this tick: driven by the force measured up to now
-        tick = self.refs.tick(self.dyn, self.reference, self.template.state, q, v, ee_force, swing)
+        tick = self.refs.tick(self.dyn, self.anchor, self.template.state, q, v, ee_force, swing)
         if self._ee_load is not None:
             tick = tick._replace(ee_force=ee_force + self._ee_load)
         entry = self._pattern(stance)
@@ -286,7 +287,7 @@ class WholeBodyImpedanceController:
     def posture_error(self, q: np.ndarray) -> np.ndarray:
         """N (q_a^d - q_a) [rad] at the last refresh: the part of the arm's posture error that the EE task leaves
         to the posture task. It is zero where the posture task has put the arm (at rest: its equilibrium)."""
-        return self.refs.null_space(self.dyn) @ (self.reference.arm_posture - q[INDEX.arm_q])
+        return self.refs.null_space(self.dyn) @ (self.anchor.arm_posture - q[INDEX.arm_q])
 
     def _pattern(self, stance) -> tuple[PatternQP, object, object]:
         entry = self._per_pattern.get(stance)

@@ -132,6 +132,11 @@ class QuadManipEnv(gym.Env):
         return out
 
     @property
+    def renderer(self) -> EnvRenderer:
+        """The env's renderer (frames, the viewer, the real-time factor of human mode)."""
+        return self._renderer
+
+    @property
     def force_profile(self):
         """This episode's push (a force profile of `quadmanip_gym.sim.pushes`)."""
         if self._episode is None:
@@ -250,7 +255,7 @@ class QuadManipEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         ep, loop = self._episode, self.loop
-        dyn, ref, rec = loop.controller.dyn, loop.controller.reference, ep.last_record  # the controller's view
+        dyn, ref, rec = loop.controller.dyn, loop.controller.anchor, ep.last_record  # the controller's view
         v = loop.measured_velocity
         phase = loop.gait.phase(loop.time)[0] if self.trot and loop.gait is not None else None
         action = np.zeros(8)

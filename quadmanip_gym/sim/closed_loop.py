@@ -141,7 +141,7 @@ class ClosedLoop:
             self._control_and_step(np.zeros(3), ALL_STANCE, None)
         self.controller.reset(*self.senses.state())
         self.feet_at_start = self.controller.dyn.foot_pos.copy()  # contact points at t = 0 [m, world]
-        self._base_start = self.controller.reference.base_pos.copy()
+        self._base_start = self.controller.anchor.base_pos.copy()
         self._ground_height = float(self.feet_at_start[:, 2].mean())  # [m] a flat floor
         if self.gait_params is not None:
             dyn = self.controller.dyn
@@ -158,7 +158,7 @@ class ClosedLoop:
                 self._control_and_step(np.zeros(3), ALL_STANCE, None)
             self.gait.shift_time(-self.time)
             self.controller.reset(*self.senses.state())
-            self._base_start = self.controller.reference.base_pos.copy()
+            self._base_start = self.controller.anchor.base_pos.copy()
             self.feet_at_start = self.controller.dyn.foot_pos.copy()
             self.t0 = self.sim.time
         self._slip = np.zeros(12)  # integrated sliding of each stance foot since t = 0 [m, world]
@@ -166,7 +166,7 @@ class ClosedLoop:
         truth = self.senses.truth
         if truth is not None:  # where the true base and EE were at t = 0, against the estimated anchor
             truth.at_rest_state()
-            anchor = self.controller.reference.base_pos
+            anchor = self.controller.anchor.base_pos
             self._true_offsets = (truth.base_pos - anchor, truth.ee_pos - anchor)
         self.start_position = self.sim.base_position()  # [m, world] at t = 0
         self.template.reset()
@@ -208,7 +208,7 @@ class ClosedLoop:
         ctrl.refresh(q, v)
         dyn, t, command = ctrl.dyn, self.time, self.command_velocity
         if self._moving:
-            ctrl.move_reference(self._base_start + command * t, command)
+            ctrl.move_anchor(self._base_start + command * t, command)
         lean = push_lean(measured, dyn.ee_pos[2] - self._ground_height, ctrl.weight)
         self._touching = self.sim.foot_contacts()
         stance, swing_acc = self.gait.update(t, dyn, v, self._touching, command, lean)
@@ -220,7 +220,7 @@ class ClosedLoop:
         t = self.time
         base_ref, ee_ref = self.template.base_displacement, self.template.ee_displacement
         out, measured, v = self._control_and_step(force, stance, swing_acc)
-        ref, truth, seen = self.controller.reference, self.senses.truth, self.controller.dyn
+        ref, truth, seen = self.controller.anchor, self.senses.truth, self.controller.dyn
         # Sliding of the stance feet: the velocity of the sphere's material contact point, integrated
         # (rolling moves the sphere bottom without sliding, so its position alone would overstate slip).
         if self.gait is not None:

@@ -127,6 +127,11 @@ class EnvRenderer:
         self._clock = None  # (wall, simulated) at the restart
         self._warned = False
 
+    @property
+    def opened(self) -> bool:
+        """Whether it holds a GL context (the offscreen renderer) or a viewer window."""
+        return self._renderer is not None or self._viewer is not None
+
     def due(self, t: float) -> bool:
         return t >= self._next - 1e-9
 

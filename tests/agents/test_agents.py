@@ -13,6 +13,7 @@ from agents.optuna_baseline import optimize, optimize_parallel, storage_from
 from agents.train import train
 from quadmanip_gym.config import load_env_config
 from quadmanip_gym.envs.layout import action_ranges
+from quadmanip_gym.errors import ConfigError
 
 TINY = {"episode_duration": 0.6, "settle": 0.1, "trot_warmup": 0.1, "segment_duration": 0.2}
 SMOKE = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
@@ -99,13 +100,16 @@ def test_the_gait_clamp_is_recorded_and_checked(trained):
 
     meta = read_meta(trained)
     assert meta["gait_clamp"] == {}  # a Stance run: no gait
-    ranges = action_ranges(load_env_config("QuadManip-Trot-v0"))
-    clamp = gait_clamp(load_env_config("QuadManip-Trot-v0"))
-    assert clamp == {"min_step_frequency": 1.6, "max_swing_duration": 0.22}
+    cfg = load_env_config("QuadManip-Trot-v0")
+    ranges, clamp = action_ranges(cfg), gait_clamp(cfg)
+    assert clamp == {"min_step_frequency": cfg.actions.min_step_frequency,
+                     "max_swing_duration": cfg.actions.max_swing_duration}
     trot = {**meta, "env_id": "QuadManip-Trot-v0", "action_shape": [8], "action_ranges": ranges, "gait_clamp": clamp}
     check_compatible(trot, "QuadManip-Trot-v0", (43,), (8,), ranges, clamp)  # the same clamp: accepted
-    with pytest.raises(ValueError, match=r"gait clamp .*'max_swing_duration': 0.22.*'max_swing_duration': 0.25"):
-        check_compatible(trot, "QuadManip-Trot-v0", (43,), (8,), ranges, {**clamp, "max_swing_duration": 0.25})
+    other = clamp["max_swing_duration"] + 0.03
+    with pytest.raises(ValueError, match=rf"gait clamp .*'max_swing_duration': {clamp['max_swing_duration']}.*"
+                                         rf"'max_swing_duration': {other}"):
+        check_compatible(trot, "QuadManip-Trot-v0", (43,), (8,), ranges, {**clamp, "max_swing_duration": other})
     older = {k: v for k, v in trot.items() if k != "gait_clamp"}  # e.g. trot-sac-s7, made before it was recorded
     with pytest.warns(UserWarning, match="records no gait clamp"):
         check_compatible(older, "QuadManip-Trot-v0", (43,), (8,), ranges, clamp)
@@ -152,7 +156,7 @@ def test_the_suite_smoke_runs_one_episode_per_context(tmp_path):
     assert set(doc["overall"]) == {"gp1", "gp2", "gp3", "gp4", "random", "optuna"}
     lateral = doc["contexts"]["lateral_push"]
     assert lateral["overrides"] == {"force": {"kinds": ["step"], "directions": "y"}}
-    with pytest.raises(Exception, match=r"unknown context\(s\) \['nope'\]"):
+    with pytest.raises(ConfigError, match=r"unknown context\(s\) \['nope'\]"):
         evaluate("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY, contexts=["nope"])
 
 
@@ -328,6 +332,7 @@ def test_the_numpy_export_acts_as_sb3_predicts(algo, tmp_path, make_env):
 
 def test_the_lookup_table_families_and_the_policy_that_reads_them(make_env):
     from agents.lookup import LookupPolicy, families, family_of
+    from quadmanip_gym.envs.layout import action_names
 
     assert set(families(False, (0.0, 0.0))) == {"light", "medium", "heavy"}
     trot = families(True, (0.0, 0.3))
@@ -336,7 +341,7 @@ def test_the_lookup_table_families_and_the_policy_that_reads_them(make_env):
     env = make_env("QuadManip-Trot-v0", plant="ideal", **TINY).unwrapped
     obs, _ = env.reset(seed=0, options={"spec": {"ee_mass": 0.8}, "command": [0.2, 0.0]})
     assert family_of(obs, trot=True) == "light-walking"
-    table = {name: {"best_params": {n: 0.1 * i for n in env._names}} for i, name in enumerate(trot)}
+    table = {name: {"best_params": {n: 0.1 * i for n in action_names(trot=True)}} for i, name in enumerate(trot)}
     assert np.allclose(LookupPolicy(env, table)(obs), 0.1 * list(trot).index("light-walking"))
 
 

@@ -93,10 +93,14 @@ def test_swing_feet_follow_a_changing_lean_only_when_retargeting(retarget):
     gait = TrotGait(GaitParams(duty_factor=0.6, step_frequency=2.0), placement, feet, 400.0, 40.0)
     dyn, v, touching, still = _StandingDynamics(feet), np.zeros(3), np.zeros(4, dtype=bool), np.zeros(3)
     before, after = np.array([0.01, 0.0, 0.0]), np.array([0.05, -0.02, 0.0])  # [m] a push arriving mid-swing
-    t = 0.0
-    while gait.in_stance.all():  # until the first pair lifts off, under the old lean
+    for tick in range(2000):  # until the first pair lifts off, under the old lean (within a 0.5 s gait cycle)
+        t = tick * 0.001
         gait.update(t, dyn, v, touching, still, before)
-        t += 0.001
+        if not gait.in_stance.all():
+            break
+    else:
+        raise AssertionError("no foot lifted off in 2 s of a 2 Hz trot")
+    t += 0.001
     leg = int(np.flatnonzero(~gait.in_stance)[0])
     planned = gait.foothold[leg].copy()
     gait.update(t, dyn, v, touching, still, after)

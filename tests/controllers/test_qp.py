@@ -73,7 +73,7 @@ def test_every_ingredient_fills_the_rows_of_its_formula(controller, stand_state)
     assert np.all(np.isinf(p.x_lo[31:])) and np.all(np.isinf(p.x_lo[[25, 26, 28, 29]]))
     # The costs: H = 2 sum A'WA + 2 Q_r and c = -2 sum A'Wb + the pull towards the weight share, with the base
     # wrench rows (eqs. 5-6) and the arm rows (eq. 8) written out from the template.
-    w, ref, imp, prm = controller.params.weights, controller.reference, controller.impedance, controller.params
+    w, ref, imp, prm = controller.params.weights, controller.anchor, controller.impedance, controller.params
     R = dyn.base_rotation
     base_vel, omega, ee_vel = R @ v[:3], R @ v[3:6], Je @ v
     if prm.ee_spring_anchor == "template":  # the EE spring's other end: the template's base at this tick

@@ -7,9 +7,12 @@ from quadmanip_gym.errors import ConfigError
 from quadmanip_gym.sim.robot import build_robot
 
 
-def test_shipped_defaults_load():
+def test_the_shipped_robot_config_reaches_the_model():
+    """The config's values, whatever they are, are the ones the simulated model uses."""
     cfg = load_robot_config()
-    assert cfg.timestep == 0.001 and cfg.friction == 0.8
+    model = build_robot(cfg).mj_model
+    assert model.opt.timestep == cfg.timestep
+    assert (model.geom_friction[:, 0] == cfg.friction).any()  # the feet and the floor slide at the config's friction
 
 
 @pytest.mark.parametrize(

@@ -74,16 +74,26 @@ def test_out_of_range_action_is_clipped_and_flagged(make_env):
     assert not info["action_clipped"]
 
 
-def test_reward_terms_sum_to_the_reward(make_env):
+def test_each_reward_term_is_its_definition_recomputed_from_the_step(make_env):
+    """The rendering terms from the per-axis RMS errors [mm] against the spec and the scale the spec and the push
+    set (F / K_b, F / K_b + F / K_e, at least the floor); energy, fall and QP terms from their counts."""
     env = make_env("QuadManip-Trot-v0")
-    env.reset(seed=3, options={"command": [0.0, 0.0]})  # in place: no cost of transport
+    push = {"kind": "step", "magnitude": 40.0, "direction": [1, 0, 0], "onset": 0.1}
+    _, reset_info = env.reset(seed=3, options={"command": [0.0, 0.0], "force": push})  # in place
+    spec, w = reset_info["spec"], env.unwrapped.cfg.reward
+    scales = {"base": max(40.0 / spec["base_stiffness"], w.scale_floor),
+              "ee": max(40.0 / spec["base_stiffness"] + 40.0 / spec["ee_stiffness"], w.scale_floor)}
     for _ in range(2):
         _, reward, _, _, info = env.step(env.action_space.sample())
-        terms = info["reward_terms"]
-        assert set(terms) == {"render_base", "render_ee", "fall", "qp_failures", "saturation", "energy"}
-        assert set(terms) == set(type(env.unwrapped.cfg.reward).model_fields) - {"scale_floor"}  # term names = weight names
+        terms, seconds = info["reward_terms"], info["segment_seconds"]
+        assert set(terms) == set(type(w).model_fields) - {"scale_floor"}  # term names = weight names
+        for body in ("base", "ee"):
+            rms = np.sqrt(np.sum(np.square(info["render_error_mm"][body]))) / 1e3  # 3D RMS distance [m]
+            assert info[f"render_error_{body}"] == pytest.approx(rms / scales[body], rel=1e-9)
+            assert terms[f"render_{body}"] == pytest.approx(-getattr(w, f"render_{body}") * rms / scales[body] * seconds)
+        assert info["energy_J"] > 0 and terms["energy"] == pytest.approx(-w.energy * info["energy_J"])
+        assert terms["qp_failures"] == -w.qp_failures * info["qp_failures"] and terms["fall"] == 0.0
         assert reward == pytest.approx(sum(terms.values()))
-        assert info["energy_J"] > 0 and terms["energy"] == pytest.approx(-env.unwrapped.cfg.reward.energy * info["energy_J"])
         assert info["mechanical_power_W"] == pytest.approx(info["energy_J"] / info["segment_seconds"])
         assert info["velocity_limit_hits"] == 0 and info["cost_of_transport"] is None  # trotting in place
 
@@ -128,12 +138,40 @@ def test_rgb_array_render_is_not_blank(make_env):
     assert image.std() > 10  # a scene, not a flat colour
 
 
-def test_vector_envs(make_env):
-    envs = gym.vector.SyncVectorEnv([lambda: make_env("QuadManip-Stance-v0") for _ in range(2)])
-    obs, _ = envs.reset(seed=[0, 1])
-    obs, rewards, terminated, truncated, _ = envs.step(envs.action_space.sample())
-    assert obs.shape == (2, OBSERVATION.size) and rewards.shape == (2,)
+def _alone(make, seeds, actions):
+    """Each seed's env stepped alone with the same actions: (observations, rewards) per step, stacked."""
+    envs = [make() for _ in seeds]
+    obs = [[env.reset(seed=seed)[0] for env, seed in zip(envs, seeds)]]
+    rewards = []
+    for action in actions:
+        steps = [env.step(a) for env, a in zip(envs, action)]
+        obs.append([o for o, *_ in steps])
+        rewards.append([r for _, r, *_ in steps])
+    for env in envs:
+        env.close()
+    return np.array(obs), np.array(rewards)
+
+
+def _vector(envs, seeds, actions):
+    obs = [envs.reset(seed=list(seeds))[0]]
+    rewards = []
+    for action in actions:
+        o, r, *_ = envs.step(action)
+        obs.append(o)
+        rewards.append(r)
     envs.close()
+    return np.array(obs), np.array(rewards)
+
+
+def test_a_sync_vector_env_steps_each_env_as_alone(make_env):
+    """Its sub-envs are the envs themselves, seeded apart: the same trajectories as each env alone."""
+    make = lambda: make_env("QuadManip-Stance-v0", **SHORT)  # noqa: E731
+    actions = np.random.default_rng(0).uniform(-1, 1, (2, 2, 6)).astype(np.float32)
+    vector = _vector(gym.vector.SyncVectorEnv([make for _ in range(2)]), (0, 1), actions)
+    alone = _alone(make, (0, 1), actions)
+    np.testing.assert_array_equal(vector[0], alone[0])
+    np.testing.assert_array_equal(vector[1], alone[1])
+    assert not np.array_equal(vector[0][:, 0], vector[0][:, 1])  # two seeds, two episodes
 
 
 def test_rerun_recording_round_trip(make_env, tmp_path):
@@ -153,12 +191,13 @@ def test_rerun_recording_round_trip(make_env, tmp_path):
     assert "/plots/arm/joint_1/q_min" not in paths  # joint 1 turns freely
 
 
-def test_async_vector_env():
-    envs = gym.vector.AsyncVectorEnv([lambda: gym.make("QuadManip-Trot-v0", **SHORT) for _ in range(2)])
-    obs, _ = envs.reset(seed=[0, 1])
-    obs, rewards, *_ = envs.step(envs.action_space.sample())
-    assert obs.shape == (2, OBSERVATION.size) and np.all(np.isfinite(rewards))
-    envs.close()
+def test_an_async_vector_env_in_subprocesses_gives_the_same_trajectories():
+    make = lambda: gym.make("QuadManip-Trot-v0", **SHORT)  # noqa: E731
+    actions = np.random.default_rng(1).uniform(-1, 1, (2, 2, 8)).astype(np.float32)
+    vector = _vector(gym.vector.AsyncVectorEnv([make for _ in range(2)]), (0, 1), actions)
+    alone = _alone(make, (0, 1), actions)
+    np.testing.assert_array_equal(vector[0], alone[0])
+    np.testing.assert_array_equal(vector[1], alone[1])
 
 
 def test_trot_with_a_sampled_velocity_command(make_env):

@@ -22,7 +22,7 @@ def record_states(robot, params, impedance, gait, ticks: int, every: int) -> lis
         if calls[0] % every == 0:
             recorded.append(dict(q=q.copy(), v=v.copy(), ee_force=np.array(ee_force), stance=tuple(stance),
                                  swing=None if swing_acc_des is None else np.array(swing_acc_des),
-                                 reference=loop.controller.reference,
+                                 anchor=loop.controller.anchor,
                                  template=loop.controller.template.state.copy()))
         return compute(q, v, ee_force, stance, swing_acc_des, refresh)
 
@@ -46,7 +46,7 @@ def test_compiled_and_reference_torques_agree_on_recorded_states(robot, controll
     for state in states:
         outputs = []
         for ctrl in controllers:
-            ctrl._set_reference(state["reference"])
+            ctrl.set_anchor(state["anchor"])
             ctrl.template.reset(state["template"])
             outputs.append(ctrl.compute(state["q"], state["v"], state["ee_force"], state["stance"], state["swing"]))
         reference, compiled = outputs

@@ -82,7 +82,7 @@ def test_record_is_the_truth_under_an_estimator(robot, controller_params, nomina
     loop, records = _stance_loop(robot, controller_params, nominal_impedance, plant, ticks=300, force=push)
     start = loop.start_position
     true_moved = loop.sim.base_position() - start
-    estimated = loop.controller.dyn.base_pos - loop.controller.reference.base_pos
+    estimated = loop.controller.dyn.base_pos - loop.controller.anchor.base_pos
     # x_k's record against the simulator after the last tick: within one tick's motion
     assert records[-1].base == pytest.approx(true_moved, abs=2e-4)
     assert np.linalg.norm(estimated - records[-1].base) > 5e-4  # the estimate walked away from the truth

@@ -23,7 +23,7 @@ def test_short_trot_with_a_push(robot, controller_params, nominal_impedance):
     assert {(True, False, False, True), (False, True, True, False), (True,) * 4} <= patterns
     ee, ee_ref = np.array([r.ee[0] for r in records]), np.array([r.ee_ref[0] for r in records])
     nrmse = np.sqrt(np.mean((ee - ee_ref) ** 2)) / np.abs(ee_ref).max()
-    assert nrmse < 0.15  # the trot bound for the EE (measured ~3 % here)
+    assert nrmse < 0.01  # measured 0.41 % (session 14; deterministic); the paper's trot bound is 15 %
 
 
 def test_walks_at_the_commanded_velocity(robot, controller_params, nominal_impedance):

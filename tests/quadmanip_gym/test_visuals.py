@@ -68,7 +68,7 @@ def test_markers_show_the_push_both_targets_and_the_ground_forces(make_env):
     env = make_env(render_mode="rgb_array")
     env.reset(seed=0, options={"force": PUSH, "spec": SPEC})
     with_markers = colour_pixels(env.render())
-    renderer = env.unwrapped._renderer
+    renderer = env.unwrapped.renderer
     renderer._markers = None
     without = colour_pixels(renderer.frame())
     for name, count in with_markers.items():
@@ -95,8 +95,8 @@ def test_ground_forces_are_the_floors_push_on_the_feet():
 def test_no_render_mode_builds_no_renderer(make_env):
     env = make_env()
     run_episode(env)
-    renderer = env.unwrapped._renderer
-    assert renderer._renderer is None and renderer._viewer is None and renderer.frames == []
+    renderer = env.unwrapped.renderer
+    assert not renderer.opened and renderer.frames == []
     assert not renderer.due(1e9)
 
 
@@ -206,7 +206,7 @@ def test_human_mode_runs_in_real_time_or_says_it_cannot(make_env):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         run_episode(env)
-    factor = env.unwrapped._renderer.real_time_factor
+    factor = env.unwrapped.renderer.real_time_factor
     assert factor <= 1.1  # paced: never faster than real time
     slow = [w for w in caught if "cannot keep up" in str(w.message)]
     assert factor >= 0.9 or slow  # real time +-10 %, or a warning that says it is not
