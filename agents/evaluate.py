@@ -26,8 +26,8 @@ from quadmanip_gym.envs.env import QuadManipEnv
 from quadmanip_gym.envs.factory import make_env
 from quadmanip_gym.errors import ConfigError, UserError
 
-METRICS = ("reward_mean", "reward_std", "render_err_mean", "track_err_mean", "energy_mean", "spec_dev_mean", "falls",
-           "qp_failures", "velocity_limit_hits")
+METRICS = ("reward_mean", "reward_std", "render_err_mean", "render_err_std", "track_err_mean", "energy_mean",
+           "spec_dev_mean", "clamped_share", "falls", "qp_failures", "velocity_limit_hits")
 
 
 def load_suite(env_id: str, names: list[str] | None = None, path: str | Path = "suite") -> dict[str, dict]:
@@ -158,7 +158,8 @@ def summarize(results: list[dict]) -> dict:
     rewards = [r["reward"] for r in results]
     return {
         "reward_mean": float(np.mean(rewards)), "reward_std": float(np.std(rewards)),
-        "render_err_mean": mean("render_err"), "track_err_mean": mean("track_err"),
+        "render_err_mean": mean("render_err"), "render_err_std": float(np.std([r["render_err"] for r in results])),
+        "track_err_mean": mean("track_err"), "clamped_share": mean("clamped_share"),
         "energy_mean": mean("energy_J"), "spec_dev_mean": mean("spec_dev"),
         "falls": int(sum(r["fell"] for r in results)), "qp_failures": int(sum(r["qp_failures"] for r in results)),
         "velocity_limit_hits": int(sum(r["velocity_limit_hits"] for r in results)),

@@ -13,13 +13,14 @@ GRID = "grid:"  # name prefix of the headroom grid's policies (agents.evaluate.h
 
 
 def _row(name: str, s: dict) -> str:
+    shield = "n/a" if "clamped_share" not in s else f"{100 * s['clamped_share']:.0f}"
     return (f"| {name} | {-s['reward_mean']:.2f} +- {s['reward_std']:.2f} | {s['render_err_mean']:.4f} | "
-            f"{s['track_err_mean']:.4f} | {s['energy_mean']:.0f} | {s['spec_dev_mean']:.3f} | {s['falls']} | "
+            f"{s['track_err_mean']:.4f} | {s['energy_mean']:.0f} | {s['spec_dev_mean']:.3f} | {shield} | {s['falls']} | "
             f"{s['qp_failures']} | {s['velocity_limit_hits']} |")
 
 
-HEADER = ["| policy | cost (mean +- std) | render err | track err | energy [J] | spec dev | falls | QP failures | "
-          "ticks over a speed limit |", "|---|---|---|---|---|---|---|---|---|"]
+HEADER = ["| policy | cost (mean +- std) | render err | track err | energy [J] | spec dev | shield binds [% of time] | "
+          "falls | QP failures | ticks over a speed limit |", "|---|---|---|---|---|---|---|---|---|---|"]
 
 
 def _shown(doc: dict) -> list[str]:
@@ -79,27 +80,46 @@ def headroom_lines(doc: dict) -> list[str]:
             f"{100 * (1 - cost[grid_best] / cost[best]):+.1f} %.", "", *headroom_table(doc), ""]
 
 
+LIGHT_EE_CONTEXTS = ("light_ee",)  # step or ramp pushes on a spec EE mass <= 1.5 kg (issue 29's 12 % target)
+
+
 def verdict(doc: dict) -> list[str]:
-    """The suite's targets for a tuner: its cost against the best fixed gait's and Optuna's, overall and per context."""
+    """The tuner against issue 29's targets: the reference (GP4 in trot, the spec's gains in stance), the oracle's
+    headroom (with --headroom), Optuna's one vector, the lookup table, the light-EE contexts, rendering and energy
+    per context, and the safety counts."""
     o = doc["overall"]
     if "tuner" not in o:
         return []
-    best = _best_fixed(o)
+    ref = "gp4" if "gp4" in o else "spec"
     cost = {n: -o[n]["reward_mean"] for n in o}
-    lines = [f"Tuner cost {cost['tuner']:.2f}: {100 * (1 - cost['tuner'] / cost[best]):+.1f} % below the best fixed "
-             f"gait ({best}, {cost[best]:.2f}; target >= 25 %), {100 * (1 - cost['tuner'] / cost['optuna']):+.1f} % "
-             f"below Optuna ({cost['optuna']:.2f}; target >= 10 %)."]
+    t = cost["tuner"]
+    lines = [f"Tuner cost {t:.2f} against {ref} {cost[ref]:.2f}: {100 * (1 - t / cost[ref]):+.1f} % below."]
+    if "oracle" in o:
+        gain = cost[ref] - cost["oracle"]
+        share = (cost[ref] - t) / gain if gain > 0 else float("nan")
+        lines.append(f"- oracle {cost['oracle']:.2f}: the tuner takes {100 * share:.0f} % of its headroom (target >= 60 %)")
+    if "optuna" in o:
+        lines.append(f"- Optuna's best single vector {cost['optuna']:.2f}: tuner {'below' if t < cost['optuna'] else 'NOT below'}"
+                     " it (target: below)")
+    if "lookup" in o:
+        lines.append(f"- lookup table {cost['lookup']:.2f}: tuner at {t / cost['lookup']:.3f}x (target <= 1.02x)")
     n = doc["episodes"]
     for c, ctx in doc["contexts"].items():
         p = ctx["policies"]
-        for other in (best, "optuna"):
-            gap = -p["tuner"]["reward_mean"] + p[other]["reward_mean"]
-            noise = math.hypot(p["tuner"]["reward_std"], p[other]["reward_std"]) / math.sqrt(n)
-            if gap > noise:
-                lines.append(f"- {c}: tuner costs {gap:.2f} more than {other} (noise {noise:.2f})")
-        if p["tuner"]["render_err_mean"] > p[best]["render_err_mean"]:
-            lines.append(f"- {c}: tuner's render err {p['tuner']['render_err_mean']:.4f} > {best}'s "
-                         f"{p[best]['render_err_mean']:.4f}")
+        if c in LIGHT_EE_CONTEXTS:
+            change = 100 * (1 - p["tuner"]["reward_mean"] / p[ref]["reward_mean"])
+            lines.append(f"- {c}: tuner {change:+.1f} % below {ref} (target >= 12 %)")
+        worse = p["tuner"]["render_err_mean"] - p[ref]["render_err_mean"]
+        render_noise = math.hypot(p["tuner"]["render_err_std"], p[ref]["render_err_std"]) / math.sqrt(n)
+        if worse > render_noise:
+            lines.append(f"- {c}: tuner's render err {p['tuner']['render_err_mean']:.4f} > {ref}'s "
+                         f"{p[ref]['render_err_mean']:.4f} by more than the noise ({render_noise:.4f})")
+        energy = p["tuner"]["energy_mean"] / max(p[ref]["energy_mean"], 1e-9)
+        if energy > 2.5:
+            lines.append(f"- {c}: tuner's energy {energy:.2f}x {ref}'s (target <= 2.5x)")
+    lines.append(f"- falls {o['tuner']['falls']}, ticks over a speed limit {o['tuner']['velocity_limit_hits']} "
+                 f"({ref}: {o[ref]['velocity_limit_hits']}), QP failures {o['tuner']['qp_failures']} ({ref}: "
+                 f"{o[ref]['qp_failures']}) (targets: 0, 0, <= {ref}'s)")
     return lines
 
 

@@ -24,6 +24,9 @@ QuadManip-ForceDisturbance-v0:
   light_soft: {spec: {base_mass: [46.0, 70.0], base_stiffness: [500.0, 700.0], ee_mass: [0.4, 1.0], ee_stiffness: [300.0, 450.0]}}
   strongest_push: {force: {kinds: [step], magnitude: [60.0, 60.0]}}
   light_ee: {spec: {ee_mass: [0.4, 1.5]}, force: {kinds: [step, ramp]}}
+  # The same without the shield (sampling.clamp_to_renderable): what it costs where it binds.
+  light_ee_unshielded: {spec: {ee_mass: [0.4, 1.5]}, force: {kinds: [step, ramp]}, shield: false}
+  train_like_unshielded: {shield: false}
 QuadManip-Stance-v0:
   train_like: {}
   lateral_push: {force: {kinds: [step], directions: y}}

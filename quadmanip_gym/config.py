@@ -214,6 +214,10 @@ class EnvConfig(Strict):
     # The plant of each episode (configs/plant.yaml): "ideal" (the simulator itself), "realistic" (its
     # profile) or "random" (the realistic profile with each ranged value drawn per episode).
     plant: Literal["ideal", "realistic", "random"] = "ideal"
+    # The shield: raise the commanded EE stiffness and mass to what the push may ask of the arm
+    # (sampling.clamp_to_renderable; info["clamped"]). False commands the action's gains as they are, e.g. to
+    # measure what the shield costs where it binds.
+    shield: bool = True
     # Keys of configs/controller.yaml this env's controller replaces (the env's `controller_overrides` win).
     controller: dict[str, Annotated[float | str | bool | None, Field()]] = Field(default_factory=dict)
 

@@ -52,11 +52,12 @@ class RandomPolicy(_Policy):
 
 def run_episode(env, policy, seed: int, options: dict | None = None, on_step=None) -> dict:
     """One episode: its total reward, time-weighted mean errors (against the spec, against the commanded
-    template), energy, commanded deviation from the spec, falls, QP failures and simulated seconds.
+    template), energy, commanded deviation from the spec, the share of time a shield clamped a commanded gain, falls,
+    QP failures and simulated seconds.
     `on_step(info)`, if given, sees every step's info."""
     obs, _ = env.reset(seed=seed, options=options)
     total, steps, simulated, energy, failures, speed_hits, fell, reason = 0.0, 0, 0.0, 0.0, 0, 0, False, ""
-    sums = {"render_err": 0.0, "track_err": 0.0, "spec_dev": 0.0}
+    sums = {"render_err": 0.0, "track_err": 0.0, "spec_dev": 0.0, "clamped_share": 0.0}
     while True:
         obs, reward, terminated, truncated, info = env.step(policy(obs))
         if on_step is not None:
@@ -68,6 +69,7 @@ def run_episode(env, policy, seed: int, options: dict | None = None, on_step=Non
         sums["render_err"] += info["render_error"] * seconds
         sums["track_err"] += info["track_error"] * seconds
         sums["spec_dev"] += info["spec_deviation"] * seconds
+        sums["clamped_share"] += bool(info["clamped"]) * seconds  # the shield bound some commanded gain
         energy += info["energy_J"]
         failures += info["qp_failures"]
         speed_hits += info["velocity_limit_hits"]

@@ -206,7 +206,9 @@ class QuadManipEnv(gym.Env):
         """Command the action's gains (and gait), the EE's clamped to what the push may ask of the arm;
         the commanded values, the segment's length in ticks and the names of the clamped gains."""
         self._episode.action = action
-        values, clamped = clamp_to_renderable(self.cfg, self.physical(action), self._episode.magnitude)
+        values, clamped = self.physical(action), []
+        if self.cfg.shield:
+            values, clamped = clamp_to_renderable(self.cfg, values, self._episode.magnitude)
         values, clamped_gait = clamp_gait(self.cfg, values)
         clamped += clamped_gait
         self.loop.set_impedance(impedance(values))

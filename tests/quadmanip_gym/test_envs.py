@@ -233,3 +233,19 @@ def test_force_disturbance_in_trot_mode(make_env):
     _, _, terminated, _, step = env.step(np.zeros(8))
     assert not terminated and step["parameters"]["duty_factor"] == pytest.approx(0.625)  # the gait box centre
     env.close()
+
+
+@pytest.mark.parametrize("shield", [True, False])
+def test_the_shield_raises_a_soft_commanded_ee_only_when_on(make_env, shield):
+    env = make_env("QuadManip-ForceDisturbance-v0", plant="ideal", shield=shield, **SHORT)
+    options = {"spec": {"ee_mass": 0.5, "ee_stiffness": 400.0},
+               "force": {"kind": "step", "magnitude": 60.0, "direction": [1, 0, 0], "onset": 0.1}}
+    _, reset_info = env.reset(seed=0, options=options)
+    action = np.zeros(6, dtype=np.float32)
+    action[3] = -1.0  # the lowest commanded EE mass
+    _, _, _, _, info = env.step(action)
+    commanded = info["parameters"]["ee_mass_scale"] * reset_info["spec"]["ee_mass"]
+    if shield:
+        assert "ee_mass" in info["clamped"] and info["parameters"]["ee_mass"] > commanded
+    else:
+        assert info["clamped"] == [] and info["parameters"]["ee_mass"] == pytest.approx(commanded)
