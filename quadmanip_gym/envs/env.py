@@ -182,7 +182,7 @@ class QuadManipEnv(gym.Env):
         values, ticks, clamped = self._apply(action)
         before = Counters(self.loop)
         rows, reason = self._run_segment(ticks, before)
-        info = score(rows, reason, before, self.loop, self.cfg, self._episode, self.spec_gains, values, clipped)
+        info = score(rows, reason, before, self.loop, self.cfg, self._episode, values, clipped)
         info |= {"clamped": clamped}
         terminated = bool(reason)
         truncated = (not terminated) and self.loop.time >= self.cfg.episode_duration - 1e-9

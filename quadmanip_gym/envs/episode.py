@@ -21,6 +21,7 @@ class Episode:
 
     def __init__(self, spec: dict[str, float], force, command: np.ndarray, dt: float, cfg: EnvConfig, n_actions: int,
                  compiled: bool = False):
+        self.spec = dict(spec)
         self.force = force
         self.command = np.asarray(command, dtype=float)
         self.spec_template = ImpedanceTemplate(impedance(spec), dt, compiled)  # compiled: as the loop's
@@ -44,11 +45,11 @@ class Counters:
 
 
 def score(rows: np.ndarray, reason: str, before: Counters, loop: ClosedLoop, cfg: EnvConfig, ep: Episode,
-          spec: dict[str, float], values: dict, clipped: bool) -> dict:
+          values: dict, clipped: bool) -> dict:
     """A segment's `info`: its reward and terms, the errors against the spec and against the commanded
     template, the commanded deviation from the spec, the actuators' figures. `rows` are the segment's
     ticks (reward.N_COLUMNS each); the episode's carried-over figures (force statistics, errors) are updated."""
-    events = loop.events
+    events, spec = loop.events, ep.spec
     n = len(rows)
     seconds = n * loop.params.control_period  # rates x duration: an episode's reward does not depend on its steps
     forces = rows[:, reward.FORCE]
