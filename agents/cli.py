@@ -73,6 +73,16 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_ship(args) -> int:
+    """A sweep's best tuner and its evaluation into agents/tuners/<env-id>/ (agents.shipped)."""
+    from agents.shipped import ship
+
+    command = args.command or f"quadmanip sweep (see {args.sweep}/sweep.md) and quadmanip evaluate --model {args.sweep}/best"
+    folder = ship(args.sweep, args.evaluation, command, args.dest)
+    print(f"shipped {folder}: {', '.join(sorted(p.name for p in folder.iterdir()))}")
+    return 0
+
+
 def cmd_bench_cluster(args) -> int:
     """Ray actors against SubprocVecEnv on this machine, the actor round trip, a projection (agents.cluster)."""
     _require_rl("bench --cluster")
@@ -177,6 +187,13 @@ def build_parser():
     sw.add_argument("--env-kwargs", help="JSON overrides of the env config")
     sw.add_argument("--out", default="out/sweep")
     sw.set_defaults(func=cmd_sweep)
+
+    sh = sub.add_parser("ship", help="a sweep's best tuner and its evaluation into agents/tuners/<env-id>/")
+    sh.add_argument("--sweep", required=True, help="the sweep's folder (sweep.json, best/, tune/)")
+    sh.add_argument("--evaluation", required=True, help="the folder of `quadmanip evaluate --model SWEEP/best`")
+    sh.add_argument("--command", help="the commands that made it, for its README (default: a pointer to the sweep)")
+    sh.add_argument("--dest", help="where to (default: agents/tuners/<env-id>/)")
+    sh.set_defaults(func=cmd_ship)
 
     ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")
     ev.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")

@@ -53,6 +53,11 @@ def ship(sweep_dir: str | Path, evaluation_dir: str | Path, command: str, dest: 
     """Copy the sweep's best trial and the evaluation of it into `dest` (default: SHIPPED / its env id) and write
     its README; returns the folder. Refuses a folder over MAX_BYTES."""
     sweep_dir, evaluation_dir = Path(sweep_dir), Path(evaluation_dir)
+    missing = [str(path) for path in [sweep_dir / n for n in REPORT_FILES[:2]] + [evaluation_dir / n for n in REPORT_FILES[2:]]
+               if not path.is_file()]
+    if missing:
+        raise UserError(f"cannot ship: missing {', '.join(missing)} (a `quadmanip sweep` folder and a "
+                        f"`quadmanip evaluate --model SWEEP/best` folder are needed)")
     doc = json.loads((sweep_dir / "sweep.json").read_text())
     best = sweep_dir / "best"
     if doc.get("best") is None or not (best / "meta.json").is_file():

@@ -82,3 +82,11 @@ def test_the_demo_says_when_no_tuner_ships(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(shipped, "SHIPPED", tmp_path / "none")
     assert shipped.demo_comparison(tmp_path) == []
     assert "no tuner ships" in capsys.readouterr().out
+
+
+def test_shipping_from_a_folder_that_is_not_a_sweep_is_one_clear_error(tmp_path, capsys):
+    from agents.cli import main
+
+    assert main(["ship", "--sweep", str(tmp_path / "nope"), "--evaluation", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot ship: missing" in err and "sweep.json" in err and "Traceback" not in err
