@@ -138,9 +138,11 @@ def test_evaluate_writes_every_policy(trained, tmp_path):
     assert saved == json.loads(json.dumps(doc))
     assert set(saved["contexts"]) == {"train_like"} and set(saved["overall"]) == {"tuner", "spec", "random", "optuna"}
     for name, stats in saved["contexts"]["train_like"]["policies"].items():
-        assert set(stats) == {"reward_mean", "reward_std", "render_err_mean", "track_err_mean", "energy_mean",
-                              "spec_dev_mean", "falls", "qp_failures", "velocity_limit_hits"}
+        assert set(stats) == {"reward_mean", "reward_std", "render_err_mean", "render_err_std", "track_err_mean",
+                              "energy_mean", "spec_dev_mean", "clamped_share", "falls", "qp_failures",
+                              "velocity_limit_hits"}
         assert stats["reward_mean"] < 0 and stats["render_err_mean"] > 0 and stats["energy_mean"] > 0
+        assert stats["render_err_std"] >= 0 and 0 <= stats["clamped_share"] <= 1
         assert stats == saved["overall"][name] | {"reward_std": stats["reward_std"]}  # one context: overall = it
     spec = saved["contexts"]["train_like"]["policies"]["spec"]
     assert spec["spec_dev_mean"] == 0 and spec["render_err_mean"] == pytest.approx(spec["track_err_mean"])
