@@ -60,9 +60,9 @@ def loop_yardstick(robot: Robot, params: ControllerParams, plant: PlantParams, d
             times["mj_step"].extend(_bare_steps_us(loops["ideal"].sim, n) * 1e-6)
             if progress is not None:
                 progress(n)
-        stats = {name: stats(1e6 * np.array(t)) for name, t in times.items()}
-        out[scenario] = {"loop_tick_us": {n: stats[n] for n in loops}, "mujoco_step_us": stats["mj_step"],
-                         "loop_vs_mujoco": stats["ideal"]["median"] / stats["mj_step"]["median"],
-                         "plant_vs_ideal": stats["plant"]["median"] / stats["ideal"]["median"],
+        tick = {name: stats(1e6 * np.array(t)) for name, t in times.items()}
+        out[scenario] = {"loop_tick_us": {n: tick[n] for n in loops}, "mujoco_step_us": tick["mj_step"],
+                         "loop_vs_mujoco": tick["ideal"]["median"] / tick["mj_step"]["median"],
+                         "plant_vs_ideal": tick["plant"]["median"] / tick["ideal"]["median"],
                          "falls": {n: int(loop.events.fell) for n, loop in loops.items()}}
     return out

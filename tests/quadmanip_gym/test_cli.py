@@ -144,7 +144,7 @@ def test_bench_prints_and_writes_its_figures(tmp_path, capsys):
         assert set(y["loop_tick_us"]) == {"ideal", "plant"} and y["mujoco_step_us"]["median"] > 0
         assert y["loop_vs_mujoco"] > 1.0 and y["plant_vs_ideal"] > 0  # a loop tick includes an mj_step
     printed = capsys.readouterr().out
-    assert "compiled vs reference" in printed and "load average" in printed
+    assert "numba vs numpy" in printed and "load average" in printed
 
 
 def test_mujoco_settings_time_every_variant_with_slip_and_rendering(robot_config, controller_params):
