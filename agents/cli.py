@@ -21,13 +21,13 @@ def _require_rl(command: str) -> None:
 def cmd_train(args) -> int:
     """Train (or resume) an SB3 tuner; Ctrl-C saves a checkpoint."""
     _require_rl("train")
+    from agents.jobs import TrainJob
     from agents.train import train
 
     env_id = args.env if args.env or args.resume else "QuadManip-Trot-v0"
-    result = train(env_id, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
-                   out=args.resume or args.out, config=args.config, resume=bool(args.resume),
-                   env_kwargs=env_kwargs(args), rerun=args.rerun, rerun_every=args.rerun_every,
-                   ray=args.ray)
+    result = train(TrainJob(env_id, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
+                            out=args.resume or args.out, config=args.config, resume=bool(args.resume),
+                            env_kwargs=env_kwargs(args), rerun=args.rerun, rerun_every=args.rerun_every, ray=args.ray))
     state = "interrupted, saved" if result.interrupted else "done"
     print(f"{state}: {result.timesteps} steps, {result.simulated_seconds:.0f} simulated s in "
           f"{result.wall_seconds:.0f} s wall -> {result.folder}")
@@ -40,18 +40,19 @@ def cmd_evaluate(args) -> int:
     from tqdm import tqdm
 
     from agents.evaluate import evaluate
+    from agents.jobs import EvaluationJob
 
     with tqdm(desc="evaluate", delay=1.0) as bar:  # (delay: a refused input prints only its error)
         def progress(stage, amount):  # Optuna: simulated seconds; the suite: episodes
             bar.set_postfix(stage=stage)
             bar.update(amount)
 
-        doc = evaluate(args.env, model=args.model, episodes=args.episodes, out=args.out, json_path=args.json,
-                       optuna_budget=args.optuna_budget, storage=args.storage, n_jobs=args.n_jobs,
-                       env_kwargs=env_kwargs(args), suite=args.suite,
-                       contexts=args.contexts.split(",") if args.contexts else None, headroom=args.headroom,
-                       ray=args.ray, progress=progress, headroom_sobol=args.headroom_sobol, resume=args.resume,
-                       lookup=args.lookup)
+        contexts = None if args.suite else tuple(args.contexts.split(",")) if args.contexts else ("train_like",)
+        job = EvaluationJob(args.env, model=args.model, episodes=args.episodes, contexts=contexts, out=args.out,
+                            json_path=args.json, optuna_budget=args.optuna_budget, lookup=args.lookup,
+                            headroom=args.headroom, headroom_sobol=args.headroom_sobol, env_kwargs=env_kwargs(args),
+                            n_jobs=args.n_jobs, ray=args.ray, storage=args.storage, resume=args.resume)
+        doc = evaluate(job, progress)
     from agents.suite_report import markdown
 
     print(markdown(doc))
@@ -63,11 +64,12 @@ def cmd_sweep(args) -> int:
     """Ray Tune trainings with Optuna's sampler and ASHA; the best exported as a tuner folder."""
     _require_rl("sweep")
     require("ray.tune", "cluster", "quadmanip sweep")
+    from agents.jobs import SweepJob
     from agents.sweep import markdown, sweep
 
-    doc = sweep(args.env, algo=args.algo, trials=args.trials, timesteps=args.timesteps, out=args.out, ray=args.ray,
-                resume=args.resume, config=args.config, env_kwargs=env_kwargs(args),
-                probe_every=args.probe_every, probe_episodes=args.probe_episodes)
+    doc = sweep(SweepJob(args.env, algo=args.algo, trials=args.trials, timesteps=args.timesteps, out=args.out,
+                         ray=args.ray, resume=args.resume, config=args.config, env_kwargs=env_kwargs(args),
+                         probe_every=args.probe_every, probe_episodes=args.probe_episodes))
     print(markdown(doc))
     print(f"wrote {args.out}/sweep.json, sweep.md" + (f"; the best tuner: {doc['best']['exported']}" if doc["best"] else ""))
     return 0
@@ -154,9 +156,16 @@ def _add_tuner_demo(sub) -> None:
 
 
 def build_parser():
+    """The simulator's parser (quadmanip_gym.tools.cli) with the tuner's commands added."""
     parser, sub = simulator_parser()
     _add_cluster_bench(sub)
     _add_tuner_demo(sub)
+    for add in (_add_train, _add_sweep, _add_ship, _add_evaluate):
+        add(sub)
+    return parser
+
+
+def _add_train(sub) -> None:
     tr = sub.add_parser("train", help="train an SB3 tuner (PPO default) over an env")
     tr.add_argument("--env", choices=ENV_IDS, help="default QuadManip-Trot-v0 (with --resume: the checkpoint's)")
     tr.add_argument("--algo", choices=("ppo", "sac"), help="default ppo (with --resume: the checkpoint's)")
@@ -174,6 +183,8 @@ def build_parser():
                     help='the envs as Ray actors: a local Ray without ADDRESS, else that cluster\'s (".[cluster]" extra)')
     tr.set_defaults(func=cmd_train)
 
+
+def _add_sweep(sub) -> None:
     sw = sub.add_parser("sweep", help="Ray Tune trainings (Optuna's sampler, ASHA on probe episodes); .[cluster]")
     sw.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
     sw.add_argument("--algo", choices=("ppo", "sac"), default="sac")
@@ -188,6 +199,8 @@ def build_parser():
     sw.add_argument("--out", default="out/sweep")
     sw.set_defaults(func=cmd_sweep)
 
+
+def _add_ship(sub) -> None:
     sh = sub.add_parser("ship", help="a sweep's best tuner and its evaluation into agents/tuners/<env-id>/")
     sh.add_argument("--sweep", required=True, help="the sweep's folder (sweep.json, best/, tune/)")
     sh.add_argument("--evaluation", required=True, help="the folder of `quadmanip evaluate --model SWEEP/best`")
@@ -195,6 +208,8 @@ def build_parser():
     sh.add_argument("--dest", help="where to (default: agents/tuners/<env-id>/)")
     sh.set_defaults(func=cmd_ship)
 
+
+def _add_evaluate(sub) -> None:
     ev = sub.add_parser("evaluate", help="tuner vs the paper's gaits, random and Optuna on held-out episodes")
     ev.add_argument("--env", choices=ENV_IDS, default="QuadManip-Trot-v0")
     ev.add_argument("--model", help="checkpoint folder (default: the shipped tuner)")
@@ -219,7 +234,6 @@ def build_parser():
     ev.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
                     help="the episodes on --n-jobs Ray actors: a local Ray without ADDRESS, else that cluster's")
     ev.set_defaults(func=cmd_evaluate)
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from agents.common import EVAL_SEED_BASE, check_for_env, read_meta
-from agents.headroom import HEADROOM_SOBOL, headroom_grid, oracle
+from agents.headroom import headroom_grid, oracle
+from agents.jobs import EvaluationJob
 from agents.lookup import LookupPolicy, tune_table
 from agents.optuna_baseline import fixed_policy, optimize_parallel
 from agents.shipped import SHIPPED
@@ -180,8 +181,8 @@ def overall(contexts: dict) -> dict:
     return out
 
 
-def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool = False,
-              sobol: int = HEADROOM_SOBOL) -> tuple[dict | None, dict[str, object]]:
+def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool,
+              sobol: int) -> tuple[dict | None, dict[str, object]]:
     """(the tuner's meta or None, policy name -> what builds it): the tuner if `folder` holds one made for this
     env, the paper's gaits (trot) or the spec (stance), random, and with `headroom` the grid. The specs are
     picklable, for worker processes."""
@@ -203,68 +204,50 @@ def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool
     return meta, specs
 
 
-def _tuned_baselines(env_id: str, budget: float, storage: str | None, n_jobs: int, env_kwargs: dict | None,
-                     ray: str | None, progress, lookup: bool) -> dict[str, dict]:
+def _tuned_baselines(job: EvaluationJob, budget: float, progress) -> dict[str, dict]:
     """The baselines tuned at the tuner's budget: Optuna's one vector and (with `lookup`) the engineer's table;
     name -> {"policy": what builds it, "report": what evaluation.json says of it}."""
     report = None if progress is None else (lambda s: progress("optuna", s))
-    study = optimize_parallel(n_jobs, storage, ray=ray, env_id=env_id, budget_seconds=budget, env_kwargs=env_kwargs,
+    parallel = {"n_jobs": job.n_jobs, "storage": job.storage, "ray": job.ray}
+    study = optimize_parallel(**parallel, env_id=job.env_id, budget_seconds=budget, env_kwargs=job.env_kwargs,
                               progress=report)
     out = {"optuna": {"policy": study["best_params"], "report": {
         "budget_simulated_s": budget, "trials": study["trials"], "best_params": study["best_params"]}}}
-    if lookup:
-        cfg = load_env_config(env_id, **(env_kwargs or {}))
-        table = tune_table(env_id, cfg.mode == "trot", cfg.command_speed, budget, storage, n_jobs, env_kwargs, ray,
-                           report)
+    if job.lookup:
+        cfg = load_env_config(job.env_id, **(job.env_kwargs or {}))
+        table = tune_table(job.env_id, cfg.mode == "trot", cfg.command_speed, budget, job.env_kwargs, report,
+                           **parallel)
         out["lookup"] = {"policy": table, "report": {"budget_simulated_s": budget, "families": table}}
     return out
 
 
-def evaluate(
-    env_id: str,
-    model: str | Path | None = None,
-    episodes: int = 10,
-    out: str | Path = "out/evaluate",
-    json_path: str | Path | None = None,
-    optuna_budget: float | None = None,
-    storage: str | None = None,
-    n_jobs: int = 1,
-    env_kwargs: dict | None = None,
-    suite: bool = False,
-    contexts: list[str] | None = None,
-    headroom: bool = False,
-    ray: str | None = None,
-    progress=None,
-    headroom_sobol: int = HEADROOM_SOBOL,
-    resume: bool = False,
-    lookup: bool = False,
-) -> dict:
-    """Compare the policies on `episodes` held-out episodes per context; writes tables, JSON and a plot into `out`.
-    With `headroom`, also every vector of the headroom grid and their per-episode best ("oracle"). With `ray`
-    ("local" or a Ray cluster's address) the episodes run on Ray actors, `n_jobs` of them: the same results.
-    Every episode's result goes to `out/episodes.jsonl` as it finishes; `resume` plays only those not in it.
-    With `lookup`, also the engineer's lookup table (agents.lookup) at the same budget as Optuna's."""
+def evaluate(job: EvaluationJob, progress=None) -> dict:
+    """Compare the policies on `job.episodes` held-out episodes per context (agents.jobs.EvaluationJob); writes
+    tables, JSON and a plot into `job.out`. `progress(stage, amount)`: Optuna's simulated seconds, the suite's
+    episodes."""
+    env_id, episodes, model = job.env_id, job.episodes, job.model
     if episodes < 1:
         raise UserError(f"episodes must be >= 1, got {episodes}")
     folder = Path(model) if model is not None else SHIPPED / env_id
     if model is not None and not (folder / "meta.json").exists():
         raise UserError(f"no tuner checkpoint at {folder} (no meta.json)")
-    chosen = load_suite(env_id, contexts if contexts is not None else (None if suite else ["train_like"]))
-    out = Path(out)
+    chosen = load_suite(env_id, None if job.contexts is None else list(job.contexts))
+    out = Path(job.out)
     out.mkdir(parents=True, exist_ok=True)
-    meta, specs = _policies(env_id, folder, env_kwargs, headroom, headroom_sobol)
-    budget = optuna_budget if optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
-    tuned = _tuned_baselines(env_id, budget, storage, n_jobs, env_kwargs, ray, progress, lookup)
+    meta, specs = _policies(env_id, folder, job.env_kwargs, job.headroom, job.headroom_sobol)
+    budget = job.optuna_budget if job.optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
+    tuned = _tuned_baselines(job, budget, progress)
     specs |= {name: row["policy"] for name, row in tuned.items()}
 
     jobs = [(c, o, name, spec, EVAL_SEED_BASE + i) for c, o in chosen.items() for name, spec in specs.items()
             for i in range(episodes)]
-    results = _run(env_id, env_kwargs, jobs, n_jobs, None if progress is None else (lambda n: progress("suite", n)),
-                   ray, cache=out / "episodes.jsonl", resume=resume)
+    results = _run(env_id, job.env_kwargs, jobs, job.n_jobs,
+                   None if progress is None else (lambda n: progress("suite", n)), job.ray, cache=out / "episodes.jsonl",
+                   resume=job.resume)
     by = {}
     for (c, _, name, _, _), r in zip(jobs, results):
         by.setdefault(c, {}).setdefault(name, []).append(r)
-    if headroom:
+    if job.headroom:
         for c in by:
             by[c]["oracle"] = oracle(by[c])
     table = {c: {"overrides": chosen[c], "policies": {n: summarize(r) for n, r in by[c].items()}} for c in chosen}
@@ -272,9 +255,9 @@ def evaluate(
            **{name: row["report"] for name, row in tuned.items()}, "tuner": meta}
     text = json.dumps(doc, indent=2)
     (out / "evaluation.json").write_text(text)
-    if json_path is not None:
-        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
-        Path(json_path).write_text(text)
+    if job.json_path is not None:
+        Path(job.json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(job.json_path).write_text(text)
     (out / "evaluation.md").write_text(markdown(doc))
     plot(doc, out / "suite.png")
     return doc

@@ -42,14 +42,15 @@ def family_of(observation: np.ndarray, trot: bool) -> str:
     return name
 
 
-def tune_table(env_id: str, trot: bool, command_speed, budget_seconds: float, storage: str | None,
-               n_jobs: int = 1, env_kwargs: dict | None = None, ray: str | None = None, progress=None) -> dict:
-    """Optuna per family at budget / families simulated seconds each: {family: {"best_params", "best_value"}}."""
+def tune_table(env_id: str, trot: bool, command_speed, budget_seconds: float, env_kwargs: dict | None = None,
+               progress=None, **parallel) -> dict:
+    """Optuna per family at budget / families simulated seconds each: {family: {"best_params", "best_value"}}.
+    `parallel`: optimize_parallel's n_jobs, storage and ray."""
     table = {}
     groups = families(trot, command_speed)
     for name, overrides in groups.items():
         study = optimize_parallel(
-            n_jobs, storage, ray=ray, env_id=env_id, budget_seconds=budget_seconds / len(groups),
+            **parallel, env_id=env_id, budget_seconds=budget_seconds / len(groups),
             env_kwargs=merge(env_kwargs or {}, overrides), study_name=f"quadmanip-{env_id}-lookup-{name}",
             progress=progress,
         )

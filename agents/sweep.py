@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.cluster import start_ray
+from agents.jobs import SweepJob
 from quadmanip_gym.errors import UserError
 
 PROBE_SEED_BASE = 5 * 10**6
@@ -56,6 +57,7 @@ def _trial(config: dict, settings: dict) -> None:
     import torch
     from ray import tune
 
+    from agents.jobs import TrainJob
     from agents.train import train
 
     torch.set_num_threads(1)
@@ -64,16 +66,15 @@ def _trial(config: dict, settings: dict) -> None:
     done = 0
     while done < settings["timesteps"]:
         done = min(done + settings["probe_every"], settings["timesteps"])
-        train(settings["env_id"], algo=settings["algo"], timesteps=done, n_envs=1, seed=int(config.get("seed", 0)),
-              out=folder, config=settings["config"], resume=(folder / "meta.json").exists(),
-              env_kwargs=settings["env_kwargs"], progress=False, hyperparameters=hyperparameters)
+        train(TrainJob(settings["env_id"], algo=settings["algo"], timesteps=done, n_envs=1,
+                       seed=int(config.get("seed", 0)), out=folder, config=settings["config"],
+                       resume=(folder / "meta.json").exists(), env_kwargs=settings["env_kwargs"],
+                       hyperparameters=hyperparameters), progress=False)
         error = probe(folder, settings["env_id"], settings["env_kwargs"], settings["probe_episodes"])
         tune.report({METRIC: error, "timesteps": done}, checkpoint=tune.Checkpoint.from_directory(str(folder)))
 
 
-def sweep(env_id: str, algo: str = "sac", trials: int = 4, timesteps: int = 2048, out: str | Path = "out/sweep",
-          ray: str | None = None, resume: bool = False, config: str | Path = "agents", env_kwargs: dict | None = None,
-          probe_every: int | None = None, probe_episodes: int = 2, num_cpus: int | None = None) -> dict:
+def sweep(job: SweepJob) -> dict:
     """Run (or resume) a sweep; returns what `sweep.json` holds."""
     from ray import tune
     from ray.tune.schedulers import ASHAScheduler
@@ -81,19 +82,20 @@ def sweep(env_id: str, algo: str = "sac", trials: int = 4, timesteps: int = 2048
 
     from agents.common import load_agent_config
 
+    env_id, algo, trials, timesteps, probe_episodes = job.env_id, job.algo, job.trials, job.timesteps, job.probe_episodes
     if trials < 1 or timesteps < 1 or probe_episodes < 1:
         raise UserError(f"trials, timesteps and probe_episodes must be >= 1, got {trials}, {timesteps}, {probe_episodes}")
-    probe_every = probe_every or max(1, timesteps // 4)
-    space_spec = load_agent_config(env_id, config).sweep.get(algo)
+    probe_every = job.probe_every or max(1, timesteps // 4)
+    space_spec = load_agent_config(env_id, job.config).sweep.get(algo)
     if not space_spec:
-        raise UserError(f"no sweep space for {algo} in the {config} config (section sweep.{algo})")
-    out = Path(out).resolve()
+        raise UserError(f"no sweep space for {algo} in the {job.config} config (section sweep.{algo})")
+    out = Path(job.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    start_ray(None if ray in (None, "local") else ray, num_cpus)
+    start_ray(None if job.ray in (None, "local") else job.ray, job.num_cpus)
     settings = {"env_id": env_id, "algo": algo, "timesteps": timesteps, "probe_every": probe_every,
-                "probe_episodes": probe_episodes, "env_kwargs": env_kwargs or {}, "config": str(config)}
+                "probe_episodes": probe_episodes, "env_kwargs": job.env_kwargs or {}, "config": str(job.config)}
     trainable = tune.with_resources(tune.with_parameters(_trial, settings=settings), {"cpu": 1})
-    if resume:
+    if job.resume:
         if not tune.Tuner.can_restore(str(out / "tune")):
             raise UserError(f"no sweep to resume in {out / 'tune'}")
         tuner = tune.Tuner.restore(str(out / "tune"), trainable=trainable, resume_errored=False)

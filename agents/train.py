@@ -31,6 +31,7 @@ from agents.common import (
     write_meta,
 )
 from agents.export import export_policy
+from agents.jobs import TrainJob
 from quadmanip_gym.config import load_env_config
 from quadmanip_gym.envs.layout import LAYOUT, action_names, action_ranges, gait_clamp
 from quadmanip_gym.errors import ConfigError, UserError
@@ -78,20 +79,20 @@ def _set_initial_std(model, algo: str, stds: dict[str, float], n_actions: int) -
 REPLAY_BUFFER = "replay_buffer.pkl"  # SAC's transitions, so a resumed run learns from them (tens of MB: not shipped)
 
 
-def _settings(folder: Path, resume: bool, env_id, algo, seed, n_envs, env_kwargs) -> tuple:
+def _settings(folder: Path, job: TrainJob) -> tuple:
     """(checkpoint meta or None, env id, algorithm, seed, n_envs, env kwargs): a resumed run's own settings,
     refusing a given one that contradicts the checkpoint."""
-    if not resume:
-        if env_id is None:
+    if not job.resume:
+        if job.env_id is None:
             raise UserError("an env id is needed to start a run (only --resume reads it from the checkpoint)")
-        return None, env_id, algo or "ppo", seed, n_envs, env_kwargs
+        return None, job.env_id, job.algo or "ppo", job.seed, job.n_envs, job.env_kwargs
     meta = read_meta(folder)
-    for name, given in (("env", env_id), ("algo", algo)):
+    for name, given in (("env", job.env_id), ("algo", job.algo)):
         recorded = meta["env_id" if name == "env" else name]
         if given is not None and given != recorded:
             raise UserError(f"--{name} {given} contradicts the checkpoint in {folder}, trained with {recorded}; "
                              f"leave --{name} out to resume it")
-    return meta, meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"], meta.get("env_kwargs") or env_kwargs
+    return meta, meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"], meta.get("env_kwargs") or job.env_kwargs
 
 
 def _model(algo: str, cfg, venv, seed: int, folder: Path, meta: dict | None, hyperparameters: dict | None):
@@ -137,33 +138,14 @@ def _save(folder: Path, model, venv, settings: dict) -> None:
     export_policy(folder)
 
 
-def train(
-    env_id: str | None,
-    algo: str | None = None,
-    timesteps: int = 10_000,
-    n_envs: int | None = None,
-    seed: int = 0,
-    out: str | Path = "out/train",
-    config: str | Path = "agents",
-    resume: bool = False,
-    env_kwargs: dict | None = None,
-    progress: bool = True,
-    hyperparameters: dict | None = None,
-    rerun: str | None = None,
-    rerun_every: int = 50,
-    ray: str | None = None,
-) -> TrainResult:
-    """Train (or resume, from `out`) until `timesteps` env steps in total; Ctrl-C or SIGTERM saves and stops.
-
-    `hyperparameters` override the config's entries for the algorithm (e.g. n_steps for a smoke run).
-    `rerun` ("save:PATH.rrd", "spawn", ...) streams every `rerun_every`-th episode of the first env.
-    `ray` ("local" or a Ray cluster's address) runs the envs as Ray actors (agents.cluster).
-    """
+def train(job: TrainJob, progress: bool = True) -> TrainResult:
+    """Train (or resume, from `job.out`) until `job.timesteps` env steps in total, with a progress bar unless
+    `progress` is False; Ctrl-C or SIGTERM saves and stops."""
     import torch
 
-    folder = Path(out)
-    meta, env_id, algo, seed, n_envs, env_kwargs = _settings(folder, resume, env_id, algo, seed, n_envs, env_kwargs)
-    cfg = load_agent_config(env_id, config)
+    folder, timesteps, resume = Path(job.out), job.timesteps, job.resume
+    meta, env_id, algo, seed, n_envs, env_kwargs = _settings(folder, job)
+    cfg = load_agent_config(env_id, job.config)
     if algo not in ALGOS:
         raise UserError(f"algo must be one of {ALGOS}, got {algo!r}")
     if timesteps < 1:
@@ -172,12 +154,12 @@ def train(
     torch.set_num_threads(1)
     folder.mkdir(parents=True, exist_ok=True)
     venv = make_vec_env(env_id, n_envs, seed, env_kwargs,
-                        {"rerun": rerun, "rerun_every": rerun_every} if rerun else None, ray=ray)
+                        {"rerun": job.rerun, "rerun_every": job.rerun_every} if job.rerun else None, ray=job.ray)
     env_cfg = load_env_config(env_id, **(env_kwargs or {}))
     ranges, clamp = action_ranges(env_cfg), gait_clamp(env_cfg)
     if meta is not None:
         check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape, ranges, clamp)
-    model, venv, simulated = _model(algo, cfg, venv, seed, folder, meta, hyperparameters)
+    model, venv, simulated = _model(algo, cfg, venv, seed, folder, meta, job.hyperparameters)
     settings = {"env_id": env_id, "algo": algo, "seed": seed, "n_envs": n_envs, "env_kwargs": env_kwargs or {},
                 "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp}
 

@@ -71,7 +71,7 @@ class RobotDynamics:
             for k, joint in enumerate(joints):
                 for j in model.supports[joint][1:]:  # the joints from the base out to this one
                     self._support[k, model.joints[j].idx_v : model.joints[j].idx_v + model.joints[j].nv] = True
-            self._foot_points = np.zeros((nf, 3))
+            self._contact_points = np.zeros((nf, 3))
             self.ee_pos = np.zeros(3)
         else:
             self.ee_pos = data.oMf[self.ee_frame].translation
@@ -92,7 +92,7 @@ class RobotDynamics:
         rotations, translations, velocities, accelerations = self._views
         motion_kernels.frame_points(data.J, rotations, translations, velocities, accelerations, self._offsets,
                                     self._support, self.foot_radius, self.foot_jac, self.foot_drift,
-                                    self._foot_points, self.ee_jac, self.ee_drift, self.ee_pos)
+                                    self._contact_points, self.ee_jac, self.ee_drift, self.ee_pos)
 
     def _points_numpy(self, model: pin.Model, data: pin.Data) -> None:
         """The feet's contact-point Jacobians and drifts, the EE's Jacobian and drift (pinocchio, the reference)."""
@@ -105,23 +105,23 @@ class RobotDynamics:
         self.ee_jac = np.ascontiguousarray(pin.getFrameJacobian(model, data, self.ee_frame, world)[:3])
         self.ee_drift = pin.getFrameClassicalAcceleration(model, data, self.ee_frame, world).linear
 
-    def foot_position(self, leg: int) -> np.ndarray:
+    def contact_point(self, leg: int) -> np.ndarray:
         """Contact point (sphere bottom) of one foot [m, world] at the last update."""
         if self.compiled:
-            return self._foot_points[leg].copy()
+            return self._contact_points[leg].copy()
         pos = self.data.oMf[self.foot_frames[leg]].translation.copy()
         pos[2] -= self.foot_radius
         return pos
 
     @property
-    def foot_pos(self) -> np.ndarray:
+    def contact_points(self) -> np.ndarray:
         """(4, 3) contact points (sphere bottoms) [m, world] at the last update (computed on demand)."""
-        return np.array([self.foot_position(leg) for leg in range(len(self.foot_frames))])
+        return np.array([self.contact_point(leg) for leg in range(len(self.foot_frames))])
 
     @property
-    def foot_points(self) -> np.ndarray:
+    def contact_points_view(self) -> np.ndarray:
         """(4, 3) contact points [m, world] at the last update: the compiled path's own buffer (read, do not keep)."""
-        return self._foot_points if self.compiled else self.foot_pos
+        return self._contact_points if self.compiled else self.contact_points
 
     def base_world_velocity(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(linear, angular) base velocity [m/s, rad/s] in the world frame."""

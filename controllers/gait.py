@@ -219,7 +219,7 @@ class TrotGait:
             else:  # late touch-down: keep descending below the foothold
                 ref_pos = self.foothold[leg] - np.array([0.0, 0.0, fp.touchdown_speed * (elapsed - p.swing_duration)])
                 ref_vel, ref_acc = np.array([0.0, 0.0, -fp.touchdown_speed]), np.zeros(3)
-            pos, vel = dyn.foot_position(leg), dyn.foot_jac[3 * leg : 3 * leg + 3] @ v
+            pos, vel = dyn.contact_point(leg), dyn.foot_jac[3 * leg : 3 * leg + 3] @ v
             if acc is None:
                 acc = np.zeros((4, 3))
             acc[leg] = ref_acc + self.kp * (ref_pos - pos) + self.kd * (ref_vel - vel)
@@ -237,7 +237,7 @@ class TrotGait:
         swinging = gait_kernels.gait_swings(
             self.in_stance, self.swing_start, t, touching, retarget, self._no_lean if lean is None else lean,
             self._planned_foothold, self.liftoff, self.foothold, fp.swing_height, p.swing_duration,
-            fp.max_touchdown_delay, fp.touchdown_speed, self.kp, self.kd, dyn.foot_points, dyn.foot_jac, v,
+            fp.max_touchdown_delay, fp.touchdown_speed, self.kp, self.kd, dyn.contact_points_view, dyn.foot_jac, v,
             self._swinging, self._elapsed, self._acc)
         return tuple(self.in_stance.tolist()), self._acc if swinging else None
 
@@ -245,7 +245,7 @@ class TrotGait:
         """Start a swing: remember where the foot leaves and choose where it will land."""
         self.in_stance[leg] = False
         self.swing_start[leg] = t
-        self.liftoff[leg] = dyn.foot_position(leg)
+        self.liftoff[leg] = dyn.contact_point(leg)
         rotation = dyn.base_rotation
         base_vel = rotation @ v[:3]
         self.foothold[leg] = self._foothold(leg, dyn.com, base_vel, yaw_angle(rotation),

@@ -12,11 +12,22 @@ from __future__ import annotations
 
 import math
 import time
+from enum import StrEnum
 from typing import NamedTuple
 
 import numpy as np
 
 from controllers.qp import QPProblem
+
+
+class Fallback(StrEnum):
+    """Which try of `solve_with_fallbacks` gave the solution; NONE (the primary solve) is the one falsy kind."""
+
+    NONE = ""  # the primary solver
+    REGULARIZED = "regularized"  # the fallback solver, with a regularised Hessian
+    POSITION_LIMITS_RELAXED = "position_limits_relaxed"  # the same with the joint speed bounds only
+    JOINT_LIMITS_RELAXED = "joint_limits_relaxed"  # the same with no joint bounds
+    HELD = "held"  # every try failed: the previous torques are reused
 
 
 class SolveResult(NamedTuple):
@@ -129,34 +140,34 @@ def make_solver(name: str):
 
 
 def solve_with_fallbacks(problem: QPProblem, acc: slice, solver, fallback_solver, regularization: float,
-                         joint_limits) -> tuple[SolveResult, str]:
+                         joint_limits) -> tuple[SolveResult, Fallback]:
     """The primary solve; if it fails, the fallback solver with `regularization` added to H's diagonal; if
     that fails too, the same with only the joint speed bounds on the accelerations `acc` (eq. 21 stops a
     joint within one tick, which the torque limits may not allow once a joint runs fast at its position
     limit: measured in the Trot env with a soft EE pushed 60 N; MuJoCo's joint ranges still stop the
     joint), then with no joint bounds at all. Returns the result and which fallback gave it ("" for the
-    primary, "held" when every one failed). `problem` is restored before returning."""
+    primary, HELD when every one failed). `problem` is restored before returning."""
     result = solver.solve(problem)
     if result.ok:
-        return result, ""
+        return result, Fallback.NONE
     diagonal = problem.H.reshape(-1)[:: problem.n + 1]  # a view of H's diagonal
     diagonal += regularization
     lo, hi = problem.x_lo[acc].copy(), problem.x_hi[acc].copy()
     try:
         retry = fallback_solver.solve(problem)
         if retry.ok:
-            return retry, "regularized"
+            return retry, Fallback.REGULARIZED
         relaxations = []
         if joint_limits.position_active and joint_limits.qd_max is not None:
-            relaxations.append(("position_limits_relaxed", joint_limits.speed_bounds()))
+            relaxations.append((Fallback.POSITION_LIMITS_RELAXED, joint_limits.speed_bounds()))
         if joint_limits.active:
-            relaxations.append(("joint_limits_relaxed", (-np.inf, np.inf)))
-        for name, (relaxed_lo, relaxed_hi) in relaxations:
+            relaxations.append((Fallback.JOINT_LIMITS_RELAXED, (-np.inf, np.inf)))
+        for kind, (relaxed_lo, relaxed_hi) in relaxations:
             problem.x_lo[acc], problem.x_hi[acc] = relaxed_lo, relaxed_hi
             retry = fallback_solver.solve(problem)
             if retry.ok:
-                return retry, name
-        return retry, "held"
+                return retry, kind
+        return retry, Fallback.HELD
     finally:
         diagonal -= regularization
         problem.x_lo[acc], problem.x_hi[acc] = lo, hi

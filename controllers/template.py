@@ -15,10 +15,19 @@ so that, per axis,
     M_e a_e = -K_e (x_e - x_b) - D_e (v_e - v_b) + F_e
 
 The integrator is exact under a zero-order hold on F_e (matrix exponential), so a
-1 kHz reference never drifts from the continuous solution.
+1 kHz reference never drifts from the continuous solution. Its matrices are cached per gain
+vector and period, so a template of gains already seen costs no second `expm`.
+
+`TemplateBank` holds the templates a run is measured against and steps them together once a
+tick: the commanded and the spec template, driven by the force that acted (the simulator's
+truth), and the spec's driven by the force the controller used (the robot's own view). The
+controller's template is not one of them: it is stepped by the sensed force before each solve,
+which is all a robot can know, so it leads the record by the sensor's delay.
 """
 
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import expm
@@ -26,14 +35,16 @@ from scipy.linalg import expm
 from controllers.kernels import template as template_kernels
 from controllers.params import ImpedanceParams
 
+GAINS = ("base_mass", "base_stiffness", "base_damping", "ee_mass", "ee_stiffness", "ee_damping")
+DRIVES = ("truth", "sensed")  # a bank member's input: the force that acted, or the force the controller used
+
 
 def template_state_matrices(params: ImpedanceParams) -> tuple[np.ndarray, np.ndarray]:
     """Continuous-time (A, B) per axis, shapes (3, 4, 4) and (3, 4, 1).
 
     State [x_b, x_e, v_b, v_e], input F_e (see the module docstring).
     """
-    mb, kb, db = (np.asarray(v) for v in (params.base_mass, params.base_stiffness, params.base_damping))
-    me, ke, de = (np.asarray(v) for v in (params.ee_mass, params.ee_stiffness, params.ee_damping))
+    mb, kb, db, me, ke, de = (np.asarray(getattr(params, name)) for name in GAINS)
     a = np.zeros((3, 4, 4))
     b = np.zeros((3, 4, 1))
     a[:, 0, 2] = 1.0
@@ -65,19 +76,8 @@ class ImpedanceTemplate:
             raise ValueError(f"dt must be a finite period > 0 s, got {dt}")
         self.params, self.compiled = params, compiled
         self.dt = float(dt)
-        a, b = template_state_matrices(params)
-        # Exact zero-order-hold discretisation: expm([[A, B], [0, 0]] dt).
-        aug = np.zeros((3, 5, 5))
-        aug[:, :4, :4] = a
-        aug[:, :4, 4:] = b
-        phi = np.stack([expm(aug[i] * self.dt) for i in range(3)])
-        # One block-diagonal (12 x 12) transition on the flattened state: a single matmul per step.
-        self._ad = np.zeros((12, 12))
-        for i in range(3):
-            self._ad[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] = phi[i, :4, :4]
-        self._bd = np.zeros((12, 3))
-        for i in range(3):
-            self._bd[4 * i : 4 * i + 4, i] = phi[i, :4, 4]
+        gains = tuple(float(x) for name in GAINS for x in np.broadcast_to(getattr(params, name), 3))
+        self._ad, self._bd = _transition(gains, self.dt)  # shared between templates of these gains: never written
         self.state = np.zeros((3, 4))  # per axis [x_b, x_e, v_b, v_e]
         self.step = self._step_numba if compiled else self._step_numpy  # the path, chosen once
         if compiled:  # compile the kernel (or load it from numba's disk cache) now, not at the first step
@@ -123,3 +123,65 @@ class ImpedanceTemplate:
         f = np.asarray(force_in_world, dtype=float)
         xb = f / np.asarray(self.params.base_stiffness)
         return xb, xb + f / np.asarray(self.params.ee_stiffness)
+
+
+@lru_cache(maxsize=256)
+def _transition(gains: tuple[float, ...], dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The exact zero-order-hold discretisation, expm([[A, B], [0, 0]] dt), of the template with these 18 gains
+    (`GAINS`, per axis): one block-diagonal (12 x 12) transition on the flattened state, a single matmul a step,
+    and its (12 x 3) input matrix."""
+    params = ImpedanceParams(**{name: gains[3 * i : 3 * i + 3] for i, name in enumerate(GAINS)})
+    a, b = template_state_matrices(params)
+    aug = np.zeros((3, 5, 5))
+    aug[:, :4, :4] = a
+    aug[:, :4, 4:] = b
+    phi = np.stack([expm(aug[i] * dt) for i in range(3)])
+    ad, bd = np.zeros((12, 12)), np.zeros((12, 3))
+    for i in range(3):
+        ad[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] = phi[i, :4, :4]
+        bd[4 * i : 4 * i + 4, i] = phi[i, :4, 4]
+    return ad, bd
+
+
+class TemplateBank:
+    """The templates a run is measured against, by name, stepped together once a tick (`step`).
+
+    Each member has its gains and its drive (`DRIVES`): "truth", the force that acted on the robot, or
+    "sensed", the force the controller used. `states()` is their (n, 3, 4) state at the tick's start time,
+    row `index(name)` per member.
+    """
+
+    def __init__(self, dt: float, compiled: bool = False):
+        self.dt, self.compiled = float(dt), compiled
+        self._members: dict[str, tuple[ImpedanceTemplate, bool]] = {}  # name: (template, driven by the truth)
+
+    def set(self, name: str, params: ImpedanceParams, drive: str = "truth") -> None:
+        """Give member `name` these gains (a new member starts at rest; an existing one keeps its state)."""
+        if drive not in DRIVES:
+            raise ValueError(f"template drive {drive!r} is not one of {DRIVES}")
+        old = self._members.get(name)
+        template = ImpedanceTemplate(params, self.dt, self.compiled)
+        if old is not None:
+            template.reset(old[0].state)
+        self._members[name] = (template, drive == "truth")
+
+    def __getitem__(self, name: str) -> ImpedanceTemplate:
+        return self._members[name][0]
+
+    def index(self, name: str) -> int:
+        """The row of member `name` in `states()`."""
+        return list(self._members).index(name)
+
+    def reset(self) -> None:
+        """Every member at rest at the desired pose."""
+        for template, _ in self._members.values():
+            template.reset()
+
+    def states(self) -> np.ndarray:
+        """(n, 3, 4) the members' states [x_b, x_e, v_b, v_e] per axis, in the order they were added (a copy)."""
+        return np.stack([template.state for template, _ in self._members.values()])
+
+    def step(self, truth: np.ndarray, sensed: np.ndarray) -> None:
+        """Advance every member one period: by the force that acted, or by the force the controller used [N, world]."""
+        for template, by_truth in self._members.values():
+            template.step(truth if by_truth else sensed)

@@ -32,11 +32,13 @@ from controllers.kernels import qp_rows
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.qp import PatternQP, QPLayout, QPProblem, Tick
 from controllers.references import TemplateReferences
-from controllers.solver import SolveResult, make_solver, solve_with_fallbacks
+from controllers.solver import Fallback, SolveResult, make_solver, solve_with_fallbacks
 from controllers.state import INDEX
 from controllers.template import ImpedanceTemplate
 
 ALL_STANCE = (True, True, True, True)
+
+
 class TickTiming(NamedTuple):
     """Wall time of one tick's stages [us]."""
 
@@ -51,8 +53,7 @@ class ControlOutput(NamedTuple):
 
     torques: np.ndarray  # [N m], actuated joints in ctrl order
     solve: SolveResult  # the solve whose solution was used (or the last failed one)
-    fallback: str  # "" (primary solver), "regularized", "position_limits_relaxed" (speed bounds kept),
-    # "joint_limits_relaxed" (position and speed bounds dropped), or "held" (previous torques reused)
+    fallback: Fallback  # which try solved it (Fallback.NONE: the primary solver)
     base_force_desired: np.ndarray  # F_b^d of eq. 5 [N, world]
     base_force_applied: np.ndarray  # M_b^des xdd_b at the QP optimum [N, world]
     ground_forces: np.ndarray  # (4, 3) [N, world], zero on swing feet
@@ -81,14 +82,8 @@ class WholeBodyImpedanceController:
         torque_limits: symmetric torque limit per actuated joint [N m], ctrl order.
     """
 
-    def __init__(
-        self,
-        model: pin.Model,
-        foot_radius: float,
-        params: ControllerParams,
-        impedance: ImpedanceParams,
-        torque_limits: np.ndarray,
-    ):
+    def __init__(self, model: pin.Model, foot_radius: float, params: ControllerParams, impedance: ImpedanceParams,
+                 torque_limits: np.ndarray):
         self.params = params
         self.compiled = params.hot_path == "numba"
         self._solution_outputs = self._solution_outputs_numba if self.compiled else self._solution_outputs_numpy
@@ -120,7 +115,9 @@ class WholeBodyImpedanceController:
         self.layout: QPLayout | None = None  # its variable layout
         make_solver(params.solver), make_solver(params.fallback_solver)  # fail now on an unknown solver name
         self.refs = TemplateReferences(params, self.compiled)
-        self.template: ImpedanceTemplate | None = None  # the template's own state, integrated from the measured force
+        # The controller's own template, stepped by the force it sensed before each solve (all a robot can know);
+        # the templates a run is measured against, driven by the force that acted, are the loop's TemplateBank.
+        self.template: ImpedanceTemplate | None = None
         self.set_impedance(impedance)
         self.anchor: TemplateAnchor | None = None
         self._last_torques = np.zeros(INDEX.nv - 6)
@@ -137,7 +134,7 @@ class WholeBodyImpedanceController:
         q, v = pin.neutral(model), np.zeros(model.nv)
         self.reset(q, v)
         for stance in (ALL_STANCE, (True, False, False, True)):
-            self._build(q, v, np.zeros(3), stance, np.zeros((4, 3)))
+            self.assemble(q, v, np.zeros(3), stance, np.zeros((4, 3)))
         self.anchor, self.problem, self.layout = None, None, None
 
     def set_impedance(self, impedance: ImpedanceParams) -> None:
@@ -205,15 +202,8 @@ class WholeBodyImpedanceController:
         self.anchor = anchor
         self.refs.set_anchor(anchor.base_pos, anchor.base_vel, anchor.ee_offset)
 
-    def compute(
-        self,
-        q: np.ndarray,
-        v: np.ndarray,
-        ee_force: np.ndarray,
-        stance: tuple[bool, ...] = ALL_STANCE,
-        swing_acc_des: np.ndarray | None = None,
-        refresh: bool = True,
-    ) -> ControlOutput:
+    def compute(self, q: np.ndarray, v: np.ndarray, ee_force: np.ndarray, stance: tuple[bool, ...] = ALL_STANCE,
+                swing_acc_des: np.ndarray | None = None, refresh: bool = True) -> ControlOutput:
         """One control tick.
 
         Args:
@@ -228,7 +218,8 @@ class WholeBodyImpedanceController:
         if refresh:
             self.refresh(q, v)
         t1 = perf_counter()
-        tick, (pattern, solver, fallback_solver) = self._build(q, v, ee_force, stance, swing_acc_des)
+        tick = self.assemble(q, v, ee_force, stance, swing_acc_des)
+        pattern, solver, fallback_solver = self._pattern(stance)
         problem, layout = pattern.problem, pattern.layout
         t2 = perf_counter()
         result, fallback = solve_with_fallbacks(problem, layout.acc, solver, fallback_solver,
@@ -270,8 +261,9 @@ class WholeBodyImpedanceController:
         applied = self._mb * (self.dyn.base_rotation @ (x[INDEX.base_lin_v] + tick.coriolis))
         return torques, layout.foot_forces(x), applied, saturated
 
-    def _build(self, q, v, ee_force, stance, swing_acc_des) -> tuple[Tick, tuple[PatternQP, object, object]]:
-        """This tick's references and its contact pattern's QP, filled (the assembly stage)."""
+    def assemble(self, q, v, ee_force, stance=ALL_STANCE, swing_acc_des=None) -> Tick:
+        """This tick's references and its contact pattern's QP, filled into `problem` (the assembly stage of
+        `compute`, which it is part of: it steps the controller's template by `ee_force`)."""
         swing = self._no_swing if swing_acc_des is None else np.ascontiguousarray(swing_acc_des, dtype=float).reshape(-1)
         ee_force = np.ascontiguousarray(ee_force, dtype=float)
         if self.refs.template_anchor:
@@ -279,15 +271,18 @@ class WholeBodyImpedanceController:
         tick = self.refs.tick(self.dyn, self.anchor, self.template.state, q, v, ee_force, swing)
         if self._ee_load is not None:
             tick = tick._replace(ee_force=ee_force + self._ee_load)
-        entry = self._pattern(stance)
-        self.problem = entry[0].fill(tick)
-        self.layout = entry[0].layout
-        return tick, entry
+        pattern = self.pattern_qp(stance)
+        self.problem, self.layout = pattern.fill(tick), pattern.layout
+        return tick
 
     def posture_error(self, q: np.ndarray) -> np.ndarray:
         """N (q_a^d - q_a) [rad] at the last refresh: the part of the arm's posture error that the EE task leaves
         to the posture task. It is zero where the posture task has put the arm (at rest: its equilibrium)."""
         return self.refs.null_space(self.dyn) @ (self.anchor.arm_posture - q[INDEX.arm_q])
+
+    def pattern_qp(self, stance) -> PatternQP:
+        """The QP of a contact pattern (4 bools: lf, lh, rf, rh in stance), made on first use."""
+        return self._pattern(stance)[0]
 
     def _pattern(self, stance) -> tuple[PatternQP, object, object]:
         entry = self._per_pattern.get(stance)

@@ -7,12 +7,6 @@ Importing the package registers the environments:
     env = gym.make("QuadManip-Trot-v0")
 """
 
-import os
-
-# Headless machines render through EGL unless told otherwise (must be set before mujoco is imported).
-if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-    os.environ["MUJOCO_GL"] = "egl"
-
 ENV_IDS = ("QuadManip-Stance-v0", "QuadManip-Trot-v0", "QuadManip-ForceDisturbance-v0")
 
 

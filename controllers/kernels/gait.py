@@ -8,7 +8,7 @@ from controllers.kernels import jit
 
 
 @jit
-def swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, foot_pos,
+def swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, contact_points,
                         foot_jac, v, acc):
     """The swing feet's desired contact-point accelerations (4, 3) [m/s^2, world], zero on the other feet: the
     PD of controllers.gait.TrotGait.update around `swing_reference` (late touch-down: descending at
@@ -48,11 +48,11 @@ def swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, 
             row = 3 * leg + i
             for j in range(v.size):
                 vel += foot_jac[row, j] * v[j]
-            acc[leg, i] = ref_acc[i] + kp * (ref_pos[i] - foot_pos[leg, i]) + kd * (ref_vel[i] - vel)
+            acc[leg, i] = ref_acc[i] + kp * (ref_pos[i] - contact_points[leg, i]) + kd * (ref_vel[i] - vel)
 
 @jit
 def gait_swings(in_stance, swing_start, t, touching, retarget, lean, planned_foothold, liftoff, foothold, height,
-                duration, max_delay, touchdown_speed, kp, kd, foot_pos, foot_jac, v, swinging, elapsed, acc):
+                duration, max_delay, touchdown_speed, kp, kd, contact_points, foot_jac, v, swinging, elapsed, acc):
     """controllers.gait.TrotGait.update's per-leg loop once the tick's lift-offs are done: each swing foot's
     foothold follows the lean (`retarget`), a swing foot that touched down past half its swing, or is late beyond
     `max_delay`, stands (`in_stance` is updated), and the others get their swing PD (`swing_accelerations`).
@@ -72,6 +72,6 @@ def gait_swings(in_stance, swing_start, t, touching, retarget, lean, planned_foo
             continue
         swinging[leg], elapsed[leg], any_swinging = True, into_swing, True
     if any_swinging:
-        swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, foot_pos,
+        swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, contact_points,
                             foot_jac, v, acc)
     return any_swinging

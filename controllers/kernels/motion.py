@@ -159,7 +159,7 @@ def _point_motion(rotation, translation, velocity, acceleration, offset, point):
 
 @jit
 def frame_points(joint_jac, rotations, translations, velocities, accelerations, offsets, support, radius,
-                 foot_jac, foot_drift, foot_pos, ee_jac, ee_drift, ee_pos):
+                 foot_jac, foot_drift, contact_points, ee_jac, ee_drift, ee_pos):
     """RobotDynamics' point kinematics from one pinocchio pass (the compiled twin of its getFrameJacobian /
     getFrameClassicalAcceleration calls): frames 0-3 are the feet, mapped to their contact points (the sphere's
     lowest point, frame + d with d = -r z: J_lin - [d]x J_ang, a + alpha x d), frame 4 the EE.
@@ -168,13 +168,13 @@ def frame_points(joint_jac, rotations, translations, velocities, accelerations, 
     world point p is J_lin + J_ang x p on the columns that support its joint (`support`, frames x nv).
     The per-frame tuples are live views of each frame's parent joint in data.oMi, data.v and data.a."""
     point = np.empty(9)
-    n_feet = foot_pos.shape[0]
+    n_feet = contact_points.shape[0]
     for k in range(n_feet + 1):
         _point_motion(rotations[k], translations[k], velocities[k], accelerations[k], offsets[k], point)
         p0, p1, p2 = point[0], point[1], point[2]
         if k < n_feet:
             p2 -= radius  # the contact point
-            foot_pos[k, 0], foot_pos[k, 1], foot_pos[k, 2] = p0, p1, p2
+            contact_points[k, 0], contact_points[k, 1], contact_points[k, 2] = p0, p1, p2
             foot_drift[3 * k] = point[3] - radius * point[7]
             foot_drift[3 * k + 1] = point[4] + radius * point[6]
             foot_drift[3 * k + 2] = point[5]

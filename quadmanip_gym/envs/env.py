@@ -159,13 +159,13 @@ class QuadManipEnv(gym.Env):
         if self.trot:
             self.loop.set_command(command)
             self.loop.gait_params = _paper_gait("gp2")
-        self.loop.set_impedance(impedance(self.spec_gains))
+        gains = impedance(self.spec_gains)
+        self.loop.set_impedance(gains)
+        self._episode = Episode(self.spec_gains, gains, force, command, self.loop, self.cfg, len(self._names))
         self.loop.reset()
         noise = cfg.initial_velocity_noise
         if noise > 0:
             self.loop.sim.kick(rng.uniform(-noise, noise, self.loop.sim.model.nv))
-        self._episode = Episode(self.spec_gains, force, command, self.dt, self.cfg, len(self._names),
-                                self.loop.compiled)
         if self._logger is not None:
             self._logger.new_episode()
         if self.render_mode is not None:
@@ -227,12 +227,10 @@ class QuadManipEnv(gym.Env):
 
         def on_tick(k: int, rec) -> None:
             nonlocal filled
-            spec_base, spec_ee = ep.spec_template.base_displacement, ep.spec_template.ee_displacement  # at t_k
-            sensed = ep.sensed_template
+            spec, sensed = rec.templates[ep.spec_row], rec.templates[ep.sensed_row]  # at t_k
+            spec_base, spec_ee = spec[:, 0], spec[:, 1]
             rows[k] = np.concatenate((rec.base, rec.ee, rec.base_ref, rec.ee_ref, spec_base, spec_ee, rec.ee_force,
-                                      rec.base_seen, rec.ee_seen, sensed.base_displacement, sensed.ee_displacement))
-            ep.spec_template.step(rec.push)  # the force that acted (the truth)
-            sensed.step(rec.ee_force)  # the force the controller used (what the robot knows)
+                                      rec.base_seen, rec.ee_seen, sensed[:, 0], sensed[:, 1]))
             ep.last_record, filled = rec, k + 1
             frame_due = renderer.mode is not None and renderer.due(loop.time)
             if frame_due or logger is not None:

@@ -7,25 +7,28 @@ import math
 
 import numpy as np
 
-from controllers.template import ImpedanceTemplate
+from controllers.params import ImpedanceParams
 from quadmanip_gym import metrics
 from quadmanip_gym.config import EnvConfig
 from quadmanip_gym.envs import reward
 from quadmanip_gym.envs.layout import SPEC_KEYS
-from quadmanip_gym.envs.sampling import impedance, push_magnitude
+from quadmanip_gym.envs.sampling import push_magnitude
 from quadmanip_gym.sim.closed_loop import ClosedLoop
 
 
 class Episode:
     """What one episode is about (spec template, push, command) and what the observation carries over."""
 
-    def __init__(self, spec: dict[str, float], force, command: np.ndarray, dt: float, cfg: EnvConfig, n_actions: int,
-                 compiled: bool = False):
-        self.spec = dict(spec)
+    def __init__(self, spec: dict[str, float], gains: ImpedanceParams, force, command: np.ndarray, loop: ClosedLoop,
+                 cfg: EnvConfig, n_actions: int):
+        self.spec = dict(spec)  # and `gains`, its template
         self.force = force
         self.command = np.asarray(command, dtype=float)
-        self.spec_template = ImpedanceTemplate(impedance(spec), dt, compiled)  # compiled: as the loop's
-        self.sensed_template = ImpedanceTemplate(impedance(spec), dt, compiled)  # the same, driven by the used force
+        # The spec's template in the loop's bank, driven by the force that acted, and the same driven by the
+        # force the controller used (what the robot knows): their rows in each TickRecord's `templates`.
+        loop.templates.set("spec", gains)
+        loop.templates.set("spec_sensed", gains, drive="sensed")
+        self.spec_row, self.sensed_row = loop.templates.index("spec"), loop.templates.index("spec_sensed")
         self.magnitude = push_magnitude(force)
         self.scale = reward.error_scale(spec, self.magnitude, cfg.reward.scale_floor)
         self.action = np.zeros(n_actions)
@@ -72,6 +75,7 @@ def score(rows: np.ndarray, reason: str, before: Counters, loop: ClosedLoop, cfg
         "track_error_base": errors.track[0], "track_error_ee": errors.track[1],
         "seen_error": reward.combined(errors.seen, cfg.reward),
         "render_error_mm": errors.render_mm,
+        "error_scale_m": list(ep.scale),  # (base, EE) [m]: an error of 1 is this far from the spec's template
         "spec_deviation": deviation,
         "spec": dict(spec),
         "parameters": values,

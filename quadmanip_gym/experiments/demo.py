@@ -5,6 +5,7 @@ real-time video with the markers, and a table of the rendering error per axis.""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from tqdm import tqdm
@@ -23,10 +24,21 @@ from quadmanip_gym.viz.rerun_log import RerunLogger
 PUSH = StepForce(magnitude=50.0, direction=(1, 0, 0), onset=1.0)
 
 
-def run_demo(robot: Robot, params: ControllerParams, out: Path, duration: float, rerun: str | None = None,
-             video: str | None = None, fps: float = 30.0, warmup: float = 2.0, plant: PlantParams | None = None) -> int:
-    """Run the demo (after `warmup` s of trot, through `plant`, None: ideal) and write its files to `out`; 1 if the
-    robot fell, else 0."""
+class DemoOutputs(NamedTuple):
+    """Where the demo writes: its plot (and its Rerun recording unless `rerun` names another sink) in `folder`, and
+    a video at `video` (None: no video) with `fps` frames per simulated second."""
+
+    folder: Path
+    rerun: str | None = None
+    video: str | None = None
+    fps: float = 30.0
+
+
+def run_demo(robot: Robot, params: ControllerParams, outputs: DemoOutputs, duration: float, warmup: float = 2.0,
+             plant: PlantParams | None = None) -> int:
+    """Run the demo (after `warmup` s of trot, through `plant`, None: ideal) and write its files (`outputs`); 1 if
+    the robot fell, else 0."""
+    out, rerun, video, fps = outputs
     out.mkdir(parents=True, exist_ok=True)
     df, fs = PAPER_GAITS["gp2"]
     loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(), gait=GaitParams(duty_factor=df, step_frequency=fs),

@@ -42,8 +42,8 @@ def trot_run(robot: Robot, params: ControllerParams, gait: GaitParams, condition
              warmup: float = 1.0) -> dict:
     """One trot at the paper's nominal gains: what its actuators did, and the RMS distance [mm] of base and
     EE from the template (3D)."""
-    loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(), gait=gait,
-                      command_velocity=(condition.speed, 0.0), warmup=warmup)
+    loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(), gait=gait, warmup=warmup)
+    loop.set_command((condition.speed, 0.0))
     loop.reset()
     push = StepForce(magnitude=condition.push, direction=(1.0, 0.0, 0.0), onset=PUSH_ONSET)
     squared = np.zeros(2)  # sum over ticks of |robot - template|^2 for base and EE [m^2]

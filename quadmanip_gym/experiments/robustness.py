@@ -3,6 +3,8 @@ did it fall, did the QP fail, what did the actuators do."""
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from controllers.gait import PAPER_GAITS, GaitParams
@@ -13,19 +15,20 @@ from quadmanip_gym.sim.plant_params import PlantParams
 from quadmanip_gym.sim.robot import Robot
 
 
-def robustness(
-    robot: Robot,
-    params: ControllerParams,
-    seeds: int = 5,
-    in_place: float = 60.0,
-    walking: float = 20.0,
-    walk_speed: float = 0.3,
-    perturbation: float = 0.1,
-    settle: float = 0.5,
-    progress=None,
-    n_jobs: int = 1,
-    plant: PlantParams | None = None,
-) -> dict:
+class Campaign(NamedTuple):
+    """What the robustness campaign runs: `seeds` seeds of each paper gait, `in_place` s trotting in place and
+    `walking` s at `walk_speed` [m/s], each from a stance settled for `settle` s and kicked by `perturbation`."""
+
+    seeds: int = 5
+    in_place: float = 60.0  # [s]
+    walking: float = 20.0  # [s]
+    walk_speed: float = 0.3  # [m/s]
+    perturbation: float = 0.1  # [m/s or rad/s]
+    settle: float = 0.5  # [s]
+
+
+def robustness(robot: Robot, params: ControllerParams, campaign: Campaign | None = None, progress=None, n_jobs: int = 1,
+               plant: PlantParams | None = None) -> dict:
     """The trot robustness campaign: every GP and seed, trot in place and walk forward; did it fall?
 
     Each run starts from the settled stance with a random velocity kick (base linear and angular
@@ -33,9 +36,10 @@ def robustness(
     Runs are independent: `n_jobs` processes give the same rows; `progress(ticks)` after each run. A
     `plant` stands between controller and simulator (its noise seeded by the run's seed).
     """
-    jobs = [(robot, params, gp, seed, mode, duration, speed, perturbation, settle, plant)
-            for gp in PAPER_GAITS for seed in range(seeds)
-            for mode, duration, speed in (("in_place", in_place, 0.0), ("walk", walking, walk_speed))]
+    c = campaign or Campaign()
+    jobs = [(robot, params, gp, seed, mode, duration, speed, c.perturbation, c.settle, plant)
+            for gp in PAPER_GAITS for seed in range(c.seeds)
+            for mode, duration, speed in (("in_place", c.in_place, 0.0), ("walk", c.walking, c.walk_speed))]
     rows = run_jobs(_robustness_run, jobs, n_jobs, progress, weight=lambda job: round(job[5] / params.control_period))
     return {"runs": rows, "falls": sum(r["fell"] for r in rows), "qp_failures": sum(r["qp_failures"] for r in rows),
             "velocity_limit_hits": sum(r["velocity_limit_hits"] for r in rows)}
@@ -45,8 +49,9 @@ def _robustness_run(job) -> dict:
     robot, params, gp, seed, mode, duration, speed, perturbation, settle, plant = job
     df, fs = PAPER_GAITS[gp]
     loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(), settle=settle,
-                      gait=GaitParams(duty_factor=df, step_frequency=fs), command_velocity=(speed, 0.0),
-                      plant=plant, plant_seed=seed)
+                      gait=GaitParams(duty_factor=df, step_frequency=fs))
+    loop.set_command((speed, 0.0))
+    loop.set_plant(plant, seed)
     loop.reset()
     rng = np.random.default_rng(seed)
     loop.sim.kick(rng.uniform(-perturbation, perturbation, robot.mj_model.nv))

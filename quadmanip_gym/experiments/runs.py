@@ -67,7 +67,7 @@ def run_metrics(
                       for part in ("base", "ee")},
         "base_force": metrics.force_tracking(result.block("fb_des"), result.block("fb_app")),
         "stance_slip_mm": float(1e3 * np.max(np.linalg.norm(loop.slip[:, :2], axis=1))),
-        "foot_travel_mm": float(1e3 * np.max(np.linalg.norm((loop.controller.dyn.foot_pos - loop.feet_at_start)[:, :2], axis=1))),
+        "foot_travel_mm": float(1e3 * np.max(np.linalg.norm((loop.controller.dyn.contact_points - loop.feet_at_start)[:, :2], axis=1))),
         "controller_tick_us": {"median": float(np.median(timings.sum(1))), "p99": float(np.percentile(timings.sum(1), 99))},
         "energy": loop.energy(),
     }
@@ -79,7 +79,7 @@ def run_metrics(
         }
     if isinstance(run.force, StepForce):
         force = np.asarray(run.force.direction) * run.force.magnitude
-        base_ss, ee_ss = loop.template.steady_state(force)
+        base_ss, ee_ss = loop.templates["commanded"].steady_state(force)
         m["steady_state"] = {
             "base": metrics.steady_state(t, result.block("base"), base_ss),
             "ee": metrics.steady_state(t, result.block("ee"), ee_ss),

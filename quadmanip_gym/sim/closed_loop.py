@@ -2,10 +2,12 @@
 
 `ClosedLoop.tick` is the 1 kHz loop: read the state x_k and the wrist sensor
 (which holds the force of the previous step, F_{k-1}), solve the QP, apply the
-torques and the push F_k, step MuJoCo, then advance the template with F_k, the
-force that acted on the robot (the simulator's truth, not what was sensed).
-So reference and robot start from the same rest state and see the same input,
-and the record of tick k pairs the robot's x_k with the template's state at t_k.
+torques and the push F_k, step MuJoCo, then advance the templates of `templates` (a
+controllers.template.TemplateBank) with F_k, the force that acted on the robot (the
+simulator's truth, not what was sensed), or with what the controller used, by member.
+So reference and robot start from the same rest state and see the same input, and the
+record of tick k pairs the robot's x_k with the templates' states at t_k. The bank's
+"commanded" member renders the gains in force; a user adds others (the env: its spec).
 
 With a plant (quadmanip_gym.sim.plant) the controller sees the state, the force and
 the joint torques through it, and its torques reach MuJoCo through the plant's
@@ -22,7 +24,7 @@ import numpy as np
 from controllers.gait import GaitParams, TrotGait, push_lean
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.state import yaw_angle, yaw_matrix
-from controllers.template import ImpedanceTemplate
+from controllers.template import TemplateBank
 from controllers.wbc import ALL_STANCE, ControlOutput, WholeBodyImpedanceController
 from quadmanip_gym import metrics
 from quadmanip_gym.sim.blas import one_blas_thread
@@ -42,12 +44,13 @@ class TickRecord(NamedTuple):
     ee_force: np.ndarray  # the F_e the controller used [N] (sensed or observed)
     push: np.ndarray  # the force that acted on the EE during the tick [N] (the truth)
     base: np.ndarray  # x_b - x_b^d [m]
-    base_ref: np.ndarray  # the template's x_b - x_b^d [m]
+    base_ref: np.ndarray  # the commanded template's x_b - x_b^d [m]
     ee: np.ndarray  # x_e - x_e^d [m]
-    ee_ref: np.ndarray  # the template's x_e - x_e^d [m]
+    ee_ref: np.ndarray  # the commanded template's x_e - x_e^d [m]
     control: ControlOutput
     base_seen: np.ndarray  # x_b - x_b^d as the controller saw it (the estimate; the truth without an estimator) [m]
     ee_seen: np.ndarray  # x_e - x_e^d as the controller saw it [m]
+    templates: np.ndarray  # (n, 3, 4) the states of the loop's TemplateBank members at t_k (row: `templates.index`)
 
 
 class ClosedLoop:
@@ -59,13 +62,11 @@ class ClosedLoop:
         impedance: the template to render.
         settle: seconds the controller holds the robot (no push) before t = 0, so the
             run starts at rest with the contacts settled.
-        gait: trot with these parameters from t = 0 (None: stance).
-        command_velocity: planar velocity command [m/s] for the trot.
+        gait: trot with these parameters from t = 0 (None: stance); `set_command` gives its planar velocity.
         warmup: seconds of trot (no push) after the settle and before t = 0, so that a
             trotting run starts in a steady gait rather than with its first steps.
         plant: sensors, actuators, estimator and model mismatch between controller and MuJoCo
-            (None or an ideal one: none).
-        plant_seed: the plant's noise stream.
+            (None or an ideal one: none); `set_plant` gives it a noise stream other than seed 0.
     """
 
     def __init__(
@@ -75,27 +76,25 @@ class ClosedLoop:
         impedance: ImpedanceParams,
         settle: float = 0.5,
         gait: GaitParams | None = None,
-        command_velocity=(0.0, 0.0),
         warmup: float = 0.0,
         plant: PlantParams | None = None,
-        plant_seed: int = 0,
     ):
         self.compiled = params.hot_path == "numba"  # the gait and the templates follow the controller's path
         self.sim = Simulation(robot)
         self.gait_params = gait
         self.warmup = float(warmup)  # [s] of trot before t = 0 (with a gait)
         self.gait: TrotGait | None = None
-        self.command_velocity = np.array([*command_velocity, 0.0], dtype=float)  # [m/s, world], planar
-        self._moving = bool(self.command_velocity.any())
+        self.set_command((0.0, 0.0))
         self.params = params
         self.settle = float(settle)
         self.controller = WholeBodyImpedanceController(
             robot.pin_model, robot.foot_radius, params, impedance, self.sim.torque_limits
         )
-        self.template = ImpedanceTemplate(impedance, params.control_period, self.compiled)
+        self.templates = TemplateBank(params.control_period, self.compiled)
+        self.templates.set("commanded", impedance)
         self.events = Events()
         self.senses = Senses(self.sim, self.controller, params, robot.foot_radius)
-        self.senses.set_plant(plant, plant_seed)
+        self.senses.set_plant(plant, 0)
         self._inverse_speed_limits = 1.0 / robot.velocity_limits
         self._timestep = robot.mj_model.opt.timestep  # [s]
         self._substeps = round(params.control_period / self._timestep)
@@ -140,7 +139,7 @@ class ClosedLoop:
         for _ in range(round(self.settle / self.params.control_period)):
             self._control_and_step(np.zeros(3), ALL_STANCE, None)
         self.controller.reset(*self.senses.state())
-        self.feet_at_start = self.controller.dyn.foot_pos.copy()  # contact points at t = 0 [m, world]
+        self.feet_at_start = self.controller.dyn.contact_points.copy()  # contact points at t = 0 [m, world]
         self._base_start = self.controller.anchor.base_pos.copy()
         self._ground_height = float(self.feet_at_start[:, 2].mean())  # [m] a flat floor
         if self.gait_params is not None:
@@ -159,7 +158,7 @@ class ClosedLoop:
             self.gait.shift_time(-self.time)
             self.controller.reset(*self.senses.state())
             self._base_start = self.controller.anchor.base_pos.copy()
-            self.feet_at_start = self.controller.dyn.foot_pos.copy()
+            self.feet_at_start = self.controller.dyn.contact_points.copy()
             self.t0 = self.sim.time
         self._slip = np.zeros(12)  # integrated sliding of each stance foot since t = 0 [m, world]
         self.senses.tare()
@@ -169,7 +168,7 @@ class ClosedLoop:
             anchor = self.controller.anchor.base_pos
             self._true_offsets = (truth.base_pos - anchor, truth.ee_pos - anchor)
         self.start_position = self.sim.base_position()  # [m, world] at t = 0
-        self.template.reset()
+        self.templates.reset()
         self.events = Events()
 
     def set_command(self, planar_velocity) -> None:
@@ -179,11 +178,9 @@ class ClosedLoop:
 
     @one_blas_thread
     def set_impedance(self, impedance: ImpedanceParams) -> None:
-        """Render a different template from now on (the reference keeps its state)."""
+        """Render a different template from now on (the commanded template keeps its state)."""
         self.controller.set_impedance(impedance)
-        state = self.template.state
-        self.template = ImpedanceTemplate(impedance, self.params.control_period, self.compiled)
-        self.template.reset(state)
+        self.templates.set("commanded", impedance)
 
     def _control_and_step(self, force: np.ndarray, stance, swing_acc) -> tuple[ControlOutput, np.ndarray, np.ndarray]:
         """One control period; (its output, the force the controller used, the true velocity v_k)."""
@@ -218,7 +215,8 @@ class ClosedLoop:
     def tick(self, force: np.ndarray, stance=ALL_STANCE, swing_acc: np.ndarray | None = None) -> TickRecord:
         """One control period with an external force [N, world] at the EE (stance and swing_acc: without a gait)."""
         t = self.time
-        base_ref, ee_ref = self.template.base_displacement, self.template.ee_displacement
+        templates = self.templates.states()  # at t_k
+        base_ref, ee_ref = templates[0, :, 0], templates[0, :, 1]  # "commanded", the first member
         out, measured, v = self._control_and_step(force, stance, swing_acc)
         ref, truth, seen = self.controller.anchor, self.senses.truth, self.controller.dyn
         # Sliding of the stance feet: the velocity of the sphere's material contact point, integrated
@@ -241,10 +239,10 @@ class ClosedLoop:
             ee = truth.ee_pos - ref.base_pos - self._true_offsets[1]
             contact_velocity, body = truth.contact_velocity, truth
         self._slip += contact_velocity * self._mask_dt(planted)
-        self.template.step(force)  # F_k, what acted during this tick
+        self.templates.step(force, measured)  # F_k, what acted during this tick (or what the controller used)
         self.events.record(out)
         self.events.check_fall(body.base_pos, body.base_rotation)
-        return TickRecord(t, measured, force, base, base_ref, ee, ee_ref, out, base_seen, ee_seen)
+        return TickRecord(t, measured, force, base, base_ref, ee, ee_ref, out, base_seen, ee_seen, templates)
 
     @one_blas_thread
     def run(self, ticks: int, force=None, on_tick: Callable[[int, TickRecord], None] | None = None,

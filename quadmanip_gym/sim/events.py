@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from controllers.solver import Fallback
 from controllers.state import INDEX
 from controllers.wbc import ControlOutput
 
@@ -38,7 +39,7 @@ class Events:
     def record(self, out: ControlOutput) -> None:
         if out.fallback:
             self.qp_failures += 1
-            self.held_torques += out.fallback == "held"
+            self.held_torques += out.fallback == Fallback.HELD
             key = f"{out.solve.solver}:{out.solve.status}"
             self.failure_reasons[key] = self.failure_reasons.get(key, 0) + 1
         self.torque_limit_hits += out.torque_saturated

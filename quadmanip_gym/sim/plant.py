@@ -1,5 +1,5 @@
-"""The plant between the controller and MuJoCo, per tick: the signal blocks (delay line, Butterworth
-low-pass), the wrist sensor, the joint drives and the state estimator, and `Plant`, which runs them on one
+"""The plant between the controller and MuJoCo, per tick: the wrist sensor, the joint drives and the state
+estimator (built of quadmanip_gym.sim.signals' delay lines and low-passes), and `Plant`, which runs them on one
 `Simulation` with the values of a quadmanip_gym.sim.plant_params.PlantParams (whose docstring says what each
 effect models). The model mismatch is the simulation's own (`Simulation.set_model`)."""
 
@@ -7,78 +7,13 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from controllers.state import INDEX
 from quadmanip_gym.sim.plant_params import ActuatorModel, EstimatorModel, PlantParams, SensorFault, SensorModel
+from quadmanip_gym.sim.signals import DelayLine, LowPass, whole_ticks
 
 TARE_TICKS = 200  # a tare averages the sensor over this many ticks (0.2 s at 1 kHz): noise / sqrt(200)
-
-
-def _ticks(ms: float, dt: float) -> int:
-    return int(round(1e-3 * ms / dt))
-
-
-class DelayLine:
-    """A fixed transport delay of whole ticks on arrays of one shape (0 ticks: the input itself)."""
-
-    def __init__(self, ticks: int, shape):
-        self.ticks = ticks
-        self._buffer = np.zeros((ticks + 1, *np.atleast_1d(shape)))
-        self._k = 0
-
-    def fill(self, value: np.ndarray) -> None:
-        self._buffer[:] = value
-
-    def __call__(self, value: np.ndarray) -> np.ndarray:
-        if self.ticks == 0:
-            return value
-        self._buffer[self._k] = value
-        self._k = (self._k + 1) % (self.ticks + 1)
-        return self._buffer[self._k].copy()  # the oldest entry: the input of `ticks` calls ago
-
-
-class LowPass:
-    """A discrete Butterworth low-pass per channel (direct form II transposed); 0 Hz: no filter."""
-
-    def __init__(self, cutoff_hz: float, order: int, dt: float, channels: int):
-        self.on = cutoff_hz > 0
-        if self.on:
-            nyquist = 0.5 / dt
-            if cutoff_hz >= nyquist:
-                raise ValueError(f"low-pass cut-off {cutoff_hz} Hz must be below the Nyquist rate {nyquist:g} Hz")
-            from scipy.signal import butter  # (0.5 s to import; only a plant with a filter needs it)
-
-            self.b, self.a = butter(order, cutoff_hz, fs=1.0 / dt)
-            self._z = np.zeros((len(self.a) - 1, channels))
-
-    def settle(self, value: np.ndarray) -> None:
-        """Set the state as after a long constant input `value`."""
-        if self.on:
-            # steady state of DF2T: z_i = sum_{j > i} (b_j - a_j) x
-            rest = self.b - self.a
-            for i in range(len(self._z)):
-                self._z[i] = rest[i + 1 :].sum() * value
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        if not self.on:
-            return x
-        y = np.empty_like(x, dtype=float)
-        _df2t_step(self.b, self.a, self._z, np.asarray(x, dtype=float), y)
-        return y
-
-
-@numba.njit(cache=True, nogil=True)
-def _df2t_step(b, a, z, x, y):
-    """One step of a direct-form-II-transposed filter per channel (LowPass), tested equal to scipy's lfilter."""
-    order = z.shape[0]
-    for c in range(x.size):
-        out = b[0] * x[c] + z[0, c]
-        for i in range(order - 1):
-            z[i, c] = b[i + 1] * x[c] + z[i + 1, c] - a[i + 1] * out
-        z[order - 1, c] = b[order] * x[c] - a[order] * out
-        y[c] = out
 
 
 class ForceSensor:
@@ -86,7 +21,7 @@ class ForceSensor:
 
     def __init__(self, model: SensorModel, fault: SensorFault | None, dt: float, rng: np.random.Generator):
         self.model, self.fault, self.rng = model, fault, rng
-        self.delay = DelayLine(_ticks(model.delay_ms, dt), 3)
+        self.delay = DelayLine(whole_ticks(model.delay_ms, dt), 3)
         self.filter = LowPass(model.cutoff_hz, model.filter_order, dt, 3)
         self._bias = np.zeros(3)
         self._tare = np.zeros(3)
@@ -149,7 +84,7 @@ class Actuators:
 
     def __init__(self, legs: ActuatorModel, arm: ActuatorModel, dt: float, rng: np.random.Generator):
         n_legs, n = INDEX.legs_v.stop - INDEX.legs_v.start, INDEX.nv - 6
-        self.delays = (DelayLine(_ticks(legs.delay_ms, dt), n_legs), DelayLine(_ticks(arm.delay_ms, dt), n - n_legs))
+        self.delays = (DelayLine(whole_ticks(legs.delay_ms, dt), n_legs), DelayLine(whole_ticks(arm.delay_ms, dt), n - n_legs))
         self._n_legs = n_legs
         self._alpha = per_joint(*(1.0 - math.exp(-2 * math.pi * g.bandwidth_hz * dt) if g.bandwidth_hz else 1.0
                                    for g in (legs, arm)))
@@ -186,7 +121,7 @@ class Estimator:
 
     def __init__(self, model: EstimatorModel, dt: float, rng: np.random.Generator):
         self.model, self.dt, self.rng = model, dt, rng
-        self.delay = DelayLine(_ticks(model.delay_ms, dt), 13)  # the base part of (q, v): 7 + 6
+        self.delay = DelayLine(whole_ticks(model.delay_ms, dt), 13)  # the base part of (q, v): 7 + 6
         n_legs = INDEX.legs_q.stop - INDEX.legs_q.start
         counts = np.r_[np.full(n_legs, model.leg_encoder_counts), np.full(INDEX.nq - 7 - n_legs, model.arm_encoder_counts)]
         self._resolution = np.where(counts > 0, 2 * np.pi / np.maximum(counts, 1), 0.0)  # [rad]

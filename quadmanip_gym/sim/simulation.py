@@ -172,7 +172,7 @@ class Simulation:
         if self._bad_qacc[0]:  # MuJoCo resets the state on bad accelerations: report it, do not carry on
             raise SimulationDiverged(f"MuJoCo reported bad accelerations (mjWARN_BADQACC) at t = {self.data.time:.4f} s")
 
-    def foot_positions(self) -> np.ndarray:
+    def foot_centres(self) -> np.ndarray:
         """(4, 3) foot sphere centres [m, world], legs lf, lh, rf, rh, of the last forward pass (mj_step
         computes kinematics before integrating, so after a step this is the previous state's)."""
         return self.data.site_xpos[self.foot_site_ids].copy()

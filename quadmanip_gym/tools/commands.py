@@ -143,13 +143,13 @@ def cmd_robustness(args) -> int:
     from tqdm import tqdm
 
     from controllers.gait import PAPER_GAITS
-    from quadmanip_gym.experiments.robustness import robustness, robustness_summary
+    from quadmanip_gym.experiments.robustness import Campaign, robustness, robustness_summary
 
     robot, params = _robot(args), _controller_params(args)
     per_seed = round((args.in_place + args.walking) / params.control_period)
     with tqdm(total=len(PAPER_GAITS) * args.seeds * per_seed, unit="tick", desc="robustness") as bar:
-        doc = robustness(robot, params, seeds=args.seeds, in_place=args.in_place, walking=args.walking,
-                         walk_speed=args.speed, progress=bar.update, n_jobs=args.n_jobs, plant=_plant(args))
+        campaign = Campaign(seeds=args.seeds, in_place=args.in_place, walking=args.walking, walk_speed=args.speed)
+        doc = robustness(robot, params, campaign, progress=bar.update, n_jobs=args.n_jobs, plant=_plant(args))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "robustness.json").write_text(json.dumps(doc, indent=2))
@@ -230,12 +230,12 @@ def cmd_safety(args) -> int:
 
 def cmd_demo(args) -> int:
     from quadmanip_gym.config import load
-    from quadmanip_gym.experiments.demo import run_demo
+    from quadmanip_gym.experiments.demo import DemoOutputs, run_demo
     from quadmanip_gym.experiments.paper import PaperConfig
 
     warmup = load(PaperConfig, args.paper_config).trot_warmup
-    return run_demo(_robot(args), _controller_params(args), Path(args.out), args.duration, args.rerun, args.video,
-                    args.fps, warmup=warmup, plant=_plant(args))
+    outputs = DemoOutputs(Path(args.out), args.rerun, args.video, args.fps)
+    return run_demo(_robot(args), _controller_params(args), outputs, args.duration, warmup=warmup, plant=_plant(args))
 
 
 def env_kwargs(args) -> dict:

@@ -14,10 +14,17 @@ in "rgb_array_list" mode writes a real-time video. Gymnasium's `RecordVideo` kee
 env step whatever the mode (it appends the last frame of each list), so its videos of these envs
 are not real time (README, "What a person sees"). The human viewer is synced at the same rate,
 paced to real time unless `realtime=False`; it warns once if the machine cannot keep up.
+
+On Linux without a display, and without a MUJOCO_GL of the user's, frames render through EGL: the first
+frame sets MUJOCO_GL=egl and has MuJoCo pick its GL backend again (it picked GLFW, which needs a display,
+when it was imported). Importing the package changes nothing.
 """
 
 from __future__ import annotations
 
+import importlib
+import os
+import platform
 import time
 import warnings
 from typing import NamedTuple
@@ -52,7 +59,7 @@ class Markers(NamedTuple):
 def markers(sim, push: np.ndarray, base_offset: np.ndarray, ee_offset: np.ndarray) -> Markers:
     """The markers of `sim`'s current state; an offset is the template's displacement minus the robot's."""
     ee, base = sim.ee_position(), sim.base_position()
-    return Markers(ee, np.asarray(push, dtype=float), ee + ee_offset, base, base + base_offset, sim.foot_positions(),
+    return Markers(ee, np.asarray(push, dtype=float), ee + ee_offset, base, base + base_offset, sim.foot_centres(),
                    sim.foot_contact_forces())
 
 
@@ -164,17 +171,18 @@ class EnvRenderer:
             self._sync(None)
         return None
 
-    def frame(self) -> np.ndarray:
-        """(HEIGHT, WIDTH, 3) uint8 of the current state and the last markers."""
+    def frame(self, markers: bool = True) -> np.ndarray:
+        """(HEIGHT, WIDTH, 3) uint8 of the current state, and the last markers unless `markers` is False."""
         import mujoco
 
         if self._renderer is None:
+            _headless_gl()
             _load_triton_before_egl()
             self._renderer = mujoco.Renderer(self.sim.model, height=HEIGHT, width=WIDTH)
             self._camera = mujoco.MjvCamera()
             _track(self._camera, self.sim.base_body_id)
         self._renderer.update_scene(self.sim.data, self._camera)
-        if self._markers is not None:
+        if markers and self._markers is not None:
             add_markers(self._renderer.scene, self._markers)
         return self._renderer.render()
 
@@ -231,6 +239,19 @@ def write_video(frames: list[np.ndarray], path, fps: float) -> None:
     clip = ImageSequenceClip(list(frames), fps=fps)
     clip.write_videofile(str(path), logger=None)
     clip.close()
+
+
+def _headless_gl() -> None:
+    """EGL for offscreen frames where nothing else can render: Linux, no display, no MUJOCO_GL set (as
+    Gymnasium's MuJoCo renderer picks its backend when it renders, not at import)."""
+    import mujoco
+
+    if platform.system() != "Linux" or "MUJOCO_GL" in os.environ:
+        return
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return
+    os.environ["MUJOCO_GL"] = "egl"
+    importlib.reload(importlib.import_module(mujoco.Renderer.__module__).gl_context)  # its GLContext, chosen again
 
 
 def _load_triton_before_egl() -> None:

@@ -9,6 +9,7 @@ import pytest
 import quadmanip_gym
 from agents.common import check_compatible, read_meta
 from agents.evaluate import TunerPolicy, _run, evaluate
+from agents.jobs import EvaluationJob, TrainJob
 from agents.optuna_baseline import optimize, optimize_parallel, storage_from
 from agents.train import train
 from quadmanip_gym.config import load_env_config
@@ -21,8 +22,8 @@ SMOKE = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
 
 @pytest.mark.parametrize("env_id", quadmanip_gym.ENV_IDS)
 def test_training_smoke_run(env_id, tmp_path):
-    result = train(env_id, timesteps=64, n_envs=2 if env_id.endswith("Trot-v0") else 1, seed=3, out=tmp_path,
-                   env_kwargs=TINY, hyperparameters=SMOKE, progress=False)
+    result = train(TrainJob(env_id, timesteps=64, n_envs=2 if env_id.endswith("Trot-v0") else 1, seed=3,
+                            out=tmp_path, env_kwargs=TINY, hyperparameters=SMOKE), progress=False)
     assert result.timesteps >= 64 and result.simulated_seconds > 0
     meta = read_meta(tmp_path)
     assert meta["env_id"] == env_id and meta["num_timesteps"] == result.timesteps
@@ -33,8 +34,8 @@ def test_training_smoke_run(env_id, tmp_path):
 @pytest.fixture(scope="module")
 def training(tmp_path_factory):
     folder = tmp_path_factory.mktemp("tuner")
-    return train("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=5, out=folder, env_kwargs=TINY,
-                 hyperparameters=SMOKE, progress=False)
+    return train(TrainJob("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=5, out=folder, env_kwargs=TINY,
+                          hyperparameters=SMOKE), progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +59,7 @@ def test_resume_continues_the_step_count(trained, tmp_path):
     folder = tmp_path / "run"
     shutil.copytree(trained, folder)
     before = read_meta(folder)["num_timesteps"]
-    result = train("QuadManip-Stance-v0", timesteps=before + 32, out=folder, resume=True, progress=False)
+    result = train(TrainJob("QuadManip-Stance-v0", timesteps=before + 32, out=folder, resume=True), progress=False)
     assert result.timesteps == before + 32
     assert read_meta(folder)["simulated_seconds"] > read_meta(trained)["simulated_seconds"]
 
@@ -83,15 +84,15 @@ def test_resume_reads_env_and_algorithm_from_the_checkpoint_and_refuses_contradi
 def test_sac_resume_keeps_its_replay_buffer(tmp_path):
     from stable_baselines3 import SAC
 
-    train("QuadManip-Stance-v0", algo="sac", timesteps=40, n_envs=1, seed=2, out=tmp_path, env_kwargs=TINY,
-          hyperparameters={"learning_starts": 16, "batch_size": 16}, progress=False)
+    train(TrainJob("QuadManip-Stance-v0", algo="sac", timesteps=40, n_envs=1, seed=2, out=tmp_path, env_kwargs=TINY,
+                   hyperparameters={"learning_starts": 16, "batch_size": 16}), progress=False)
     assert SAC.load(tmp_path / "model.zip").num_timesteps == 40
-    train("QuadManip-Stance-v0", timesteps=56, out=tmp_path, resume=True, progress=False)
+    train(TrainJob("QuadManip-Stance-v0", timesteps=56, out=tmp_path, resume=True), progress=False)
     model = SAC.load(tmp_path / "model.zip")
     model.load_replay_buffer(tmp_path / "replay_buffer.pkl")
     assert model.num_timesteps == 56 and model.replay_buffer.size() == 56  # the first 40 transitions kept
     (tmp_path / "replay_buffer.pkl").unlink()  # e.g. a shipped tuner: no buffer to resume from
-    train("QuadManip-Stance-v0", timesteps=64, out=tmp_path, resume=True, progress=False)
+    train(TrainJob("QuadManip-Stance-v0", timesteps=64, out=tmp_path, resume=True), progress=False)
     assert SAC.load(tmp_path / "model.zip").learning_starts == 16 + 56  # refills before updating again
 
 
@@ -132,8 +133,8 @@ def test_wrong_env_checkpoint_is_refused(trained, make_env):
 
 
 def test_evaluate_writes_every_policy(trained, tmp_path):
-    doc = evaluate("QuadManip-Stance-v0", model=trained, episodes=2, out=tmp_path, optuna_budget=0.5,
-                   env_kwargs=TINY)
+    doc = evaluate(EvaluationJob("QuadManip-Stance-v0", model=trained, episodes=2, out=tmp_path, optuna_budget=0.5,
+                                 env_kwargs=TINY))
     saved = json.loads((tmp_path / "evaluation.json").read_text())
     assert saved == json.loads(json.dumps(doc))
     assert set(saved["contexts"]) == {"train_like"} and set(saved["overall"]) == {"tuner", "spec", "random", "optuna"}
@@ -153,13 +154,15 @@ def test_evaluate_writes_every_policy(trained, tmp_path):
 def test_the_suite_smoke_runs_one_episode_per_context(tmp_path):
     from agents.evaluate import load_suite
 
-    doc = evaluate("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY, suite=True)
+    doc = evaluate(EvaluationJob("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY,
+                                 contexts=None))
     assert set(doc["contexts"]) == set(load_suite("QuadManip-Trot-v0")) and len(doc["contexts"]) >= 10
     assert set(doc["overall"]) == {"gp1", "gp2", "gp3", "gp4", "random", "optuna"}
     lateral = doc["contexts"]["lateral_push"]
     assert lateral["overrides"] == {"force": {"kinds": ["step"], "directions": "y"}}
     with pytest.raises(ConfigError, match=r"unknown context\(s\) \['nope'\]"):
-        evaluate("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY, contexts=["nope"])
+        evaluate(EvaluationJob("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY,
+                               contexts=("nope",)))
 
 
 def test_evaluation_episodes_do_not_depend_on_the_number_of_processes(trained):
@@ -211,10 +214,10 @@ def test_ctrl_c_or_sigterm_saves_a_subprocess_run(tmp_path, signame):
     import time
 
     code = (
-        "from agents.train import train\n"
+        "from agents.train import TrainJob, train\n"
         "if __name__ == '__main__':\n"
-        f"    train('QuadManip-Trot-v0', timesteps=100000, n_envs=2, seed=2, out={str(tmp_path)!r},\n"
-        f"          env_kwargs={TINY!r}, hyperparameters={SMOKE!r}, progress=False)\n"
+        f"    train(TrainJob('QuadManip-Trot-v0', timesteps=100000, n_envs=2, seed=2, out={str(tmp_path)!r},\n"
+        f"                   env_kwargs={TINY!r}, hyperparameters={SMOKE!r}), progress=False)\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", code], preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     deadline = time.time() + 240
@@ -239,8 +242,8 @@ def test_initial_action_std_per_entry(tmp_path):
     config["QuadManip-Stance-v0"] = {"initial_action_std": {"ee_mass_scale": 0.05}}
     path = tmp_path / "agents.yaml"
     path.write_text(yaml.safe_dump(config))
-    run = train("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=0, out=tmp_path / "run", config=path,
-                env_kwargs=TINY, hyperparameters=SMOKE, progress=False)
+    run = train(TrainJob("QuadManip-Stance-v0", timesteps=64, n_envs=1, seed=0, out=tmp_path / "run", config=path,
+                         env_kwargs=TINY, hyperparameters=SMOKE), progress=False)
     std = PPO.load(run.folder / "model.zip", device="cpu").policy.log_std.detach().exp().numpy()
     assert std[3] == pytest.approx(0.05, rel=0.02)  # as configured (two small PPO updates since)
     assert std[0] == pytest.approx(np.exp(-1.6), rel=0.02)  # the others keep log_std_init
@@ -298,8 +301,8 @@ def test_an_interrupted_evaluation_resumes_from_its_episode_file(tmp_path):
 
 @pytest.mark.slow  # ~1 min; the grid and the oracle's logic are the unit tests above
 def test_headroom_adds_the_grid_and_its_oracle(tmp_path):
-    doc = evaluate("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY, headroom=True,
-                   headroom_sobol=4)
+    doc = evaluate(EvaluationJob("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY,
+                                 headroom=True, headroom_sobol=4))
     policies = doc["contexts"]["train_like"]["policies"]
     grid = [n for n in policies if n.startswith("grid:")]
     assert "grid:df0.65-fs1.8" in grid and "grid:df0.6-fs1.6" not in grid
@@ -319,8 +322,8 @@ def test_the_numpy_export_acts_as_sb3_predicts(algo, tmp_path, make_env):
     from agents.export import NumpyPolicy, export_policy
 
     hyper = SMOKE if algo == "ppo" else {"learning_starts": 16, "batch_size": 16}
-    train("QuadManip-Stance-v0", algo=algo, timesteps=48, n_envs=1, seed=4, out=tmp_path, env_kwargs=TINY,
-          hyperparameters=hyper, progress=False)
+    train(TrainJob("QuadManip-Stance-v0", algo=algo, timesteps=48, n_envs=1, seed=4, out=tmp_path, env_kwargs=TINY,
+                   hyperparameters=hyper), progress=False)
     env = make_env("QuadManip-Stance-v0", **TINY).unwrapped
     reference, exported = TunerPolicy(tmp_path, env), NumpyPolicy(export_policy(tmp_path))
     obs, _ = env.reset(seed=0)
@@ -348,8 +351,8 @@ def test_the_lookup_table_families_and_the_policy_that_reads_them(make_env):
 
 
 def test_evaluate_plays_the_lookup_table_at_the_optuna_budget(tmp_path):
-    doc = evaluate("QuadManip-Stance-v0", episodes=1, out=tmp_path, optuna_budget=1.5, env_kwargs=TINY | {"plant": "ideal"},
-                   lookup=True)
+    doc = evaluate(EvaluationJob("QuadManip-Stance-v0", episodes=1, out=tmp_path, optuna_budget=1.5,
+                                 env_kwargs=TINY | {"plant": "ideal"}, lookup=True))
     assert set(doc["lookup"]["families"]) == {"light", "medium", "heavy"}
     assert doc["lookup"]["budget_simulated_s"] == doc["optuna"]["budget_simulated_s"] == 1.5
     assert "lookup" in doc["contexts"]["train_like"]["policies"]

@@ -73,14 +73,15 @@ def test_a_dead_worker_is_restarted_and_its_episode_reported(local_ray):
 
 @pytest.mark.slow  # 48 s here; the trajectory test above holds the same equality at the env level
 def test_training_on_ray_workers_learns_what_subprocesses_do(local_ray, tmp_path):
+    from agents.jobs import TrainJob
     from agents.train import train
 
     smoke = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
     curves = {}
     for ray_address in ("local", None):
         out = tmp_path / str(ray_address)
-        result = train("QuadManip-Stance-v0", timesteps=64, n_envs=2, seed=4, out=out, env_kwargs=TINY,
-                       hyperparameters=smoke, progress=False, ray=ray_address)
+        result = train(TrainJob("QuadManip-Stance-v0", timesteps=64, n_envs=2, seed=4, out=out, env_kwargs=TINY,
+                                hyperparameters=smoke, ray=ray_address), progress=False)
         assert result.timesteps == 64
         curves[ray_address] = (out / "learning_curve.csv").read_text()
     assert curves["local"] == curves[None] and len(curves[None].splitlines()) > 1
@@ -88,13 +89,14 @@ def test_training_on_ray_workers_learns_what_subprocesses_do(local_ray, tmp_path
 
 def test_an_evaluation_on_ray_equals_the_local_one(local_ray, tmp_path):
     from agents.evaluate import evaluate
+    from agents.jobs import EvaluationJob
 
-    kwargs = {"episodes": 1, "optuna_budget": 0.5, "env_kwargs": TINY, "contexts": ["train_like", "vertical_push"]}
-    local = evaluate("QuadManip-Stance-v0", out=tmp_path / "local", **kwargs)
+    kwargs = {"episodes": 1, "optuna_budget": 0.5, "env_kwargs": TINY, "contexts": ("train_like", "vertical_push")}
+    local = evaluate(EvaluationJob("QuadManip-Stance-v0", out=tmp_path / "local", **kwargs))
     # One Ray worker for the episodes and one for Optuna (sharing a journal): Optuna samples what it samples
     # in this process (with more workers it samples more, with other seeds).
-    on_ray = evaluate("QuadManip-Stance-v0", out=tmp_path / "ray", n_jobs=1, ray="local",
-                      storage=f"journal:{tmp_path / 'optuna.log'}", **kwargs)
+    on_ray = evaluate(EvaluationJob("QuadManip-Stance-v0", out=tmp_path / "ray", n_jobs=1, ray="local",
+                                    storage=f"journal:{tmp_path / 'optuna.log'}", **kwargs))
     assert on_ray["contexts"] == local["contexts"]  # every policy, Optuna's included, on both contexts
     assert set(local["overall"]) == {"spec", "random", "optuna"}
 
@@ -118,18 +120,19 @@ def test_a_sweep_of_two_trials_exports_a_tuner_that_evaluate_accepts(local_ray, 
     import json
 
     from agents.evaluate import evaluate
+    from agents.jobs import EvaluationJob, SweepJob
     from agents.sweep import sweep
 
-    doc = sweep("QuadManip-Stance-v0", algo="sac", trials=2, timesteps=64, out=tmp_path, env_kwargs=TINY,
-                probe_every=32, probe_episodes=1)
+    doc = sweep(SweepJob("QuadManip-Stance-v0", algo="sac", trials=2, timesteps=64, out=tmp_path, env_kwargs=TINY,
+                         probe_every=32, probe_episodes=1))
     saved = json.loads((tmp_path / "sweep.json").read_text())
     assert saved == json.loads(json.dumps(doc)) and len(saved["trials"]) == 2
     for trial in saved["trials"]:
         assert set(trial["config"]) == {"learning_rate", "gamma", "ent_coef", "seed"}
         assert trial["status"] in ("done", "stopped early") and trial["metric"] > 0
     assert saved["best"]["metric"] == min(t["metric"] for t in saved["trials"])
-    report = evaluate("QuadManip-Stance-v0", model=saved["best"]["exported"], episodes=1, out=tmp_path / "eval",
-                      optuna_budget=0.5, env_kwargs=TINY)
+    report = evaluate(EvaluationJob("QuadManip-Stance-v0", model=saved["best"]["exported"], episodes=1,
+                                    out=tmp_path / "eval", optuna_budget=0.5, env_kwargs=TINY))
     assert "tuner" in report["overall"]
 
 
@@ -139,6 +142,7 @@ def test_a_crashed_trial_is_reported_and_a_sweep_resumes(local_ray, tmp_path):
 
     import yaml
 
+    from agents.jobs import SweepJob
     from agents.sweep import sweep
     from quadmanip_gym.config import read_yaml
 
@@ -148,14 +152,14 @@ def test_a_crashed_trial_is_reported_and_a_sweep_resumes(local_ray, tmp_path):
     path = tmp_path / "agents.yaml"
     path.write_text(yaml.safe_dump(config))
     out = tmp_path / "sweep"
-    doc = sweep("QuadManip-Stance-v0", algo="sac", trials=3, timesteps=32, out=out, env_kwargs=TINY, config=path,
-                probe_episodes=1)
+    doc = sweep(SweepJob("QuadManip-Stance-v0", algo="sac", trials=3, timesteps=32, out=out, env_kwargs=TINY,
+                         config=path, probe_episodes=1))
     statuses = {lr: {t["status"] for t in doc["trials"] if t["config"]["learning_rate"] == lr} for lr in (-1.0, 3.0e-4)}
     assert statuses[-1.0] == {"error"} and statuses[3.0e-4] <= {"done", "stopped early"}, doc["trials"]  # the rest ran
     crashed = next(t for t in doc["trials"] if t["status"] == "error")
     assert crashed["metric"] is None and crashed["error"] == "ValueError: Invalid learning rate: -1.0"
     assert doc["best"]["config"]["learning_rate"] == 3.0e-4
-    again = sweep("QuadManip-Stance-v0", algo="sac", trials=3, timesteps=32, out=out, env_kwargs=TINY, config=path,
-                  probe_episodes=1, resume=True)
+    again = sweep(SweepJob("QuadManip-Stance-v0", algo="sac", trials=3, timesteps=32, out=out, env_kwargs=TINY,
+                           config=path, probe_episodes=1, resume=True))
     assert sorted(json.dumps(t["config"], sort_keys=True) for t in again["trials"]) == \
         sorted(json.dumps(t["config"], sort_keys=True) for t in doc["trials"])

@@ -8,6 +8,7 @@ import pytest
 
 from agents import shipped
 from agents.evaluate import TunerPolicy, evaluate
+from agents.jobs import EvaluationJob, TrainJob
 from agents.train import train
 from quadmanip_gym.envs.factory import make_env
 from quadmanip_gym.errors import UserError
@@ -23,8 +24,7 @@ def shipped_folder(tmp_path_factory):
     shipped into a temporary folder."""
     root = tmp_path_factory.mktemp("ship")
     sweep = root / "sweep"
-    train(ENV, timesteps=64, n_envs=1, seed=5, out=sweep / "best", env_kwargs=TINY, hyperparameters=SMOKE,
-          progress=False)
+    train(TrainJob(ENV, timesteps=64, n_envs=1, seed=5, out=sweep / "best", env_kwargs=TINY, hyperparameters=SMOKE), progress=False)
     config = {"learning_rate": 3e-4, "seed": 5}
     (sweep / "sweep.json").write_text(json.dumps({"env_id": ENV, "trials": [{"config": config}] * 2,
                                                   "best": {"config": config, "metric": 0.1}}))
@@ -34,7 +34,8 @@ def shipped_folder(tmp_path_factory):
         trial.mkdir(parents=True)
         (trial / "result.json").write_text(json.dumps({"time_total_s": 1.0}) + "\n" +
                                            json.dumps({"time_total_s": seconds}) + "\n")
-    evaluate(ENV, model=sweep / "best", episodes=1, out=root / "eval", optuna_budget=0.5, env_kwargs=TINY)
+    evaluate(EvaluationJob(ENV, model=sweep / "best", episodes=1, out=root / "eval", optuna_budget=0.5,
+                           env_kwargs=TINY))
     return shipped.ship(sweep, root / "eval", "quadmanip sweep --env QuadManip-Stance-v0", dest=root / "tuners" / ENV)
 
 

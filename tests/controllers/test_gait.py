@@ -81,7 +81,7 @@ class _StandingDynamics:
         self.feet, self.base_rotation, self.com = feet, np.eye(3), np.zeros(3)
         self.foot_jac = np.zeros((12, 3))
 
-    def foot_position(self, leg):
+    def contact_point(self, leg):
         return self.feet[leg]
 
 

@@ -51,7 +51,7 @@ def test_compiled_dynamics_equal_the_numpy_ones(robot, stand_state):
         q[7:] += rng.normal(0, 0.2, q.size - 7)
         for dyn in (reference, compiled):
             dyn.update(q, v)
-        for name in ("foot_jac", "foot_drift", "foot_pos", "ee_jac", "ee_drift", "ee_pos", "mass_matrix", "bias",
+        for name in ("foot_jac", "foot_drift", "contact_points", "ee_jac", "ee_drift", "ee_pos", "mass_matrix", "bias",
                      "base_rotation", "base_pos", "com"):
             np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name), rtol=1e-12, atol=1e-12,
                                        err_msg=name)
@@ -62,12 +62,12 @@ def test_compiled_dynamics_equal_the_numpy_ones(robot, stand_state):
 def test_swing_accelerations_equal_the_numpy_swing_pd(s):
     rng = np.random.default_rng(5)
     liftoff, foothold = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
-    foot_pos, foot_jac, v = rng.normal(size=(4, 3)), rng.normal(size=(12, 25)), rng.normal(size=25)
+    contact_points, foot_jac, v = rng.normal(size=(4, 3)), rng.normal(size=(12, 25)), rng.normal(size=25)
     height, duration, speed, kp, kd = 0.08, 0.25, 0.3, 400.0, 40.0
     swinging = np.array([True, False, False, True])
     elapsed = np.full(4, s * duration)
     acc = np.full((4, 3), np.nan)
-    gait_kernels.swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, speed, kp, kd, foot_pos,
+    gait_kernels.swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, speed, kp, kd, contact_points,
                                 foot_jac, v, acc)
     for leg in range(4):
         if not swinging[leg]:
@@ -79,5 +79,5 @@ def test_swing_accelerations_equal_the_numpy_swing_pd(s):
             ref_pos = foothold[leg] - [0.0, 0.0, speed * (elapsed[leg] - duration)]
             ref_vel, ref_acc = np.array([0.0, 0.0, -speed]), np.zeros(3)
         vel = foot_jac[3 * leg : 3 * leg + 3] @ v
-        expected = ref_acc + kp * (ref_pos - foot_pos[leg]) + kd * (ref_vel - vel)
+        expected = ref_acc + kp * (ref_pos - contact_points[leg]) + kd * (ref_vel - vel)
         np.testing.assert_allclose(acc[leg], expected, rtol=1e-12, atol=1e-9)

@@ -155,7 +155,7 @@ def test_the_per_pattern_qp_has_the_solution_of_the_full_one(controller, stand_s
     rng = np.random.default_rng(1)
     for trial in range(3):
         vk = v + rng.normal(0, 0.2, v.size)
-        tick = controller._build(q, vk, np.zeros(3), TWO_FEET, None)[0]
+        tick = controller.assemble(q, vk, np.zeros(3), TWO_FEET)
         small = PatternQP(QPLayout(25, TWO_FEET), controller.ingredients)
         full = PatternQP(QPLayout(25, TWO_FEET, swing_forces=True), controller.ingredients)
         xs, xf = (make_solver("daqp").solve(pq.fill(tick)).x for pq in (small, full))

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from controllers.params import ControllerParams
+from controllers.solver import Fallback
 from controllers.state import INDEX, mujoco_to_pinocchio, quat_wxyz_to_matrix
 from quadmanip_gym.config import load
 from quadmanip_gym.errors import ConfigError
@@ -94,6 +95,6 @@ def test_a_joint_running_into_its_limit_relaxes_the_limit_bounds_not_the_torques
     ctrl.reset(q, v)
     v[joint.idx_v] = -5.0  # heading into the limit: stopping it within 1 ms needs 5000 rad/s^2
     out = ctrl.compute(q, v, np.zeros(3))
-    assert out.fallback == "joint_limits_relaxed"
+    assert out.fallback is Fallback.JOINT_LIMITS_RELAXED
     assert out.solve.ok and np.all(np.isfinite(out.torques))
     assert np.all(np.abs(out.torques) <= ctrl.torque_limits.tau_max * (1 + 1e-6))

@@ -69,8 +69,9 @@ def test_compiled_gait_gives_the_reference_gaits_stance_and_swing_accelerations(
                                                                                  nominal_impedance):
     """A reference-path twin of the loop's (compiled) gait, fed the same inputs every tick of a walk with a push,
     decides the same stance and swing accelerations."""
-    loop = ClosedLoop(robot, controller_params, nominal_impedance, command_velocity=(0.2, 0.0),
+    loop = ClosedLoop(robot, controller_params, nominal_impedance,
                       gait=GaitParams(duty_factor=PAPER_GAITS["gp3"][0], step_frequency=PAPER_GAITS["gp3"][1]))
+    loop.set_command((0.2, 0.0))
     loop.reset()
     assert loop.gait.compiled
     twin = copy.deepcopy(loop.gait)

@@ -77,8 +77,8 @@ def test_realistic_plant_stance_targets(robot, controller_params, paper_config, 
     params = controller_params.model_copy(update={"speed_limit_horizon": 0.005})
     run = paper_config.runs[run_id]
     for seed in range(4):
-        loop = ClosedLoop(robot, params, run.impedance(), settle=paper_config.settle, plant=load_plant("realistic"),
-                          plant_seed=seed)
+        loop = ClosedLoop(robot, params, run.impedance(), settle=paper_config.settle)
+        loop.set_plant(load_plant("realistic"), seed)
         loop.reset()
         rows = []
         loop.run(round(run.duration / params.control_period), run.force,

@@ -4,9 +4,10 @@ and the envs' per-episode plant."""
 import numpy as np
 import pytest
 
-from quadmanip_gym.sim.plant import DelayLine, ForceSensor, LowPass
+from quadmanip_gym.sim.plant import ForceSensor
 from quadmanip_gym.sim.plant_params import PlantParams, SensorModel
 from quadmanip_gym.sim.pushes import StepForce
+from quadmanip_gym.sim.signals import DelayLine, LowPass
 
 DT = 0.001
 

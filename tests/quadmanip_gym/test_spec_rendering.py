@@ -102,7 +102,7 @@ def test_at_the_zero_action_rendering_and_tracking_are_the_same_and_other_gains_
     scale = info["error_scale_m"]
     _, _, _, _, stiff = trot.step(np.r_[np.ones(6), 0.0, 0.0])  # every gain at the top of its scale
     assert stiff["render_error"] != pytest.approx(stiff["track_error"])  # now two different templates
-    assert trot.unwrapped._episode.scale == tuple(scale)  # no action changes the scale
+    assert step["error_scale_m"] == stiff["error_scale_m"] == scale  # no action changes the scale
     assert stiff["spec_deviation"] == pytest.approx(np.log(trot.unwrapped.cfg.actions.ee_mass_scale[1]))
 
 

@@ -30,11 +30,11 @@ def test_stands_five_seconds(robot):
     settle = int(0.5 / sim.model.opt.timestep)
     for _ in range(settle):
         sim.step(stand_torques(sim, q_ref))
-    feet0, base0 = sim.foot_positions(), sim.base_position()
+    feet0, base0 = sim.foot_centres(), sim.base_position()
     for _ in range(int(5.0 / sim.model.opt.timestep)):
         sim.step(stand_torques(sim, q_ref))
     assert sim.foot_contacts().all()
-    slip = np.linalg.norm((sim.foot_positions() - feet0)[:, :2], axis=1)
+    slip = np.linalg.norm((sim.foot_centres() - feet0)[:, :2], axis=1)
     assert slip.max() < 5e-3, slip
     assert abs(sim.base_position()[2] - base0[2]) < 0.01
     assert sim.base_position()[2] > 0.5

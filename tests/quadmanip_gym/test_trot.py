@@ -27,8 +27,8 @@ def test_short_trot_with_a_push(robot, controller_params, nominal_impedance):
 
 
 def test_walks_at_the_commanded_velocity(robot, controller_params, nominal_impedance):
-    loop = ClosedLoop(robot, controller_params, nominal_impedance,
-                      gait=GaitParams(duty_factor=0.65, step_frequency=1.4), command_velocity=(0.3, 0.0))
+    loop = ClosedLoop(robot, controller_params, nominal_impedance, gait=GaitParams(duty_factor=0.65, step_frequency=1.4))
+    loop.set_command((0.3, 0.0))
     loop.reset()
     start = loop.sim.base_position()
     for _ in range(round(3.0 / controller_params.control_period)):
@@ -102,7 +102,7 @@ def test_the_arm_weight_follows_the_rendered_ee_mass(make_controller, controller
     ctrl.set_impedance(heavy)
     assert ctrl.arm_cost.weight == pytest.approx(w.arm_weight(10.0))
     ctrl.compute(*stand_state, np.zeros(3))
-    pattern = ctrl._pattern((True,) * 4)[0]
+    pattern = ctrl.pattern_qp((True,) * 4)
     rows = pattern.block(ctrl.arm_cost).w
     np.testing.assert_allclose(rows, w.arm_weight(10.0))  # the QP's arm rows carry the new weight
     assert np.isin(2.0 * rows, pattern.cost_w2).all()

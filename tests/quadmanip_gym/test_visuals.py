@@ -68,12 +68,28 @@ def test_markers_show_the_push_both_targets_and_the_ground_forces(make_env):
     env = make_env(render_mode="rgb_array")
     env.reset(seed=0, options={"force": PUSH, "spec": SPEC})
     with_markers = colour_pixels(env.render())
-    renderer = env.unwrapped.renderer
-    renderer._markers = None
-    without = colour_pixels(renderer.frame())
+    without = colour_pixels(env.unwrapped.renderer.frame(markers=False))
     for name, count in with_markers.items():
         assert count > 40, (name, with_markers)
         assert without[name] < 0.1 * count, (name, without)  # the colours are the markers', not the scene's
+
+
+def test_importing_sets_no_gl_backend_and_a_headless_frame_renders_through_egl():
+    """Issue 30: no import side effect; MUJOCO_GL is set only when a frame is wanted, and the user has set none
+    (a fresh interpreter with neither MUJOCO_GL nor a display)."""
+    import subprocess
+    import sys
+
+    code = ("import os, gymnasium as gym, quadmanip_gym\n"
+            "assert 'MUJOCO_GL' not in os.environ, os.environ['MUJOCO_GL']\n"
+            "env = gym.make('QuadManip-Stance-v0', render_mode='rgb_array', episode_duration=1.0, settle=0.2)\n"
+            "env.reset(seed=0)\n"
+            "frame = env.render()\n"
+            "print(frame.shape, int(frame.std() > 5), os.environ['MUJOCO_GL'])\n")
+    clean = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}
+    done = subprocess.run([sys.executable, "-c", code], env=clean, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split("\n")[-2] == "(480, 640, 3) 1 egl"  # a real image, not a blank one
 
 
 def test_ground_forces_are_the_floors_push_on_the_feet():
