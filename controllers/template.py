@@ -67,29 +67,30 @@ class ImpedanceTemplate:
     Args:
         params: masses, stiffnesses and dampings of base and EE (diagonal, per axis).
         dt: integration period [s] (the control period).
-        compiled: `step` with one kernel (controllers.kernels.template.template_step, in place) instead of
-            NumPy's matrix products (the reference implementation); they are tested equal.
+        compiled: `step` with one kernel (controllers.kernels.template.template_step) instead of NumPy's
+            matrix products (the reference implementation); they are tested equal.
+        state: the (3, 4) array to integrate, in place (a TemplateBank's row; None: its own, at rest).
     """
 
-    def __init__(self, params: ImpedanceParams, dt: float, compiled: bool = False):
+    def __init__(self, params: ImpedanceParams, dt: float, compiled: bool = False, state: np.ndarray | None = None):
         if not np.isfinite(dt) or dt <= 0:
             raise ValueError(f"dt must be a finite period > 0 s, got {dt}")
         self.params, self.compiled = params, compiled
         self.dt = float(dt)
         gains = tuple(float(x) for name in GAINS for x in np.broadcast_to(getattr(params, name), 3))
-        self._ad, self._bd = _transition(gains, self.dt)  # shared between templates of these gains: never written
-        self.state = np.zeros((3, 4))  # per axis [x_b, x_e, v_b, v_e]
+        self._ad, self._bd = transition(gains, self.dt)  # shared between templates of these gains: never written
+        self.state = np.zeros((3, 4)) if state is None else state  # per axis [x_b, x_e, v_b, v_e], stepped in place
         self.step = self._step_numba if compiled else self._step_numpy  # the path, chosen once
         if compiled:  # compile the kernel (or load it from numba's disk cache) now, not at the first step
             template_kernels.template_step(self._ad, self._bd, np.zeros((3, 4)), np.zeros(3))
 
     def reset(self, state: np.ndarray | None = None) -> None:
         """Set the state (3, 4) [x_b, x_e, v_b, v_e] per axis; None means at rest at the desired pose."""
-        self.state = np.zeros((3, 4)) if state is None else np.array(state, dtype=float).reshape(3, 4)
+        self.state[...] = 0.0 if state is None else np.asarray(state, dtype=float).reshape(3, 4)
 
     def _step_numpy(self, force_in_world: np.ndarray) -> None:
         """`step`: advance one period holding the EE force [N, world frame] constant (NumPy, the reference)."""
-        self.state = (self._ad.dot(self.state.reshape(12)) + self._bd.dot(force_in_world)).reshape(3, 4)
+        self.state[...] = (self._ad.dot(self.state.reshape(12)) + self._bd.dot(force_in_world)).reshape(3, 4)
 
     def _step_numba(self, force_in_world: np.ndarray) -> None:
         """`step` in one kernel, in place (the twin of `_step_numpy`)."""
@@ -126,7 +127,7 @@ class ImpedanceTemplate:
 
 
 @lru_cache(maxsize=256)
-def _transition(gains: tuple[float, ...], dt: float) -> tuple[np.ndarray, np.ndarray]:
+def transition(gains: tuple[float, ...], dt: float) -> tuple[np.ndarray, np.ndarray]:
     """The exact zero-order-hold discretisation, expm([[A, B], [0, 0]] dt), of the template with these 18 gains
     (`GAINS`, per axis): one block-diagonal (12 x 12) transition on the flattened state, a single matmul a step,
     and its (12 x 3) input matrix."""
@@ -154,16 +155,19 @@ class TemplateBank:
     def __init__(self, dt: float, compiled: bool = False):
         self.dt, self.compiled = float(dt), compiled
         self._members: dict[str, tuple[ImpedanceTemplate, bool]] = {}  # name: (template, driven by the truth)
+        self._states = np.zeros((0, 3, 4))  # row i: member i's state, which its template steps in place
 
     def set(self, name: str, params: ImpedanceParams, drive: str = "truth") -> None:
         """Give member `name` these gains (a new member starts at rest; an existing one keeps its state)."""
         if drive not in DRIVES:
             raise ValueError(f"template drive {drive!r} is not one of {DRIVES}")
-        old = self._members.get(name)
-        template = ImpedanceTemplate(params, self.dt, self.compiled)
-        if old is not None:
-            template.reset(old[0].state)
-        self._members[name] = (template, drive == "truth")
+        if name not in self._members:  # one more row; the members' templates step views of the new array
+            self._states = np.concatenate((self._states, np.zeros((1, 3, 4))))
+            for i, (template, _) in enumerate(self._members.values()):
+                template.state = self._states[i]
+            self._members[name] = (None, True)
+        row = self.index(name)
+        self._members[name] = (ImpedanceTemplate(params, self.dt, self.compiled, self._states[row]), drive == "truth")
 
     def __getitem__(self, name: str) -> ImpedanceTemplate:
         return self._members[name][0]
@@ -174,12 +178,11 @@ class TemplateBank:
 
     def reset(self) -> None:
         """Every member at rest at the desired pose."""
-        for template, _ in self._members.values():
-            template.reset()
+        self._states[...] = 0.0
 
     def states(self) -> np.ndarray:
         """(n, 3, 4) the members' states [x_b, x_e, v_b, v_e] per axis, in the order they were added (a copy)."""
-        return np.stack([template.state for template, _ in self._members.values()])
+        return self._states.copy()
 
     def step(self, truth: np.ndarray, sensed: np.ndarray) -> None:
         """Advance every member one period: by the force that acted, or by the force the controller used [N, world]."""

@@ -95,3 +95,49 @@ def test_compiled_step_equals_the_numpy_step(masses):
         compiled.step(force)
         np.testing.assert_allclose(compiled.state, reference.state, rtol=1e-12, atol=1e-15)
     assert np.abs(reference.state).max() > 1e-3  # the pushes moved it
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_the_bank_steps_each_member_as_a_template_alone_by_its_drive(compiled):
+    """Members are bit-identical to stand-alone templates fed their drive's force; new gains keep the state; a new
+    member starts at rest; `states()` is a copy at the time of the call."""
+    from controllers.template import TemplateBank
+
+    soft = ImpedanceParams.critically_damped(base_mass=92, base_stiffness=600, ee_mass=1, ee_stiffness=300)
+    bank = TemplateBank(0.001, compiled)
+    bank.set("commanded", NOMINAL)
+    bank.set("spec_sensed", soft, drive="sensed")
+    alone = {"commanded": ImpedanceTemplate(NOMINAL, 0.001, compiled),
+             "spec_sensed": ImpedanceTemplate(soft, 0.001, compiled)}
+    rng = np.random.default_rng(3)
+    for k in range(300):
+        truth, sensed = rng.normal(scale=40.0, size=3), rng.normal(scale=40.0, size=3)
+        if k == 150:  # new gains mid-run: the state carries over, the spec member appears at rest
+            bank.set("commanded", soft)
+            alone["commanded"] = ImpedanceTemplate(soft, 0.001, compiled, alone["commanded"].state)
+            bank.set("spec", soft)
+            alone["spec"] = ImpedanceTemplate(soft, 0.001, compiled)
+        before = bank.states()
+        bank.step(truth, sensed)
+        for name, template in alone.items():
+            template.step(sensed if name == "spec_sensed" else truth)
+            assert np.array_equal(bank[name].state, template.state), (k, name)
+            assert np.array_equal(bank.states()[bank.index(name)], template.state)
+        assert not np.array_equal(before, bank.states()[: len(before)])  # a copy, not a view
+    assert [bank.index(n) for n in ("commanded", "spec_sensed", "spec")] == [0, 1, 2]
+    bank.reset()
+    assert not bank.states().any()
+    with pytest.raises(ValueError, match="drive"):
+        bank.set("x", soft, drive="guess")
+
+
+def test_templates_of_the_same_gains_share_one_discretisation():
+    """The expm is cached per gain vector and period (an env step commands gains the loop's templates reuse)."""
+    from controllers.template import transition
+
+    ImpedanceTemplate(NOMINAL, 0.001)
+    hits, misses = transition.cache_info().hits, transition.cache_info().misses
+    ImpedanceTemplate(NOMINAL.model_copy(), 0.001)  # equal gains: no second expm
+    assert (transition.cache_info().hits, transition.cache_info().misses) == (hits + 1, misses)
+    ImpedanceTemplate(NOMINAL, 0.0005)  # another period: a new one
+    assert transition.cache_info().misses == misses + 1
