@@ -5,11 +5,15 @@ from __future__ import annotations
 
 import sys
 
+from agents.origin import read_origin
 from quadmanip_gym import ENV_IDS
 from quadmanip_gym.errors import require
 from quadmanip_gym.tools.cli import build_parser as simulator_parser
 from quadmanip_gym.tools.cli import count, positive_float, positive_int, run
 from quadmanip_gym.tools.commands import env_kwargs
+
+ORIGIN_HELP = ("a residual tuner: its zero action plays this env action, a JSON object of action name -> value in "
+               "[-1, 1], a file of one, or an evaluation.json (its Optuna vector)")
 
 
 def _require_rl(command: str) -> None:
@@ -27,7 +31,8 @@ def cmd_train(args) -> int:
     env_id = args.env if args.env or args.resume else "QuadManip-Trot-v0"
     result = train(TrainJob(env_id, algo=args.algo, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
                             out=args.resume or args.out, config=args.config, resume=bool(args.resume),
-                            env_kwargs=env_kwargs(args), rerun=args.rerun, rerun_every=args.rerun_every, ray=args.ray))
+                            env_kwargs=env_kwargs(args), rerun=args.rerun, rerun_every=args.rerun_every, ray=args.ray,
+                            action_origin=read_origin(args.action_origin)))
     state = "interrupted, saved" if result.interrupted else "done"
     print(f"{state}: {result.timesteps} steps, {result.simulated_seconds:.0f} simulated s in "
           f"{result.wall_seconds:.0f} s wall -> {result.folder}")
@@ -69,7 +74,8 @@ def cmd_sweep(args) -> int:
 
     doc = sweep(SweepJob(args.env, algo=args.algo, trials=args.trials, timesteps=args.timesteps, out=args.out,
                          ray=args.ray, resume=args.resume, config=args.config, env_kwargs=env_kwargs(args),
-                         probe_every=args.probe_every, probe_episodes=args.probe_episodes))
+                         probe_every=args.probe_every, probe_episodes=args.probe_episodes,
+                         action_origin=read_origin(args.action_origin)))
     print(markdown(doc))
     print(f"wrote {args.out}/sweep.json, sweep.md" + (f"; the best tuner: {doc['best']['exported']}" if doc["best"] else ""))
     return 0
@@ -181,6 +187,7 @@ def _add_train(sub) -> None:
                     help="with --rerun, log every Nth episode (default 50; ~1.5 MB of file per logged 4 s episode)")
     tr.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
                     help='the envs as Ray actors: a local Ray without ADDRESS, else that cluster\'s (".[cluster]" extra)')
+    tr.add_argument("--action-origin", metavar="JSON", help=ORIGIN_HELP)
     tr.set_defaults(func=cmd_train)
 
 
@@ -197,6 +204,7 @@ def _add_sweep(sub) -> None:
     sw.add_argument("--config", default="agents", help="hyperparameters and the sweep space (default: agents.yaml)")
     sw.add_argument("--env-kwargs", help="JSON overrides of the env config")
     sw.add_argument("--out", default="out/sweep")
+    sw.add_argument("--action-origin", metavar="JSON", help=ORIGIN_HELP)
     sw.set_defaults(func=cmd_sweep)
 
 

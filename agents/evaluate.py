@@ -18,6 +18,7 @@ from agents.headroom import headroom_grid, oracle
 from agents.jobs import EvaluationJob
 from agents.lookup import LookupPolicy, tune_table
 from agents.optuna_baseline import fixed_policy, optimize_parallel
+from agents.origin import origin_vector, to_env
 from agents.shipped import SHIPPED
 from agents.suite_report import GRID, markdown, plot
 from controllers.gait import PAPER_GAITS
@@ -25,6 +26,7 @@ from quadmanip_gym.config import load_env_config, merge, read_yaml
 from quadmanip_gym.envs.baselines import FixedGainPolicy, RandomPolicy, run_episode
 from quadmanip_gym.envs.env import QuadManipEnv
 from quadmanip_gym.envs.factory import make_env
+from quadmanip_gym.envs.layout import action_names
 from quadmanip_gym.errors import ConfigError, UserError
 
 METRICS = ("reward_mean", "reward_std", "render_err_mean", "render_err_std", "track_err_mean", "energy_mean",
@@ -55,6 +57,7 @@ class TunerPolicy:
         self.meta = read_meta(folder)
         check_for_env(self.meta, env)
         self.model = {"ppo": PPO, "sac": SAC}[self.meta["algo"]].load(folder / "model.zip", device="cpu")
+        self.origin = origin_vector(self.meta.get("action_origin"), action_names(env.trot))  # agents.origin
         self.normalizer = None
         if (folder / "vecnormalize.pkl").exists():  # trusted input: SB3's own pickle
             self.normalizer = VecNormalize.load(str(folder / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
@@ -65,7 +68,7 @@ class TunerPolicy:
         if self.normalizer is not None and self.normalizer.norm_obs:
             obs = self.normalizer.normalize_obs(obs)
         action, _ = self.model.predict(obs.astype(np.float32), deterministic=True)
-        return action
+        return to_env(action, self.origin)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         return self(observation), None
@@ -98,7 +101,8 @@ def _episode(job: tuple) -> dict:
     if name not in policies:
         build = {"tuner": lambda: TunerPolicy(spec, env), "optuna": lambda: fixed_policy(env, spec),
                  "spec": lambda: FixedGainPolicy(env), "lookup": lambda: LookupPolicy(env, spec)}
-        kind = "optuna" if name.startswith(GRID) else name  # a grid vector is, like Optuna's, action values by name
+        # A grid vector and a residual tuner's origin are, like Optuna's, action values by name.
+        kind = "optuna" if name.startswith(GRID) or name == "origin" else name
         policies[name] = build.get(kind, lambda: FixedGainPolicy(env, name))()
     return run_episode(env, policies[name], seed)
 
@@ -184,7 +188,7 @@ def overall(contexts: dict) -> dict:
 def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool,
               sobol: int) -> tuple[dict | None, dict[str, object]]:
     """(the tuner's meta or None, policy name -> what builds it): the tuner if `folder` holds one made for this
-    env, the paper's gaits (trot) or the spec (stance), random, and with `headroom` the grid. The specs are
+    env (and a residual tuner's origin, agents.origin), the paper's gaits (trot) or the spec (stance), random, and with `headroom` the grid. The specs are
     picklable, for worker processes."""
     env = make_env(env_id, **(env_kwargs or {}))
     meta, specs = None, {}
@@ -193,6 +197,8 @@ def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool
             meta = read_meta(folder)
             check_for_env(meta, env)
             specs["tuner"] = str(folder)
+            if meta.get("action_origin") is not None:  # a residual tuner: also the vector it started from
+                specs["origin"] = meta["action_origin"]
         else:
             print(f"no tuner ships for {env_id}: evaluating the baselines only (pass --model DIR for a trained one)")
         specs |= {gp: None for gp in PAPER_GAITS} if env.trot else {"spec": None}

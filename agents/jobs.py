@@ -16,7 +16,8 @@ class TrainJob:
     On `resume` the checkpoint's env, algorithm, seed, env count and env kwargs hold (a given env or algorithm that
     contradicts them is refused). `hyperparameters` override the config's entries for the algorithm (e.g. n_steps
     for a smoke run). `rerun` ("save:PATH.rrd", "spawn", ...) streams every `rerun_every`-th episode of the first
-    env. `ray` ("local" or a Ray cluster's address) runs the envs as Ray actors (agents.cluster).
+    env. `ray` ("local" or a Ray cluster's address) runs the envs as Ray actors (agents.cluster). `action_origin`
+    (action name -> env action in [-1, 1]) makes a residual tuner whose zero action plays it (agents.origin).
     """
 
     env_id: str | None = None  # None only on resume: the checkpoint's
@@ -32,13 +33,15 @@ class TrainJob:
     rerun: str | None = None
     rerun_every: int = 50
     ray: str | None = None
+    action_origin: dict | None = None
 
 
 @dataclass(frozen=True)
 class SweepJob:
     """What `sweep` runs: `trials` trainings of `algo` on `env_id` to `timesteps` env steps each, probed every
     `probe_every` steps (None: a quarter of them) on `probe_episodes` episodes, into `out`; on Ray (`ray`: None or
-    "local" for this machine, with `num_cpus` of it, or a cluster's address); `resume` continues `out`'s sweep."""
+    "local" for this machine, with `num_cpus` of it, or a cluster's address); `resume` continues `out`'s sweep.
+    Every trial trains a residual tuner about `action_origin` if one is given (agents.origin)."""
 
     env_id: str
     algo: str = "sac"
@@ -52,6 +55,7 @@ class SweepJob:
     probe_every: int | None = None
     probe_episodes: int = 2
     num_cpus: int | None = None
+    action_origin: dict | None = None
 
 
 @dataclass(frozen=True)

@@ -69,7 +69,7 @@ def _trial(config: dict, settings: dict) -> None:
         train(TrainJob(settings["env_id"], algo=settings["algo"], timesteps=done, n_envs=1,
                        seed=int(config.get("seed", 0)), out=folder, config=settings["config"],
                        resume=(folder / "meta.json").exists(), env_kwargs=settings["env_kwargs"],
-                       hyperparameters=hyperparameters), progress=False)
+                       hyperparameters=hyperparameters, action_origin=settings.get("action_origin")), progress=False)
         error = probe(folder, settings["env_id"], settings["env_kwargs"], settings["probe_episodes"])
         tune.report({METRIC: error, "timesteps": done}, checkpoint=tune.Checkpoint.from_directory(str(folder)))
 
@@ -93,7 +93,8 @@ def sweep(job: SweepJob) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     start_ray(None if job.ray in (None, "local") else job.ray, job.num_cpus)
     settings = {"env_id": env_id, "algo": algo, "timesteps": timesteps, "probe_every": probe_every,
-                "probe_episodes": probe_episodes, "env_kwargs": job.env_kwargs or {}, "config": str(job.config)}
+                "probe_episodes": probe_episodes, "env_kwargs": job.env_kwargs or {}, "config": str(job.config),
+                "action_origin": job.action_origin}
     trainable = tune.with_resources(tune.with_parameters(_trial, settings=settings), {"cpu": 1})
     if job.resume:
         if not tune.Tuner.can_restore(str(out / "tune")):

@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 from stable_baselines3.common.callbacks import CallbackList
+from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from agents.callbacks import Checkpoint, LearningCurve, ProgressBar, StopOnSignal
 from agents.common import (
@@ -32,6 +33,7 @@ from agents.common import (
 )
 from agents.export import export_policy
 from agents.jobs import TrainJob
+from agents.origin import origin_vector, to_env
 from quadmanip_gym.config import load_env_config
 from quadmanip_gym.envs.layout import LAYOUT, action_names, action_ranges, gait_clamp
 from quadmanip_gym.errors import ConfigError, UserError
@@ -47,13 +49,31 @@ class TrainResult:
     policy: Callable[[np.ndarray], np.ndarray]  # the model as trained, in memory: raw observation -> action
 
 
-def _in_memory_policy(model, venv) -> Callable[[np.ndarray], np.ndarray]:
-    """The trained model acting deterministically on raw observations (normalised with the run's statistics)."""
+class VecActionOrigin(VecEnvWrapper):
+    """A vector env whose actions are a residual policy's: each is mapped by `to_env` before the env steps."""
+
+    def __init__(self, venv, origin: np.ndarray):
+        super().__init__(venv)
+        self.origin = origin
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.venv.step_async(to_env(actions, self.origin).astype(actions.dtype))
+
+    def step_wait(self):
+        return self.venv.step_wait()
+
+    def reset(self):
+        return self.venv.reset()
+
+
+def _in_memory_policy(model, venv, origin: np.ndarray | None) -> Callable[[np.ndarray], np.ndarray]:
+    """The trained model acting deterministically on raw observations (normalised with the run's statistics),
+    its actions mapped through the run's action origin (agents.origin)."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     def act(observation: np.ndarray) -> np.ndarray:
         obs = venv.normalize_obs(observation) if isinstance(venv, VecNormalize) else observation
-        return model.predict(np.asarray(obs, dtype=np.float32), deterministic=True)[0]
+        return to_env(model.predict(np.asarray(obs, dtype=np.float32), deterministic=True)[0], origin)
 
     return act
 
@@ -93,6 +113,19 @@ def _settings(folder: Path, job: TrainJob) -> tuple:
             raise UserError(f"--{name} {given} contradicts the checkpoint in {folder}, trained with {recorded}; "
                              f"leave --{name} out to resume it")
     return meta, meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"], meta.get("env_kwargs") or job.env_kwargs
+
+
+def _origin(meta: dict | None, job: TrainJob, names: list[str]) -> np.ndarray | None:
+    """The run's action origin (agents.origin): the checkpoint's on resume (a given one that differs is refused),
+    else the job's."""
+    given = origin_vector(job.action_origin, names)
+    if meta is None:
+        return given
+    recorded = origin_vector(meta.get("action_origin"), names)
+    if given is not None and (recorded is None or not np.array_equal(given, recorded)):
+        raise UserError(f"--action-origin {job.action_origin} contradicts the checkpoint's "
+                        f"({meta.get('action_origin')}); leave it out to resume")
+    return recorded
 
 
 def _model(algo: str, cfg, venv, seed: int, folder: Path, meta: dict | None, hyperparameters: dict | None):
@@ -159,9 +192,14 @@ def train(job: TrainJob, progress: bool = True) -> TrainResult:
     ranges, clamp = action_ranges(env_cfg), gait_clamp(env_cfg)
     if meta is not None:
         check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape, ranges, clamp)
+    names = action_names(env_cfg.mode == "trot")
+    origin = _origin(meta, job, names)
+    if origin is not None:
+        venv = VecActionOrigin(venv, origin)
     model, venv, simulated = _model(algo, cfg, venv, seed, folder, meta, job.hyperparameters)
     settings = {"env_id": env_id, "algo": algo, "seed": seed, "n_envs": n_envs, "env_kwargs": env_kwargs or {},
-                "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp}
+                "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp,
+                "action_origin": None if origin is None else dict(zip(names, origin.tolist()))}
 
     def save(simulated_seconds: float) -> None:
         _save(folder, model, venv, settings | {"simulated_seconds": simulated_seconds})
@@ -179,4 +217,4 @@ def train(job: TrainJob, progress: bool = True) -> TrainResult:
         save(curve.simulated)
         venv.close()
     return TrainResult(folder, int(model.num_timesteps), curve.simulated, time.perf_counter() - start, stop.stopped,
-                       _in_memory_policy(model, venv))
+                       _in_memory_policy(model, venv, origin))

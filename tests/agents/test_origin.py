@@ -1,0 +1,91 @@
+"""A residual tuner (agents.origin): the policy's zero action plays the origin, its box edges stay the env's, and
+every player of a checkpoint (the in-memory policy, TunerPolicy, the NumPy export) maps actions the same way."""
+
+import json
+
+import numpy as np
+import pytest
+
+from agents.evaluate import TunerPolicy
+from agents.export import NumpyPolicy
+from agents.jobs import TrainJob
+from agents.origin import origin_vector, read_origin, to_env
+from agents.train import train
+from quadmanip_gym.envs.layout import action_names
+from quadmanip_gym.errors import UserError
+
+TINY = {"episode_duration": 1.0, "segment_duration": 0.5, "settle": 0.2, "trot_warmup": 0.3}
+SMOKE = {"n_steps": 16, "batch_size": 16, "n_epochs": 1}
+NAMES = action_names(False)
+ORIGIN = {"base_mass_scale": -0.8, "ee_mass_scale": 0.6, "ee_damping_ratio_scale": -0.5}
+
+
+def test_zero_plays_the_origin_and_the_box_edges_stay_the_envs():
+    origin = origin_vector(ORIGIN, NAMES)
+    assert origin.tolist() == [-0.8, 0.0, 0.0, 0.6, 0.0, -0.5]  # unnamed entries: 0, the spec's
+    np.testing.assert_array_equal(to_env(np.zeros(6), origin), origin)
+    np.testing.assert_allclose(to_env(np.ones(6), origin), 1.0)
+    np.testing.assert_allclose(to_env(-np.ones(6), origin), -1.0)
+    grid = np.linspace(-1.0, 1.0, 41)
+    mapped = np.array([to_env(np.full(6, a), origin) for a in grid])
+    assert (np.diff(mapped, axis=0) >= 0).all()  # monotone per entry: no env action is reached twice
+    action = grid[:6]
+    assert to_env(action, None) is action  # no origin: the action itself
+
+
+@pytest.mark.parametrize("origin, word", [({"nope": 0.1}, "nope"), ({"ee_mass_scale": 1.5}, "1.5"),
+                                          ({"ee_mass_scale": float("nan")}, "nan")])
+def test_a_bad_origin_is_refused_naming_it(origin, word):
+    with pytest.raises(UserError, match=word):
+        origin_vector(origin, NAMES)
+
+
+def test_the_origin_flag_reads_an_object_a_file_or_an_evaluations_optuna_vector(tmp_path):
+    assert read_origin(None) is None
+    assert read_origin('{"ee_mass_scale": 0.5}') == {"ee_mass_scale": 0.5}
+    evaluation = tmp_path / "evaluation.json"
+    evaluation.write_text(json.dumps({"optuna": {"best_params": ORIGIN}, "contexts": {}}))
+    assert read_origin(str(evaluation)) == ORIGIN
+    with pytest.raises(UserError, match="action name"):
+        read_origin("[1, 2]")
+
+
+@pytest.fixture(scope="module")
+def residual(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("residual")
+    return folder, train(TrainJob("QuadManip-Stance-v0", timesteps=32, n_envs=1, seed=1, out=folder, env_kwargs=TINY,
+                                  hyperparameters=SMOKE, action_origin=ORIGIN), progress=False)
+
+
+def test_a_residual_tuner_plays_its_origin_through_every_player(residual, make_env):
+    """Trained about an origin, the checkpoint records it; the in-memory policy, TunerPolicy and policy.npz
+    agree to 1e-5 and play the mapped action, not the raw one; a resume with another origin is refused."""
+    tmp_path, result = residual
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    assert meta["action_origin"] == dict(zip(NAMES, origin_vector(ORIGIN, NAMES).tolist()))
+    env = make_env("QuadManip-Stance-v0", **TINY).unwrapped
+    tuner, exported = TunerPolicy(tmp_path, env), NumpyPolicy(tmp_path / "policy.npz")
+    obs, _ = env.reset(seed=0)
+    observations = obs + np.random.default_rng(0).normal(0.0, 0.5, (200, obs.size)).astype(np.float32)
+    want = np.array([tuner(o) for o in observations])
+    np.testing.assert_allclose([exported(o) for o in observations], want, atol=1e-5)
+    np.testing.assert_allclose([result.policy(o) for o in observations], want, atol=1e-5)
+    raw = np.array([tuner.model.predict(tuner.normalizer.normalize_obs(o) if tuner.normalizer else o,
+                                        deterministic=True)[0] for o in observations])
+    np.testing.assert_allclose(want, to_env(raw, tuner.origin), atol=1e-6)  # the map, not the raw action
+    assert np.abs(want - raw).max() > 0.1
+    with pytest.raises(UserError, match="contradicts"):
+        train(TrainJob("QuadManip-Stance-v0", timesteps=48, out=tmp_path, resume=True,
+                       action_origin={"ee_mass_scale": 0.1}), progress=False)
+
+
+def test_the_evaluation_plays_a_residual_tuners_origin_beside_it(residual, tmp_path):
+    """What the residual learned over its start: the origin is a policy row of its own, played as a fixed vector."""
+    from agents.evaluate import evaluate
+    from agents.jobs import EvaluationJob
+
+    doc = evaluate(EvaluationJob("QuadManip-Stance-v0", model=residual[0], episodes=1, out=tmp_path,
+                                 optuna_budget=0.5, env_kwargs=TINY))
+    policies = doc["contexts"]["train_like"]["policies"]
+    assert {"tuner", "origin", "spec"} <= set(policies)
+    assert policies["origin"]["reward_mean"] != policies["spec"]["reward_mean"]  # another vector, really played
