@@ -147,11 +147,13 @@ class TrotGait:
         self._legs = self._legs_numba if compiled else self._legs_numpy  # the per-leg loop's path, chosen once
         self._swinging, self._elapsed = np.zeros(4, dtype=bool), np.zeros(4)  # buffers of the compiled path
         self._acc, self._no_lean = np.zeros((4, 3)), np.zeros(3)
+        # The compiled path's view of the legs (the same arrays, updated in place by the kernel).
+        self._leg_arrays = gait_kernels.Legs(self.in_stance, self.swing_start, self._planned_foothold, self.liftoff,
+                                             self.foothold, self._swinging, self._elapsed, self._acc)
         if compiled:  # compile (or load from numba's disk cache) now, not at the first swing
-            gait_kernels.gait_swings(self.in_stance.copy(), self.swing_start, 0.0, self.in_stance, False,
-                                       self._no_lean, self.foothold, self.liftoff, self.foothold, 0.0, 1.0, 0.0, 0.0,
-                                       0.0, 0.0, self.foothold, np.zeros((12, 1)), np.zeros(1), self._swinging,
-                                       self._elapsed, self._acc)
+            warm = self._leg_arrays._replace(in_stance=self.in_stance.copy())
+            gait_kernels.gait_swings(warm, gait_kernels.SwingShape(0.0, 1.0, 0.0, 0.0, 0.0, 0.0), 0.0, self.in_stance,
+                                     False, self._no_lean, self.foothold, np.zeros((12, 1)), np.zeros(1))
 
     def set_params(self, params: GaitParams, t: float) -> None:
         """Change duty factor or step frequency at time t, keeping each leg's phase continuous."""
@@ -234,11 +236,11 @@ class TrotGait:
                     self._lift_off(leg, t, dyn, v, command_vel, lean)
         p, fp = self.params, self.placement
         retarget = fp.retarget_swing and lean is not None
-        swinging = gait_kernels.gait_swings(
-            self.in_stance, self.swing_start, t, touching, retarget, self._no_lean if lean is None else lean,
-            self._planned_foothold, self.liftoff, self.foothold, fp.swing_height, p.swing_duration,
-            fp.max_touchdown_delay, fp.touchdown_speed, self.kp, self.kd, dyn.contact_points_view, dyn.foot_jac, v,
-            self._swinging, self._elapsed, self._acc)
+        shape = gait_kernels.SwingShape(float(fp.swing_height), float(p.swing_duration), float(fp.max_touchdown_delay),
+                                        float(fp.touchdown_speed), self.kp, self.kd)
+        swinging = gait_kernels.gait_swings(self._leg_arrays, shape, t, touching, retarget,
+                                            self._no_lean if lean is None else lean, dyn.contact_points_view,
+                                            dyn.foot_jac, v)
         return tuple(self.in_stance.tolist()), self._acc if swinging else None
 
     def _lift_off(self, leg: int, t: float, dyn: RobotDynamics, v: np.ndarray, command_vel: np.ndarray, lean) -> None:

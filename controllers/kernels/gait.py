@@ -2,17 +2,45 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from controllers.kernels import jit
 
 
+class SwingShape(NamedTuple):
+    """A swing's settings (floats): apex height [m], duration [s], the longest late touch-down [s], the descent
+    speed below the foothold then [m/s], and the swing PD's gains [1/s^2, 1/s]."""
+
+    height: float
+    duration: float
+    max_delay: float
+    touchdown_speed: float
+    kp: float
+    kd: float
+
+
+class Legs(NamedTuple):
+    """The four legs' gait state, arrays the kernels update in place (lf, lh, rf, rh)."""
+
+    in_stance: np.ndarray  # (4,) bool
+    swing_start: np.ndarray  # (4,) [s]
+    planned_foothold: np.ndarray  # (4, 3) chosen at lift-off, before the lean [m, world]
+    liftoff: np.ndarray  # (4, 3) [m, world]
+    foothold: np.ndarray  # (4, 3) [m, world]
+    swinging: np.ndarray  # (4,) bool, out: in swing this tick
+    elapsed: np.ndarray  # (4,) out: seconds into each swing
+    acc: np.ndarray  # (4, 3) out: desired contact-point accelerations [m/s^2, world]
+
+
 @jit
-def swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, contact_points,
-                        foot_jac, v, acc):
-    """The swing feet's desired contact-point accelerations (4, 3) [m/s^2, world], zero on the other feet: the
-    PD of controllers.gait.TrotGait.update around `swing_reference` (late touch-down: descending at
-    `touchdown_speed` below the foothold), at `elapsed` seconds into each swing."""
+def swing_accelerations(legs, shape, contact_points, foot_jac, v):
+    """The swing feet's desired contact-point accelerations `legs.acc` (4, 3) [m/s^2, world], zero on the other
+    feet: the PD of controllers.gait.TrotGait.update around `swing_reference` (late touch-down: descending at
+    `shape.touchdown_speed` below the foothold), at `legs.elapsed` seconds into each swing."""
+    swinging, elapsed, liftoff, foothold, acc = legs.swinging, legs.elapsed, legs.liftoff, legs.foothold, legs.acc
+    height, duration, touchdown_speed, kp, kd = shape.height, shape.duration, shape.touchdown_speed, shape.kp, shape.kd
     acc[:, :] = 0.0
     rate = 1.0 / duration
     ref_pos, ref_vel, ref_acc = np.empty(3), np.empty(3), np.empty(3)
@@ -51,12 +79,14 @@ def swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, 
             acc[leg, i] = ref_acc[i] + kp * (ref_pos[i] - contact_points[leg, i]) + kd * (ref_vel[i] - vel)
 
 @jit
-def gait_swings(in_stance, swing_start, t, touching, retarget, lean, planned_foothold, liftoff, foothold, height,
-                duration, max_delay, touchdown_speed, kp, kd, contact_points, foot_jac, v, swinging, elapsed, acc):
+def gait_swings(legs, shape, t, touching, retarget, lean, contact_points, foot_jac, v):
     """controllers.gait.TrotGait.update's per-leg loop once the tick's lift-offs are done: each swing foot's
     foothold follows the lean (`retarget`), a swing foot that touched down past half its swing, or is late beyond
-    `max_delay`, stands (`in_stance` is updated), and the others get their swing PD (`swing_accelerations`).
-    Returns whether any foot swings (`acc` is then filled)."""
+    `shape.max_delay`, stands (`legs.in_stance` is updated), and the others get their swing PD
+    (`swing_accelerations`). Returns whether any foot swings (`legs.acc` is then filled)."""
+    in_stance, swing_start, planned_foothold = legs.in_stance, legs.swing_start, legs.planned_foothold
+    foothold = legs.foothold
+    swinging, elapsed, duration, max_delay = legs.swinging, legs.elapsed, shape.duration, shape.max_delay
     any_swinging = False
     for leg in range(4):
         swinging[leg] = False
@@ -72,6 +102,5 @@ def gait_swings(in_stance, swing_start, t, touching, retarget, lean, planned_foo
             continue
         swinging[leg], elapsed[leg], any_swinging = True, into_swing, True
     if any_swinging:
-        swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, touchdown_speed, kp, kd, contact_points,
-                            foot_jac, v, acc)
+        swing_accelerations(legs, shape, contact_points, foot_jac, v)
     return any_swinging

@@ -67,8 +67,9 @@ def test_swing_accelerations_equal_the_numpy_swing_pd(s):
     swinging = np.array([True, False, False, True])
     elapsed = np.full(4, s * duration)
     acc = np.full((4, 3), np.nan)
-    gait_kernels.swing_accelerations(swinging, elapsed, liftoff, foothold, height, duration, speed, kp, kd, contact_points,
-                                foot_jac, v, acc)
+    legs = gait_kernels.Legs(np.zeros(4, dtype=bool), np.zeros(4), foothold, liftoff, foothold, swinging, elapsed, acc)
+    shape = gait_kernels.SwingShape(height, duration, 0.0, speed, kp, kd)
+    gait_kernels.swing_accelerations(legs, shape, contact_points, foot_jac, v)
     for leg in range(4):
         if not swinging[leg]:
             np.testing.assert_array_equal(acc[leg], 0.0)
