@@ -138,7 +138,7 @@ class WholeBodyImpedanceController:
         self.anchor, self.problem, self.layout = None, None, None
 
     def set_impedance(self, impedance: ImpedanceParams) -> None:
-        """Change the rendered template (masses, stiffnesses, dampings)."""
+        """Change the commanded template (masses, stiffnesses, dampings)."""
         self.impedance = impedance
         self._mb = np.array(impedance.base_mass, dtype=float)
         self.base_cost.mass = self._mb

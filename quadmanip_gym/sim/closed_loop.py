@@ -54,7 +54,7 @@ class TickRecord(NamedTuple):
 
 
 class ClosedLoop:
-    """Simulation + controller + reference template, stepped together.
+    """Simulation + controller + the templates it is measured against (`templates`), stepped together.
 
     Args:
         robot: the generated model.
