@@ -16,7 +16,6 @@ import numpy as np
 import pinocchio as pin
 
 LEGS = ("lf", "lh", "rf", "rh")
-LEG_JOINTS = ("haa", "hfe", "kfe")
 ARM_DOF = 7
 
 
@@ -36,11 +35,6 @@ class IndexMap:
     legs_v = slice(6, 18)
     arm_v = slice(18, 25)
     joints_v = slice(6, 25)  # the actuated DoF, in actuator (ctrl) order
-
-    def leg_v(self, leg: str) -> slice:
-        """Velocity slice of one leg's (haa, hfe, kfe)."""
-        i = LEGS.index(leg)
-        return slice(6 + 3 * i, 9 + 3 * i)
 
 
 INDEX = IndexMap()
