@@ -186,14 +186,14 @@ def train(job: TrainJob, progress: bool = True) -> TrainResult:
     n_envs = n_envs or cfg.n_envs
     torch.set_num_threads(1)
     folder.mkdir(parents=True, exist_ok=True)
+    env_cfg = load_env_config(env_id, **(env_kwargs or {}))
+    names = action_names(env_cfg.mode == "trot")
+    origin = _origin(meta, job, names)  # a bad origin is refused before any env is made
     venv = make_vec_env(env_id, n_envs, seed, env_kwargs,
                         {"rerun": job.rerun, "rerun_every": job.rerun_every} if job.rerun else None, ray=job.ray)
-    env_cfg = load_env_config(env_id, **(env_kwargs or {}))
     ranges, clamp = action_ranges(env_cfg), gait_clamp(env_cfg)
     if meta is not None:
         check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape, ranges, clamp)
-    names = action_names(env_cfg.mode == "trot")
-    origin = _origin(meta, job, names)
     if origin is not None:
         venv = VecActionOrigin(venv, origin)
     model, venv, simulated = _model(algo, cfg, venv, seed, folder, meta, job.hyperparameters)

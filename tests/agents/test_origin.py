@@ -89,3 +89,9 @@ def test_the_evaluation_plays_a_residual_tuners_origin_beside_it(residual, tmp_p
     policies = doc["contexts"]["train_like"]["policies"]
     assert {"tuner", "origin", "spec"} <= set(policies)
     assert policies["origin"]["reward_mean"] != policies["spec"]["reward_mean"]  # another vector, really played
+
+
+def test_train_refuses_a_bad_origin_before_making_any_env(tmp_path):
+    with pytest.raises(UserError, match="nope"):
+        train(TrainJob("QuadManip-Stance-v0", timesteps=8, out=tmp_path, action_origin={"nope": 0.1}), progress=False)
+    assert not (tmp_path / "meta.json").exists()
