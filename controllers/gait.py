@@ -236,8 +236,8 @@ class TrotGait:
                     self._lift_off(leg, t, dyn, v, command_vel, lean)
         p, fp = self.params, self.placement
         retarget = fp.retarget_swing and lean is not None
-        shape = gait_kernels.SwingShape(float(fp.swing_height), float(p.swing_duration), float(fp.max_touchdown_delay),
-                                        float(fp.touchdown_speed), self.kp, self.kd)
+        shape = gait_kernels.SwingShape(fp.swing_height, p.swing_duration, fp.max_touchdown_delay, fp.touchdown_speed,
+                                        self.kp, self.kd)
         swinging = gait_kernels.gait_swings(self._leg_arrays, shape, t, touching, retarget,
                                             self._no_lean if lean is None else lean, dyn.contact_points_view,
                                             dyn.foot_jac, v)

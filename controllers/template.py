@@ -161,12 +161,13 @@ class TemplateBank:
         """Give member `name` these gains (a new member starts at rest; an existing one keeps its state)."""
         if drive not in DRIVES:
             raise ValueError(f"template drive {drive!r} is not one of {DRIVES}")
-        if name not in self._members:  # one more row; the members' templates step views of the new array
+        if name in self._members:
+            row = self.index(name)
+        else:  # one more row; the members' templates step views of the new array
+            row = len(self._members)
             self._states = np.concatenate((self._states, np.zeros((1, 3, 4))))
             for i, (template, _) in enumerate(self._members.values()):
                 template.state = self._states[i]
-            self._members[name] = (None, True)
-        row = self.index(name)
         self._members[name] = (ImpedanceTemplate(params, self.dt, self.compiled, self._states[row]), drive == "truth")
 
     def __getitem__(self, name: str) -> ImpedanceTemplate:

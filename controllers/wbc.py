@@ -218,8 +218,8 @@ class WholeBodyImpedanceController:
         if refresh:
             self.refresh(q, v)
         t1 = perf_counter()
-        tick = self.assemble(q, v, ee_force, stance, swing_acc_des)
         pattern, solver, fallback_solver = self._pattern(stance)
+        tick = self._fill(pattern, q, v, ee_force, swing_acc_des)
         problem, layout = pattern.problem, pattern.layout
         t2 = perf_counter()
         result, fallback = solve_with_fallbacks(problem, layout.acc, solver, fallback_solver,
@@ -264,6 +264,9 @@ class WholeBodyImpedanceController:
     def assemble(self, q, v, ee_force, stance=ALL_STANCE, swing_acc_des=None) -> Tick:
         """This tick's references and its contact pattern's QP, filled into `problem` (the assembly stage of
         `compute`, which it is part of: it steps the controller's template by `ee_force`)."""
+        return self._fill(self.pattern_qp(stance), q, v, ee_force, swing_acc_des)
+
+    def _fill(self, pattern: PatternQP, q, v, ee_force, swing_acc_des) -> Tick:
         swing = self._no_swing if swing_acc_des is None else np.ascontiguousarray(swing_acc_des, dtype=float).reshape(-1)
         ee_force = np.ascontiguousarray(ee_force, dtype=float)
         if self.refs.template_anchor:
@@ -271,7 +274,6 @@ class WholeBodyImpedanceController:
         tick = self.refs.tick(self.dyn, self.anchor, self.template.state, q, v, ee_force, swing)
         if self._ee_load is not None:
             tick = tick._replace(ee_force=ee_force + self._ee_load)
-        pattern = self.pattern_qp(stance)
         self.problem, self.layout = pattern.fill(tick), pattern.layout
         return tick
 
