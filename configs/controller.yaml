@@ -38,6 +38,8 @@ fallback_regularization: 1.0e-6
 force_source: sensor           # sensor (wrist F/T, guarded) | observer (arm momentum observer, joint torques)
 observer_gain: 150.0           # [1/s] the observer's bandwidth K (its estimate lags by ~1/K)
 hot_path: numba                # numba (compiled kernels, controllers/kernels/) | numpy (their NumPy twins, what numba is tested equal to)
+ground_model: auto             # auto (flat on the flat floor, feet elsewhere) | flat | feet (controllers.ground)
+ground_smoothing: 0.3          # [s] the anchor's height and tilt, and the pyramids, follow the feet's plane this slowly
 foot_placement:                # trot (controllers.gait)
   swing_height: 0.08           # [m] apex above lift-off
   raibert_gain: 0.1            # [s] foothold correction k (v - v_cmd)

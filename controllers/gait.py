@@ -144,6 +144,7 @@ class TrotGait:
         self._t_offset = 0.0
         self._planned = (True, True, True, True)  # the schedule's stance at the previous tick
         self.compiled = compiled
+        self.ground = None  # the slope footholds follow (controllers.ground.GroundEstimate; None: a flat floor)
         self._legs = self._legs_numba if compiled else self._legs_numpy  # the per-leg loop's path, chosen once
         self._swinging, self._elapsed = np.zeros(4, dtype=bool), np.zeros(4)  # buffers of the compiled path
         self._acc, self._no_lean = np.zeros((4, 3)), np.zeros(3)
@@ -255,7 +256,9 @@ class TrotGait:
         self._planned_foothold[leg] = self.foothold[leg]
         if lean is not None:
             self.foothold[leg, :2] += lean[:2]
-        self.foothold[leg, 2] = self.liftoff[leg, 2]
+        self.foothold[leg, 2] = self.liftoff[leg, 2]  # the ground where the foot left ...
+        if self.ground is not None:  # ... and its slope over the step (controllers.ground.GroundEstimate)
+            self.foothold[leg, 2] += self.ground.rise(self.liftoff[leg], self.foothold[leg])
 
     def _foothold(self, leg: int, com, base_vel, base_yaw: float, command_vel) -> np.ndarray:
         """Raibert: the stance pattern around the centre of mass at touch-down, plus v T_stance / 2 and k (v - v_cmd)."""

@@ -143,12 +143,27 @@ class FrictionPyramids(Ingredient):
 
     def __init__(self, mu: float, f_min: float, f_max: float):
         self.mu, self.f_min, self.f_max = float(mu), float(f_min), float(f_max)
+        self.normal: np.ndarray | None = None  # the ground's normal (None: the world's z, a flat floor)
+
+    def set_normal(self, normal: np.ndarray | None) -> None:
+        """Pyramids about this unit normal [world] from the next `setup` on: |f.t_i| <= mu f.n for two tangents t_i
+        (t_1 the world's x projected on the ground); f_z keeps its bounds (on slopes up to 15 deg, f.n >= 0.97 f_z)."""
+        self.normal = None if normal is None else np.asarray(normal, dtype=float).copy()
 
     def rows(self, layout):
         return Rows(inequality=4 * len(layout.force_feet), bounds=True)
 
+    def _faces(self) -> np.ndarray:
+        if self.normal is None:
+            return self.faces * np.array([1.0, 1.0, self.mu])
+        n = self.normal
+        t1 = np.array([1.0, 0.0, 0.0]) - n[0] * n
+        t1 /= np.linalg.norm(t1)
+        t2 = np.cross(n, t1)
+        return np.array([t1, -t1, t2, -t2]) - self.mu * n
+
     def setup(self, layout, block):
-        faces = self.faces * np.array([1.0, 1.0, self.mu])
+        faces = self._faces()
         for k in range(len(layout.force_feet)):
             block.G[4 * k : 4 * k + 4, layout.force.start + 3 * k : layout.force.start + 3 * k + 3] = faces
         block.g_lo[:], block.g_hi[:] = -INF, 0.0

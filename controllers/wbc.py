@@ -1,13 +1,11 @@
 """The whole-body impedance controller (eqs. 4-26): references, QP, torques.
 
-Each tick: refresh the dynamics at (q, v); compute the desired base wrench (eqs.
-5-6) and the EE's desired acceleration from the template (eq. 8, with the full
-floating-base EE Jacobian; the EE spring's other end is the template's base, which the
-controller integrates from the measured force, or the actual base as in the paper);
-update the QP ingredients of the tick's contact pattern; solve; return the joint
-torques of eq. 26. `hot_path` picks the numba kernels or their NumPy twins. A failed
-solve goes down `solver.solve_with_fallbacks`; every fallback is reported.
-"""
+Each tick: refresh the dynamics at (q, v); compute the desired base wrench (eqs. 5-6) and the EE's desired
+acceleration from the template (eq. 8, with the full floating-base EE Jacobian; the EE spring's other end is the
+template's base, which the controller integrates from the measured force, or the actual base as in the paper);
+update the QP ingredients of the tick's contact pattern; solve; return the joint torques of eq. 26. `hot_path`
+picks the numba kernels or their NumPy twins. A failed solve goes down `solver.solve_with_fallbacks`; every
+fallback is reported."""
 
 from __future__ import annotations
 
@@ -150,11 +148,8 @@ class WholeBodyImpedanceController:
         self.template.reset(state)
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> TemplateAnchor:
-        """Anchor the template at the current state and hold the current torques as the fallback.
-
-        The base's rotational inertia in the cost is the robot's composite rotational
-        inertia about its centre of mass at this posture (diagonal, world axes).
-        """
+        """Anchor the template at the current state and hold the current torques as the fallback. The base's
+        rotational inertia in the cost is the robot's composite one about its centre of mass here (diagonal, world)."""
         self.dyn.update(q, v)
         model, data = self.dyn.model, self.dyn.data
         pin.ccrba(model, data, q, v)
@@ -171,9 +166,8 @@ class WholeBodyImpedanceController:
         return self.anchor
 
     def set_ee_load(self, load: np.ndarray | None) -> None:
-        """A static force [N, world] at the EE besides the push, e.g. a payload's weight identified at standstill
-        (the force source was zeroed there): the dynamics rows get it added to the measured force, the template
-        does not (it renders the push alone). None: no load."""
+        """A static force [N, world] at the EE besides the push (e.g. a payload's weight, identified at standstill):
+        the dynamics rows add it to the measured force, the template renders the push alone. None: no load."""
         self._ee_load = None if load is None else np.array(load, dtype=float)
 
     @property
@@ -191,6 +185,12 @@ class WholeBodyImpedanceController:
         t0 = perf_counter()
         self.dyn.update(q, v)
         self._dynamics_us = 1e6 * (perf_counter() - t0)
+
+    def set_ground_normal(self, normal: np.ndarray | None) -> None:
+        """Friction pyramids about this ground normal [world] (None: the world's z) in every contact pattern."""
+        self.friction.set_normal(normal)
+        for pattern, _, _ in set(self._per_pattern.values()):  # patterns made so far; new ones set it up
+            self.friction.setup(pattern.layout, pattern.block(self.friction))
 
     def move_anchor(self, base_pos: np.ndarray, base_vel: np.ndarray) -> None:
         """Move the base template's anchor (a commanded walk): x_b^d and xd_b^d [m, m/s, world]."""
@@ -277,8 +277,7 @@ class WholeBodyImpedanceController:
         return tick
 
     def posture_error(self, q: np.ndarray) -> np.ndarray:
-        """N (q_a^d - q_a) [rad] at the last refresh: the part of the arm's posture error that the EE task leaves
-        to the posture task. It is zero where the posture task has put the arm (at rest: its equilibrium)."""
+        """N (q_a^d - q_a) [rad] at the last refresh: the arm's posture error the EE task leaves to the posture task."""
         return self.refs.null_space(self.dyn) @ (self.anchor.arm_posture - q[self.dyn.index.arm_q])
 
     def pattern_qp(self, stance) -> PatternQP:

@@ -11,10 +11,11 @@ from pathlib import Path
 from typing import Annotated, Literal, TypeVar
 
 import yaml
-from pydantic import Field, ValidationError, model_validator
+from pydantic import BeforeValidator, Field, ValidationError, model_validator
 
 from controllers.params import Strict
 from quadmanip_gym.errors import ConfigError
+from quadmanip_gym.terrain import Flat, Terrain, parse_terrain
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Vec3 = tuple[Finite, Finite, Finite]
@@ -158,6 +159,10 @@ class RewardWeights(Strict):
     scale_floor: Annotated[float, Field(gt=0, le=1, description="[m] smallest error scale (weak pushes)")]
 
 
+def _terrain(value):
+    return value if value == "random" else parse_terrain(value)
+
+
 class EnvConfig(Strict):
     """One environment id's settings (a section of `configs/envs.yaml` over its `common` part)."""
 
@@ -181,6 +186,8 @@ class EnvConfig(Strict):
     # (sampling.clamp_to_renderable; info["clamped"]). False commands the action's gains as they are, e.g. to
     # measure what the shield costs where it binds.
     shield: bool = True
+    # The ground (quadmanip_gym.terrain): a kind's name or spec, or "random" (a terrain drawn per episode).
+    terrain: Annotated[Terrain | Literal["random"], BeforeValidator(_terrain)] = Flat()
     # Keys of configs/controller.yaml this env's controller replaces (the env's `controller_overrides` win).
     controller: dict[str, Annotated[float | str | bool | None, Field()]] = Field(default_factory=dict)
 

@@ -18,16 +18,16 @@ allow (`sampling.clamp_to_renderable`; `info["clamped"]` names them).
 reset(options=...) keys: "spec" (any of the six gains), "force" (a force profile's own fields,
 e.g. {"kind": "step", "magnitude": 40, "direction": [0, 1, 0], "onset": 1.0}), "command" ([vx,
 vy] m/s, trot), "plant" (any ranged value of the robot's plant, e.g. {"sensor": {"delay_ms": 3}},
-or a "sensor_fault"). The plant (`plant`: ideal | realistic | random, per episode) stands between the
+or a "sensor_fault"), "terrain" (quadmanip_gym.terrain, e.g. {"kind": "slope", "angle_deg": 10}; the env's
+`terrain` otherwise: flat, a spec, or random per episode). The plant (`plant`: ideal | realistic | random, per episode) stands between the
 controller and MuJoCo; the reward reads the truth. `info` of reset: the spec, the force profile, the
-command and the plant; of step: every
+command, the plant and the terrain; of step: every
 reward term, the errors against the spec (dimensionless and per axis in mm) and against the
 commanded template, the commanded deviation from the spec, and the actuators' figures.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -37,8 +37,8 @@ from controllers.gait import PAPER_GAITS, GaitParams
 from controllers.params import ControllerParams
 from quadmanip_gym.config import EnvConfig
 from quadmanip_gym.envs import reward
-from quadmanip_gym.envs.episode import Counters, Episode, score
-from quadmanip_gym.envs.layout import GAIN_ACTIONS, OBSERVATION, SPEC_KEYS, action_names, to_physical
+from quadmanip_gym.envs.episode import Counters, Episode, observe, score
+from quadmanip_gym.envs.layout import GAIN_ACTIONS, OBSERVATION, action_names, to_physical
 from quadmanip_gym.envs.sampling import (
     check_options,
     clamp_gait,
@@ -53,6 +53,7 @@ from quadmanip_gym.sim.closed_loop import ClosedLoop
 from quadmanip_gym.sim.plant_params import PlantParams
 from quadmanip_gym.sim.robot import Robot
 from quadmanip_gym.sim.simulation import SimulationDiverged
+from quadmanip_gym.terrain import Flat, Terrain, sample_terrain
 from quadmanip_gym.viz.rendering import RENDER_MODES, EnvRenderer, markers
 
 PAPER_SPEC = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0,
@@ -110,10 +111,8 @@ class QuadManipEnv(gym.Env):
         self._names = action_names(self.trot)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self._names),), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBSERVATION.size,), dtype=np.float32)
-        gait = _paper_gait("gp2") if self.trot else None
-        self.loop = ClosedLoop(robot, self.params, impedance(self.paper_spec), settle=self.cfg.settle, gait=gait,
-                               warmup=self.cfg.trot_warmup)
-        self._renderer = EnvRenderer(self.loop.sim, render_mode, fps=render_fps, realtime=render_realtime)
+        self._robot, self._render_args = robot, (render_mode, render_fps, render_realtime)
+        self._use_terrain(Flat() if self.cfg.terrain == "random" else self.cfg.terrain)
         self.metadata = {**self.metadata, "render_fps": self._renderer.fps}
         self._logger = None
         if rerun:
@@ -122,6 +121,19 @@ class QuadManipEnv(gym.Env):
             self._logger = RerunLogger(robot, rerun, app_id=env_id, episodes_every=rerun_every)
         self.spec_gains = dict(self.paper_spec)  # this episode's spec (`spec` is Gymnasium's EnvSpec)
         self._episode = None  # set by reset
+
+    def _use_terrain(self, terrain: Terrain) -> None:
+        """The loop (and its renderer) on this terrain, rebuilt only when the terrain changes."""
+        if getattr(self, "terrain", None) == terrain:
+            return
+        if getattr(self, "_renderer", None) is not None:
+            self._renderer.close()
+        self.terrain = terrain
+        gait = _paper_gait("gp2") if self.trot else None
+        self.loop = ClosedLoop(self._robot, self.params, impedance(self.paper_spec), settle=self.cfg.settle,
+                               gait=gait, warmup=self.cfg.trot_warmup, terrain=terrain)
+        mode, fps, realtime = self._render_args
+        self._renderer = EnvRenderer(self.loop.sim, mode, fps=fps, realtime=realtime)
 
     # ----- mapping between actions and gains -----
 
@@ -160,6 +172,8 @@ class QuadManipEnv(gym.Env):
         force = pinned["force"] if "force" in pinned else sample_force(rng, cfg, self.spec_gains)
         command = sample_command(rng, cfg) if self.trot else np.zeros(2)
         command = pinned.get("command", command)
+        # Drawn last, so that a flat env's draws are what they were before terrain existed.
+        self._use_terrain(pinned.get("terrain") or (sample_terrain(rng) if cfg.terrain == "random" else cfg.terrain))
         if self.trot:
             self.loop.set_command(command)
             self.loop.gait_params = _paper_gait("gp2")
@@ -177,7 +191,7 @@ class QuadManipEnv(gym.Env):
             self._renderer.restart(self.loop.time, markers(self.loop.sim, force.force(self.loop.time), zero, zero))
         return self._observation(), {"robot": self.robot_name, "spec": dict(self.spec_gains), "force_profile": force.model_dump(),
                                      "command_velocity": command.tolist(), "plant": plant.model_dump(),
-                                     "error_scale_m": list(self._episode.scale)}
+                                     "terrain": self.terrain.model_dump(), "error_scale_m": list(self._episode.scale)}
 
     def step(self, action):
         if self._episode is None:
@@ -258,26 +272,7 @@ class QuadManipEnv(gym.Env):
         return rows[:filled], reason
 
     def _observation(self) -> np.ndarray:
-        ep, loop = self._episode, self.loop
-        dyn, ref, rec = loop.controller.dyn, loop.controller.anchor, ep.last_record  # the controller's view
-        v = loop.measured_velocity
-        phase = loop.gait.phase(loop.time)[0] if self.trot and loop.gait is not None else None
-        action = np.zeros(8)
-        action[: len(ep.action)] = ep.action
-        return OBSERVATION.pack(
-            spec=np.log10([self.spec_gains[k] for k in SPEC_KEYS]),
-            force_mean=ep.force_stats[:3] / 50.0, force_std=ep.force_stats[3:] / 50.0,
-            base_displacement=10.0 * (dyn.base_pos - ref.base_pos),
-            base_velocity=dyn.base_rotation @ v[:3],
-            ee_displacement=10.0 * (rec.ee_seen if rec is not None else np.zeros(3)),
-            ee_velocity=dyn.ee_jac @ v,
-            gait_phase=(0.0, 0.0) if phase is None else (math.sin(2 * math.pi * phase), math.cos(2 * math.pi * phase)),
-            stance=np.asarray(loop.stance, dtype=float),
-            seen_error=ep.errors,
-            action=action,
-            command=ep.command,
-            time=loop.time / self.cfg.episode_duration,
-        )
+        return observe(self._episode, self.loop, self.spec_gains, self.trot, self.cfg.episode_duration)
 
     def set_rng(self, generator: np.random.Generator) -> None:
         """Continue from a saved random stream (resuming training)."""

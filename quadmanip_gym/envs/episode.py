@@ -11,7 +11,7 @@ from controllers.params import ImpedanceParams
 from quadmanip_gym import metrics
 from quadmanip_gym.config import EnvConfig
 from quadmanip_gym.envs import reward
-from quadmanip_gym.envs.layout import SPEC_KEYS
+from quadmanip_gym.envs.layout import OBSERVATION, SPEC_KEYS
 from quadmanip_gym.envs.sampling import push_magnitude
 from quadmanip_gym.sim.closed_loop import ClosedLoop
 
@@ -93,3 +93,27 @@ def score(rows: np.ndarray, reason: str, before: Counters, loop: ClosedLoop, cfg
         "simulated_time": loop.time,
         "segment_seconds": seconds,
     }
+
+
+def observe(ep: Episode, loop: ClosedLoop, spec_gains: dict, trot: bool, episode_duration: float) -> np.ndarray:
+    """The env's observation (quadmanip_gym.envs.layout.OBSERVATION) of the episode so far: what the robot can
+    measure, from the controller's view."""
+    dyn, ref, rec = loop.controller.dyn, loop.controller.anchor, ep.last_record
+    v = loop.measured_velocity
+    phase = loop.gait.phase(loop.time)[0] if trot and loop.gait is not None else None
+    action = np.zeros(8)
+    action[: len(ep.action)] = ep.action
+    return OBSERVATION.pack(
+        spec=np.log10([spec_gains[k] for k in SPEC_KEYS]),
+        force_mean=ep.force_stats[:3] / 50.0, force_std=ep.force_stats[3:] / 50.0,
+        base_displacement=10.0 * (dyn.base_pos - ref.base_pos),
+        base_velocity=dyn.base_rotation @ v[:3],
+        ee_displacement=10.0 * (rec.ee_seen if rec is not None else np.zeros(3)),
+        ee_velocity=dyn.ee_jac @ v,
+        gait_phase=(0.0, 0.0) if phase is None else (math.sin(2 * math.pi * phase), math.cos(2 * math.pi * phase)),
+        stance=np.asarray(loop.stance, dtype=float),
+        seen_error=ep.errors,
+        action=action,
+        command=ep.command,
+        time=loop.time / episode_duration,
+    )

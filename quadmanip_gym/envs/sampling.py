@@ -17,8 +17,9 @@ from quadmanip_gym.envs.layout import SPEC_KEYS
 from quadmanip_gym.errors import ConfigError, OptionError
 from quadmanip_gym.sim.plant_params import PlantParams
 from quadmanip_gym.sim.pushes import ChirpForce, ForceProfile, ImpulseForce, RampForce, StepForce
+from quadmanip_gym.terrain import parse_terrain
 
-OPTION_KEYS = ("spec", "force", "command", "plant")
+OPTION_KEYS = ("spec", "force", "command", "plant", "terrain")
 LOG_SAMPLED = {"base_mass", "base_stiffness", "ee_mass", "ee_stiffness"}
 _FORCE = TypeAdapter(ForceProfile)
 
@@ -150,7 +151,8 @@ def sample_command(rng: np.random.Generator, cfg: EnvConfig) -> np.ndarray:
 def check_options(options: dict | None, cfg: EnvConfig, env_id: str,
                   plant_ranges: dict[str, tuple[float, float]] | None = None) -> dict:
     """Validated reset options: {"spec": {key: value}, "force": {profile fields}, "command": [vx, vy],
-    "plant": {group: {key: value}} (or {"group.key": value}), checked against `plant_ranges`}.
+    "plant": {group: {key: value}} (or {"group.key": value}), checked against `plant_ranges`, "terrain": a
+    quadmanip_gym.terrain spec (a kind's name, a dict)}.
 
     A spec may name some of its six keys (the others are sampled); every value must lie in the
     env's spec range. The force is a force profile's own fields (`kind` picks which). The command
@@ -174,6 +176,11 @@ def check_options(options: dict | None, cfg: EnvConfig, env_id: str,
         out["command"] = _check_command(options["command"], cfg, env_id)
     if "plant" in options:
         out["plant"] = check_plant(options["plant"], plant_ranges or {}, env_id)
+    if "terrain" in options:
+        try:
+            out["terrain"] = parse_terrain(options["terrain"])
+        except ConfigError as err:
+            raise OptionError(f"{env_id}: bad terrain option: {err}") from None
     return out
 
 

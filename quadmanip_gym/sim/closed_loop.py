@@ -1,19 +1,16 @@
 """The robot in MuJoCo under the whole-body controller, with the template as the reference.
 
-`ClosedLoop.tick` is the 1 kHz loop: read the state x_k and the wrist sensor
-(which holds the force of the previous step, F_{k-1}), solve the QP, apply the
-torques and the push F_k, step MuJoCo, then advance the templates of `templates` (a
-controllers.template.TemplateBank) with F_k, the force that acted on the robot (the
-simulator's truth, not what was sensed), or with what the controller used, by member.
-So reference and robot start from the same rest state and see the same input, and the
-record of tick k pairs the robot's x_k with the templates' states at t_k. The bank's
-"commanded" member renders the gains in force; a user adds others (the env: its spec).
+`ClosedLoop.tick` is the 1 kHz loop: read the state x_k and the wrist sensor (which holds the force of the previous
+step, F_{k-1}), solve the QP, apply the torques and the push F_k, step MuJoCo, then advance the templates of
+`templates` (a controllers.template.TemplateBank) with F_k, the force that acted on the robot (the simulator's truth,
+not what was sensed), or with what the controller used, by member. So reference and robot start from the same rest
+state and see the same input, and the record of tick k pairs the robot's x_k with the templates' states at t_k. The
+bank's "commanded" member renders the gains in force; a user adds others (the env: its spec).
 
-With a plant (quadmanip_gym.sim.plant) the controller sees the state, the force and
-the joint torques through it, and its torques reach MuJoCo through the plant's
-actuators (`senses`, quadmanip_gym.sim.senses); the record stays the truth. The ideal
-plant is no plant: the loop then runs exactly as without one.
-"""
+With a plant (quadmanip_gym.sim.plant) the controller sees the state, the force and the joint torques through it, and
+its torques reach MuJoCo through the plant's actuators (`senses`, quadmanip_gym.sim.senses); the record stays the
+truth. The ideal plant is no plant: the loop then runs exactly as without one. On a terrain (quadmanip_gym.terrain)
+a trot follows the ground its feet find (controllers.ground, `ground_model`)."""
 
 from __future__ import annotations
 
@@ -22,6 +19,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from controllers.gait import GaitParams, TrotGait, push_lean
+from controllers.ground import GroundFollower
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.state import yaw_angle, yaw_matrix
 from controllers.template import TemplateBank
@@ -33,6 +31,7 @@ from quadmanip_gym.sim.plant_params import PlantParams
 from quadmanip_gym.sim.robot import Robot
 from quadmanip_gym.sim.senses import Senses
 from quadmanip_gym.sim.simulation import Simulation
+from quadmanip_gym.terrain import Terrain
 
 PROGRESS_EVERY = 100  # ticks between two progress reports of `ClosedLoop.run`
 
@@ -67,20 +66,14 @@ class ClosedLoop:
             trotting run starts in a steady gait rather than with its first steps.
         plant: sensors, actuators, estimator and model mismatch between controller and MuJoCo
             (None or an ideal one: none); `set_plant` gives it a noise stream other than seed 0.
+        terrain: the ground (quadmanip_gym.terrain; None: the flat floor).
     """
 
-    def __init__(
-        self,
-        robot: Robot,
-        params: ControllerParams,
-        impedance: ImpedanceParams,
-        settle: float = 0.5,
-        gait: GaitParams | None = None,
-        warmup: float = 0.0,
-        plant: PlantParams | None = None,
-    ):
+    def __init__(self, robot: Robot, params: ControllerParams, impedance: ImpedanceParams, settle: float = 0.5,
+                 gait: GaitParams | None = None, warmup: float = 0.0, plant: PlantParams | None = None,
+                 terrain: Terrain | None = None):
         self.compiled = params.hot_path == "numba"  # the gait and the templates follow the controller's path
-        self.sim = Simulation(robot)
+        self.sim = Simulation(robot, terrain)
         self.gait_params = gait
         self.warmup = float(warmup)  # [s] of trot before t = 0 (with a gait)
         self.gait: TrotGait | None = None
@@ -93,16 +86,17 @@ class ClosedLoop:
         self.templates = TemplateBank(params.control_period, self.compiled)
         self.templates.set("commanded", impedance)
         self.events = Events(robot.index.n_leg_joints, robot.index.n_joints, robot.config.fall_height)
+        self.ground: GroundFollower | None = None  # with a gait on ground read from the feet (params.ground_model)
+        self._reads_ground = params.ground_model == "feet" or (
+            params.ground_model == "auto" and self.sim.terrain.kind != "flat")
         self.senses = Senses(self.sim, self.controller, params, robot.foot_radius)
         self.senses.set_plant(plant, 0)
         self._inverse_speed_limits = 1.0 / robot.velocity_limits
         self._timestep = robot.mj_model.opt.timestep  # [s]
         self._substeps = round(params.control_period / self._timestep)
         if self._substeps < 1 or abs(self._substeps * robot.mj_model.opt.timestep - params.control_period) > 1e-12:
-            raise ValueError(
-                f"control_period {params.control_period} s must be a whole multiple of the timestep "
-                f"{robot.mj_model.opt.timestep} s"
-            )
+            raise ValueError(f"control_period {params.control_period} s must be a whole multiple of the timestep "
+                             f"{robot.mj_model.opt.timestep} s")
         self.t0 = 0.0
         self.stance = ALL_STANCE
         self._touching = np.ones(4, dtype=bool)
@@ -133,14 +127,12 @@ class ClosedLoop:
     def reset(self, qpos: np.ndarray | None = None, qvel: np.ndarray | None = None) -> None:
         """Start at the standing keyframe (or a given state), settle, then anchor controller and template."""
         self.sim.reset(qpos, qvel)
-        self.gait = None  # the settle is a stance; a gait (re)starts at t = 0
+        self.gait, self.ground = None, None  # the settle is a stance; a gait (re)starts at t = 0
         self.stance = ALL_STANCE
         self.senses.reset()
         for _ in range(round(self.settle / self.params.control_period)):
             self._control_and_step(np.zeros(3), ALL_STANCE, None)
-        self.controller.reset(*self.senses.state())
-        self.feet_at_start = self.controller.dyn.contact_points.copy()  # contact points at t = 0 [m, world]
-        self._base_start = self.controller.anchor.base_pos.copy()
+        self._anchor()
         self._ground_height = float(self.feet_at_start[:, 2].mean())  # [m] a flat floor
         if self.gait_params is not None:
             dyn = self.controller.dyn
@@ -150,16 +142,15 @@ class ClosedLoop:
             self.gait = TrotGait(self.gait_params, p.foot_placement, nominal, p.swing_stiffness, p.swing_damping,
                                  compiled=self.compiled)
             self.gait.reset(0.0)
-        self.t0 = self.sim.time
+            if self._reads_ground:
+                self.ground = GroundFollower(self.controller, self.gait, p.control_period, p.ground_smoothing)
+                self.ground.reset(self.feet_at_start)
         if self.gait is not None and self.warmup > 0:
             # Trot without a push until the gait is steady, then anchor again: t = 0 falls mid-trot.
             for _ in range(round(self.warmup / self.params.control_period)):
                 self._control_and_step(np.zeros(3), ALL_STANCE, None)
             self.gait.shift_time(-self.time)
-            self.controller.reset(*self.senses.state())
-            self._base_start = self.controller.anchor.base_pos.copy()
-            self.feet_at_start = self.controller.dyn.contact_points.copy()
-            self.t0 = self.sim.time
+            self._anchor()
         self._slip = np.zeros(12)  # integrated sliding of each stance foot since t = 0 [m, world]
         self.senses.tare()
         truth = self.senses.truth
@@ -170,6 +161,15 @@ class ClosedLoop:
         self.start_position = self.sim.base_position()  # [m, world] at t = 0
         self.templates.reset()
         self.events = Events(self.events.n_leg_joints, self.events.n_joints, self.events.fall_height)
+
+    def _anchor(self) -> None:
+        """Anchor the controller's template (and the ground it follows) at the current state: t = 0 is now."""
+        self.controller.reset(*self.senses.state())
+        self.feet_at_start = self.controller.dyn.contact_points.copy()  # contact points at t = 0 [m, world]
+        self._base_start = self.controller.anchor.base_pos.copy()
+        if self.ground is not None:
+            self.ground.reset(self.feet_at_start)
+        self.t0 = self.sim.time
 
     def set_command(self, planar_velocity) -> None:
         """Commanded planar base velocity [m/s, world] for the trot (the base template's anchor moves with it)."""
@@ -204,12 +204,16 @@ class ClosedLoop:
         ctrl = self.controller
         ctrl.refresh(q, v)
         dyn, t, command = ctrl.dyn, self.time, self.command_velocity
-        if self._moving:
+        ground = self.ground
+        if self._moving and ground is None:
             ctrl.move_anchor(self._base_start + command * t, command)
-        lean = push_lean(measured, dyn.ee_pos[2] - self._ground_height, ctrl.weight)
+        below = self._ground_height if ground is None else ground.estimate.height(dyn.base_pos[0], dyn.base_pos[1])
+        lean = push_lean(measured, dyn.ee_pos[2] - below, ctrl.weight)
         self._touching = self.sim.foot_contacts()
         stance, swing_acc = self.gait.update(t, dyn, v, self._touching, command, lean)
         self.stance = stance
+        if ground is not None:  # touch-downs, then the anchor walked, raised and tilted with the feet's plane
+            ground.tick(stance, dyn.contact_points, self._base_start + command * t, command)
         return ctrl.compute(q, v, measured, stance, swing_acc, refresh=False)
 
     def tick(self, force: np.ndarray, stance=ALL_STANCE, swing_acc: np.ndarray | None = None) -> TickRecord:
@@ -241,7 +245,7 @@ class ClosedLoop:
         self._slip += contact_velocity * self._mask_dt(planted)
         self.templates.step(force, measured)  # F_k, what acted during this tick (or what the controller used)
         self.events.record(out)
-        self.events.check_fall(body.base_pos, body.base_rotation)
+        self.events.check_fall(body.base_pos, body.base_rotation, self.sim.ground_height(body.base_pos))
         return TickRecord(t, measured, force, base, base_ref, ee, ee_ref, out, base_seen, ee_seen, templates)
 
     @one_blas_thread
@@ -286,7 +290,6 @@ class ClosedLoop:
 
     def _mask_dt(self, stance: tuple[bool, ...]) -> np.ndarray:
         """(12,) control period on the rows of stance feet, 0 on swing feet (cached per pattern)."""
-        mask = self._masks.get(stance)
-        if mask is None:
-            mask = self._masks[stance] = np.repeat(np.asarray(stance, dtype=float), 3) * self.params.control_period
-        return mask
+        if stance not in self._masks:
+            self._masks[stance] = np.repeat(np.asarray(stance, dtype=float), 3) * self.params.control_period
+        return self._masks[stance]

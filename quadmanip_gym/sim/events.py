@@ -50,15 +50,16 @@ class Events:
             self.failure_reasons[key] = self.failure_reasons.get(key, 0) + 1
         self.torque_limit_hits += out.torque_saturated
 
-    def check_fall(self, base_pos: np.ndarray, base_rotation: np.ndarray) -> None:
-        """Base height or tilt (of the true state x_k) beyond the thresholds is a fall, with its reason."""
-        height, up = float(base_pos[2]), float(base_rotation[2, 2])  # up: cosine of the tilt
+    def check_fall(self, base_pos: np.ndarray, base_rotation: np.ndarray, ground: float = 0.0) -> None:
+        """Base height above the `ground` under it [m] or tilt (of the true state x_k) beyond the thresholds is a
+        fall, with its reason."""
+        height, up = float(base_pos[2]) - ground, float(base_rotation[2, 2])  # up: cosine of the tilt
         if self.fell or (height >= self.fall_height and up >= _COS_FALL_TILT):
             return
         tilt = float(np.arccos(np.clip(up, -1.0, 1.0)))
         self.fell = True
         if height < self.fall_height:
-            self.fall_reason = f"base height {height:.3f} m < {self.fall_height} m"
+            self.fall_reason = f"base height {height:.3f} m above the ground < {self.fall_height} m"
         else:
             self.fall_reason = f"base tilt {tilt:.3f} rad > {FALL_TILT} rad"
 

@@ -16,6 +16,8 @@ from controllers.state import BASE_POS_Q, BASE_QUAT_Q, JOINTS_V, mujoco_to_pinoc
 from quadmanip_gym.sim.mjcf import BASE_BODY, EE_BODY, EE_SITE, FORCE_SENSOR, STAND_KEY
 from quadmanip_gym.sim.plant_params import ModelMismatch
 from quadmanip_gym.sim.robot import Robot
+from quadmanip_gym.sim.terrain_model import ground_of, terrain_model
+from quadmanip_gym.terrain import Flat, Terrain
 
 
 def apply_mismatch(model: mujoco.MjModel, nominal: mujoco.MjModel, mismatch: ModelMismatch, trunk: str,
@@ -41,12 +43,15 @@ class SimulationDiverged(RuntimeError):
 
 
 class Simulation:
-    """One MuJoCo model and data of the robot on the floor."""
+    """One MuJoCo model and data of the robot on the ground (a flat floor, or a terrain of
+    quadmanip_gym.terrain: every geom of the world body is ground)."""
 
-    def __init__(self, robot: Robot):
+    def __init__(self, robot: Robot, terrain: Terrain | None = None):
         self.robot = robot
-        self.model = copy.deepcopy(robot.mj_model)  # its own: a plant's model mismatch changes masses
-        self._nominal = robot.mj_model
+        self.terrain = terrain or Flat()
+        self._nominal = terrain_model(robot, self.terrain)
+        self.ground = None if self.terrain.kind == "flat" else ground_of(self.terrain, robot.config.friction)
+        self.model = copy.deepcopy(self._nominal)  # its own: a plant's model mismatch changes masses
         self._mismatched = False
         self._extra_damping = np.zeros(self.model.nu)
         self.data = mujoco.MjData(self.model)
@@ -55,7 +60,7 @@ class Simulation:
         self.base_body_id = self.model.body(BASE_BODY).id
         self.foot_site_ids = [self.model.site(s).id for s in robot.foot_sites]
         self.foot_geom_ids = [self.model.geom(s).id for s in robot.foot_sites]
-        self.floor_geom_id = self.model.geom("floor").id
+        self._is_ground = (self.model.geom_bodyid == 0).tolist()  # geom id -> is it the world's (the ground)
         self._leg_of_geom = [4] * self.model.ngeom  # geom id -> leg index of a foot sphere, 4 for any other geom
         for leg, geom in enumerate(self.foot_geom_ids):
             self._leg_of_geom[geom] = leg
@@ -169,25 +174,29 @@ class Simulation:
         computes kinematics before integrating, so after a step this is the previous state's)."""
         return self.data.site_xpos[self.foot_site_ids].copy()
 
+    def ground_height(self, point: np.ndarray) -> float:
+        """The terrain's true height [m] under a world point (0 on the flat floor): what a fall is measured from."""
+        return 0.0 if self.ground is None else float(self.ground.height(point[0], point[1]))
+
     def foot_contacts(self) -> np.ndarray:
-        """(4,) bool: is each foot sphere touching the floor."""
-        floor, leg_of = self.floor_geom_id, self._leg_of_geom
+        """(4,) bool: is each foot sphere touching the ground."""
+        ground, leg_of = self._is_ground, self._leg_of_geom
         touching = [False] * 5  # the fifth: any other geom
         for g1, g2 in self.data.contact.geom[: self.data.ncon].tolist():
-            if g1 == floor:
+            if ground[g1]:
                 touching[leg_of[g2]] = True
-            elif g2 == floor:
+            elif ground[g2]:
                 touching[leg_of[g1]] = True
         return np.array(touching[:4])
 
     def foot_contact_forces(self) -> np.ndarray:
-        """(4, 3) force the floor applies to each foot [N, world], legs lf, lh, rf, rh (zero off the ground)."""
+        """(4, 3) force the ground applies to each foot [N, world], legs lf, lh, rf, rh (zero off the ground)."""
         out, wrench = np.zeros((4, 3)), np.zeros(6)
         d = self.data
         for i in range(d.ncon):
             c = d.contact[i]
             for leg, geom in enumerate(self.foot_geom_ids):
-                if geom in (c.geom1, c.geom2) and self.floor_geom_id in (c.geom1, c.geom2):
+                if geom in (c.geom1, c.geom2) and (self._is_ground[c.geom1] or self._is_ground[c.geom2]):
                     mujoco.mj_contactForce(self.model, d, i, wrench)  # in the contact frame, on geom2 by geom1
                     force = c.frame.reshape(3, 3).T @ wrench[:3]
                     out[leg] += force if c.geom2 == geom else -force

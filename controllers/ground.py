@@ -1,0 +1,141 @@
+"""The ground as the feet found it: what a legged robot without a map knows of the terrain.
+
+Each foot's last `HISTORY` touch-down points (at reset: where each foot stands) and the least-squares plane through
+them, z = c + gx x + gy y. The gait's footholds follow its slope from their lift-off; the friction pyramids, the base template's
+anchor height and the trunk's reference tilt follow a smoothed copy of it (time constant `smoothing`), so that a
+touch-down on a step moves the references gradually rather than in one tick.
+
+The template itself stays in the world frame, gravity-aligned, as in the paper: the plane moves where the
+template is anchored (the base's desired height and orientation), not the directions it renders along.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+HISTORY = 3  # touch-downs per foot in the plane: on rough ground one step's height is noise
+
+
+def plane_through(points: np.ndarray) -> np.ndarray:
+    """(3,) coefficients (c, gx, gy) of the least-squares plane z = c + gx x + gy y through (n >= 3, 3) points."""
+    a = np.column_stack([np.ones(len(points)), points[:, 0], points[:, 1]])
+    return np.linalg.lstsq(a, points[:, 2], rcond=None)[0]
+
+
+def plane_normal(coeffs: np.ndarray) -> np.ndarray:
+    """(3,) the upward unit normal of the plane z = c + gx x + gy y."""
+    n = np.array([-coeffs[1], -coeffs[2], 1.0])
+    return n / np.linalg.norm(n)
+
+
+def tilt_between(normal_from: np.ndarray, normal_to: np.ndarray) -> np.ndarray:
+    """(3, 3) the smallest rotation that turns one unit normal into the other (Rodrigues)."""
+    axis = np.cross(normal_from, normal_to)
+    s, c = np.linalg.norm(axis), float(normal_from @ normal_to)
+    if s < 1e-12:
+        return np.eye(3)
+    k = axis / s
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + s * kx + (1.0 - c) * kx @ kx
+
+
+class GroundEstimate:
+    """The ground plane through the feet's last touch-downs, and its smoothed copy for the references.
+
+    Args:
+        control_period: [s] between two `step` calls.
+        smoothing: [s] the smoothed plane's time constant.
+    """
+
+    def __init__(self, control_period: float, smoothing: float = 0.3, history: int = HISTORY):
+        self._rate = min(float(control_period) / float(smoothing), 1.0)
+        self.points = np.zeros((history, 4, 3))  # each foot's last `history` touch-downs [m, world]
+        self.coeffs = np.zeros(3)  # (c, gx, gy) through the touch-downs
+        self.smoothed = np.zeros(3)
+
+    def reset(self, contact_points: np.ndarray) -> None:
+        """Every foot standing where it is (the plane at t = 0, smoothed and raw alike)."""
+        self.points[:] = contact_points
+        self.coeffs[:] = plane_through(self.points[0])
+        self.smoothed[:] = self.coeffs
+        self.start = self.smoothed.copy()
+
+    def touchdown(self, leg: int, point: np.ndarray) -> None:
+        """A foot landed at `point` [m, world]: the plane through the feet's last touch-downs."""
+        self.points[1:, leg] = self.points[:-1, leg].copy()
+        self.points[0, leg] = point
+        self.coeffs[:] = plane_through(self.points.reshape(-1, 3))
+
+    def step(self) -> None:
+        """One control period of the smoothed plane's first-order lag."""
+        self.smoothed += self._rate * (self.coeffs - self.smoothed)
+
+    def height(self, x: float, y: float, coeffs: np.ndarray | None = None) -> float:
+        """The plane's height [m] at world (x, y) (the touch-downs' plane, or the given coefficients)."""
+        c, gx, gy = self.coeffs if coeffs is None else coeffs
+        return float(c + gx * x + gy * y)
+
+    def rise(self, start: np.ndarray, end: np.ndarray) -> float:
+        """How far the touch-downs' plane rises from `start` to `end` [m, world] (a foothold's height over its
+        lift-off: on rough ground the lift-off height is the better local guess, the plane gives the trend)."""
+        return float(self.coeffs[1] * (end[0] - start[0]) + self.coeffs[2] * (end[1] - start[1]))
+
+    @property
+    def normal(self) -> np.ndarray:
+        """The smoothed plane's upward unit normal (the friction pyramids')."""
+        return plane_normal(self.smoothed)
+
+    def tilt(self) -> np.ndarray:
+        """(3, 3) the rotation from the plane at t = 0 to the smoothed plane now (applied to the trunk's reference)."""
+        return tilt_between(plane_normal(self.start), plane_normal(self.smoothed))
+
+
+class GroundFollower:
+    """Keeps a walking controller on the ground its feet find (the gait's footholds, the friction pyramids, the
+    base template's anchor).
+
+    Args:
+        controller: the WholeBodyImpedanceController.
+        gait: its TrotGait (its footholds land on the touch-downs' plane).
+        control_period, smoothing: [s] (GroundEstimate's).
+        normal_step: [rad] the pyramids are rebuilt when the smoothed normal has turned this far from theirs.
+    """
+
+    def __init__(self, controller, gait, control_period: float, smoothing: float, normal_step: float = 0.005):
+        self.controller, self.gait = controller, gait
+        self.estimate = GroundEstimate(control_period, smoothing)
+        gait.ground = self.estimate
+        self._cos_step = np.cos(normal_step)
+        self._stance = (True, True, True, True)
+
+    def reset(self, contact_points: np.ndarray) -> None:
+        """At t = 0: the plane under the feet, and the anchor it carries from here (its height and tilt)."""
+        self.estimate.reset(contact_points)
+        anchor = self.controller.anchor
+        self._start_rotation = anchor.base_rotation.copy()
+        self._start_height = self.estimate.height(anchor.base_pos[0], anchor.base_pos[1])  # the ground under it
+        self._normal = plane_normal(self.estimate.smoothed)
+        self.controller.set_ground_normal(self._normal)
+        self._stance = (True, True, True, True)
+
+    def tick(self, stance: tuple[bool, ...], contact_points: np.ndarray, base_pos: np.ndarray, base_vel: np.ndarray
+             ) -> None:
+        """After the gait's update: feet that touched down this tick, the smoothed plane, then the anchor at the
+        walk's `base_pos` / `base_vel` [m, m/s, world] raised and tilted with the plane since t = 0."""
+        est = self.estimate
+        for leg in range(4):
+            if stance[leg] and not self._stance[leg]:
+                est.touchdown(leg, contact_points[leg])
+        self._stance = stance
+        est.step()
+        normal = plane_normal(est.smoothed)
+        if normal @ self._normal < self._cos_step:
+            self._normal = normal
+            self.controller.set_ground_normal(normal)
+        pos = np.array(base_pos, dtype=float)
+        pos[2] += est.height(pos[0], pos[1], est.smoothed) - self._start_height  # the same height above the ground
+        vel = np.array(base_vel, dtype=float)
+        vel[2] += est.smoothed[1] * vel[0] + est.smoothed[2] * vel[1]
+        anchor = self.controller.anchor
+        self.controller.set_anchor(anchor._replace(base_pos=pos, base_vel=vel,
+                                                   base_rotation=est.tilt() @ self._start_rotation))
