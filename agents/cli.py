@@ -8,8 +8,8 @@ import sys
 from agents.origin import read_origin
 from quadmanip_gym import ENV_IDS
 from quadmanip_gym.errors import require
+from quadmanip_gym.tools.cli import add_terrain, count, positive_float, positive_int, run
 from quadmanip_gym.tools.cli import build_parser as simulator_parser
-from quadmanip_gym.tools.cli import count, positive_float, positive_int, run
 from quadmanip_gym.tools.commands import env_kwargs
 
 ORIGIN_HELP = ("a residual tuner: its zero action plays this env action, a JSON object of action name -> value in "
@@ -191,6 +191,7 @@ def _add_train(sub) -> None:
     tr.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
                     help='the envs as Ray actors: a local Ray without ADDRESS, else that cluster\'s (".[cluster]" extra)')
     tr.add_argument("--action-origin", metavar="JSON", help=ORIGIN_HELP)
+    add_terrain(tr)
     tr.set_defaults(func=cmd_train)
 
 
@@ -208,6 +209,7 @@ def _add_sweep(sub) -> None:
     sw.add_argument("--env-kwargs", help="JSON overrides of the env config")
     sw.add_argument("--out", default="out/sweep")
     sw.add_argument("--action-origin", metavar="JSON", help=ORIGIN_HELP)
+    add_terrain(sw)
     sw.set_defaults(func=cmd_sweep)
 
 
@@ -247,6 +249,7 @@ def _add_evaluate(sub) -> None:
     ev.add_argument("--env-kwargs", help="JSON overrides of the env config")
     ev.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS",
                     help="the episodes on --n-jobs Ray actors: a local Ray without ADDRESS, else that cluster's")
+    add_terrain(ev)
     ev.set_defaults(func=cmd_evaluate)
 
 

@@ -18,6 +18,7 @@ from quadmanip_gym.sim.closed_loop import ClosedLoop
 from quadmanip_gym.sim.plant_params import PlantParams
 from quadmanip_gym.sim.pushes import StepForce
 from quadmanip_gym.sim.robot import Robot
+from quadmanip_gym.terrain import Terrain
 from quadmanip_gym.viz.rendering import EnvRenderer, markers, write_video
 from quadmanip_gym.viz.rerun_log import RerunLogger
 
@@ -35,14 +36,14 @@ class DemoOutputs(NamedTuple):
 
 
 def run_demo(robot: Robot, params: ControllerParams, outputs: DemoOutputs, duration: float, warmup: float = 2.0,
-             plant: PlantParams | None = None) -> int:
-    """Run the demo (after `warmup` s of trot, through `plant`, None: ideal) and write its files (`outputs`); 1 if
-    the robot fell, else 0."""
+             plant: PlantParams | None = None, terrain: Terrain | None = None) -> int:
+    """Run the demo (after `warmup` s of trot, through `plant`, None: ideal, on `terrain`, None: flat) and write its
+    files (`outputs`); 1 if the robot fell, else 0."""
     out, rerun, video, fps = outputs
     out.mkdir(parents=True, exist_ok=True)
     df, fs = PAPER_GAITS["gp2"]
     loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(robot.config.template), gait=GaitParams(duty_factor=df, step_frequency=fs),
-                      warmup=warmup, plant=plant)
+                      warmup=warmup, plant=plant, terrain=terrain)
     where = rerun or f"save:{out / 'demo.rrd'}"
     logger = RerunLogger(robot, where, app_id="quadmanip-demo")
     loop.reset()

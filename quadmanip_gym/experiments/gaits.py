@@ -21,6 +21,7 @@ from quadmanip_gym.experiments.jobs import run_jobs
 from quadmanip_gym.sim.closed_loop import ClosedLoop
 from quadmanip_gym.sim.pushes import StepForce
 from quadmanip_gym.sim.robot import Robot
+from quadmanip_gym.terrain import Terrain
 
 
 class Condition(NamedTuple):
@@ -39,10 +40,11 @@ PUSH_ONSET = 1.0  # [s]
 
 
 def trot_run(robot: Robot, params: ControllerParams, gait: GaitParams, condition: Condition, duration: float,
-             warmup: float = 1.0) -> dict:
-    """One trot at the paper's nominal gains: what its actuators did, and the RMS distance [mm] of base and
-    EE from the template (3D)."""
-    loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(robot.config.template), gait=gait, warmup=warmup)
+             warmup: float = 1.0, terrain: Terrain | None = None) -> dict:
+    """One trot at the paper's nominal gains (on `terrain`, None: flat): what its actuators did, and the RMS distance
+    [mm] of base and EE from the template (3D)."""
+    loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(robot.config.template), gait=gait, warmup=warmup,
+                      terrain=terrain)
     loop.set_command((condition.speed, 0.0))
     loop.reset()
     push = StepForce(magnitude=condition.push, direction=(1.0, 0.0, 0.0), onset=PUSH_ONSET)
@@ -61,10 +63,12 @@ def trot_run(robot: Robot, params: ControllerParams, gait: GaitParams, condition
 
 
 def _cell(job) -> dict:
-    robot, params, df, fs, condition, duration = job
+    robot, params, df, fs, condition, duration, terrain = job
     gait = GaitParams(duty_factor=df, step_frequency=fs)
-    demand = trot_run(robot, params.model_copy(update={"joint_speed_limits": False}), gait, condition, duration)
-    limited = trot_run(robot, params.model_copy(update={"joint_speed_limits": True}), gait, condition, duration)
+    demand = trot_run(robot, params.model_copy(update={"joint_speed_limits": False}), gait, condition, duration,
+                      terrain=terrain)
+    limited = trot_run(robot, params.model_copy(update={"joint_speed_limits": True}), gait, condition, duration,
+                       terrain=terrain)
     clean = not limited["fell"] and limited["qp_failures"] == 0 and limited["velocity_limit_hits"] == 0
     return {"duty_factor": df, "step_frequency": fs, "condition": condition.name,
             "unlimited": demand, "limited": limited,
@@ -72,10 +76,12 @@ def _cell(job) -> dict:
 
 
 def gait_feasibility(robot: Robot, params: ControllerParams, duty_factors, step_frequencies,
-                     conditions=CONDITIONS, duration: float = 4.0, n_jobs: int = 1, progress=None) -> dict:
-    """The grid, every cell in every condition; `progress(1)` after each (cell, condition)."""
-    jobs = [(robot, params, float(df), float(fs), c, duration) for df in duty_factors for fs in step_frequencies
-            for c in conditions]
+                     conditions=CONDITIONS, duration: float = 4.0, n_jobs: int = 1, progress=None,
+                     terrain: Terrain | None = None) -> dict:
+    """The grid, every cell in every condition (on `terrain`, None: flat); `progress(1)` after each (cell,
+    condition)."""
+    jobs = [(robot, params, float(df), float(fs), c, duration, terrain) for df in duty_factors
+            for fs in step_frequencies for c in conditions]
     rows = run_jobs(_cell, jobs, n_jobs, progress)
     gaits = {}
     for r in rows:

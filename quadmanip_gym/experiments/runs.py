@@ -22,6 +22,7 @@ from quadmanip_gym.sim.closed_loop import ClosedLoop
 from quadmanip_gym.sim.plant_params import PlantParams
 from quadmanip_gym.sim.pushes import ChirpForce, StepForce
 from quadmanip_gym.sim.robot import Robot
+from quadmanip_gym.terrain import Terrain
 
 
 def simulate(
@@ -33,11 +34,13 @@ def simulate(
     with_force: bool = True,
     warmup: float = 0.0,
     plant: PlantParams | None = None,
+    terrain: Terrain | None = None,
 ) -> tuple[np.ndarray, ClosedLoop, np.ndarray]:
     """Run one experiment (stance, or trot if the run has a gait); returns (table, the loop at the end,
     per-tick controller timings [us]). `with_force=False` runs the same experiment without the push; `plant`
-    stands between controller and simulator (None: the ideal one)."""
-    loop = ClosedLoop(robot, params, run.impedance(), settle=settle, gait=run.gait, warmup=warmup, plant=plant)
+    stands between controller and simulator (None: the ideal one); `terrain` is the ground (None: flat)."""
+    loop = ClosedLoop(robot, params, run.impedance(), settle=settle, gait=run.gait, warmup=warmup, plant=plant,
+                      terrain=terrain)
     loop.reset()
     ticks = round(run.duration / params.control_period)
     table = np.empty((ticks, len(CSV_COLUMNS)))
@@ -90,18 +93,19 @@ def run_metrics(
 
 def run_experiments(
     robot: Robot, params: ControllerParams, config: PaperConfig, run_ids: list[str], progress=None,
-    plant: PlantParams | None = None,
+    plant: PlantParams | None = None, terrain: Terrain | None = None,
 ) -> list[RunResult]:
-    """Simulate and evaluate the runs in order (through `plant`, None: ideal); `progress(ticks)` as they advance."""
+    """Simulate and evaluate the runs in order (through `plant`, None: ideal; on `terrain`, None: flat);
+    `progress(ticks)` as they advance."""
     results = []
     for rid in run_ids:
         run = config.runs[rid]
         table, loop, timings = simulate(robot, params, run, config.settle, progress, warmup=config.trot_warmup,
-                                        plant=plant)
+                                        plant=plant, terrain=terrain)
         twin = None
         if run.gait is not None:  # the gait-subtracted variant needs the same trot without the push
             twin = simulate(robot, params, run, config.settle, progress, with_force=False, warmup=config.trot_warmup,
-                            plant=plant)[0]
+                            plant=plant, terrain=terrain)[0]
         results.append(run_metrics(rid, run, table, loop, timings, twin))
     return results
 

@@ -71,11 +71,22 @@ def build_parser() -> tuple[argparse.ArgumentParser, argparse._SubParsersAction]
         help="the EE force the controller renders: the wrist sensor or the arm's momentum observer "
              "(default: the controller config's force_source)",
     )
+    add_terrain(parser, argparse.SUPPRESS)
     sub = parser.add_subparsers(dest="command", required=True)
 
     _add_runs(sub)
     _add_tools(sub)
     return parser, sub
+
+
+TERRAIN_HELP = ("the ground (quadmanip_gym.terrain): flat, slope, steps, rough, slippery (each at the top of its "
+                "range) or a JSON spec, e.g. '{\"kind\": \"slope\", \"angle_deg\": 10}'; robustness takes a "
+                "comma-separated list of kinds (default: flat)")
+
+
+def add_terrain(parser, default=argparse.SUPPRESS) -> None:
+    """`--terrain`, before the subcommand or after one that takes it (the later one wins)."""
+    parser.add_argument("--terrain", default=default, metavar="TERRAIN", help=TERRAIN_HELP)
 
 
 def _add_runs(sub) -> None:
@@ -84,6 +95,7 @@ def _add_runs(sub) -> None:
     rep.add_argument("ids", nargs="*", help="figure ids (fig2 fig3 fig4 fig5) or run ids (fig2-low); none = all")
     rep.add_argument("--out", default="out/reproduce", help="output folder (default: out/reproduce)")
     rep.add_argument("--paper-config", default="paper", help="experiment definitions (default: shipped paper.yaml)")
+    add_terrain(rep)
     rep.set_defaults(func=cmd_reproduce)
 
     demo = sub.add_parser("demo", help="trot in place, 50 N EE step, nominal gains: Rerun recording, plot, table")
@@ -93,6 +105,7 @@ def _add_runs(sub) -> None:
     demo.add_argument("--video", metavar="PATH.mp4", help="also write a real-time video with the markers")
     demo.add_argument("--fps", type=positive_float, default=30.0, help="video frames per simulated second (default 30)")
     demo.add_argument("--paper-config", default="paper", help="where the trot warm-up comes from (default: paper.yaml)")
+    add_terrain(demo)
     demo.set_defaults(func=cmd_demo)
 
     rob = sub.add_parser("robustness", help="trot robustness: every GP and seed, in place and walking")
@@ -102,6 +115,7 @@ def _add_runs(sub) -> None:
     rob.add_argument("--speed", type=float, default=0.3, help="forward command [m/s] (default 0.3)")
     rob.add_argument("--n-jobs", type=positive_int, default=1, help="processes (default 1; the same rows either way)")
     rob.add_argument("--out", default="out/robustness")
+    add_terrain(rob)
     rob.set_defaults(func=cmd_robustness)
 
     lim = sub.add_parser("limits", help="EE rendering error over wrist-sensor delay x cut-off x EE mass (a heat map)")
@@ -120,6 +134,7 @@ def _add_tools(sub) -> None:
     saf.add_argument("--n-jobs", type=positive_int, default=1, help="worker processes")
     saf.add_argument("--out", default="out/safety")
     saf.add_argument("--env-kwargs", help="JSON overrides of the env config")
+    add_terrain(saf)
     saf.set_defaults(func=cmd_safety)
 
     gaits = sub.add_parser("gaits", help="which trot gaits stay within the joint speed limits (a grid)")
@@ -128,6 +143,7 @@ def _add_tools(sub) -> None:
     gaits.add_argument("--duration", type=positive_float, default=4.0, help="simulated seconds per run (default 4)")
     gaits.add_argument("--n-jobs", type=positive_int, default=1, help="processes (default 1)")
     gaits.add_argument("--out", default="out/gaits")
+    add_terrain(gaits)
     gaits.set_defaults(func=cmd_gaits)
 
     bench = sub.add_parser("bench", help="controller and closed-loop speed, against a naive baseline")

@@ -37,6 +37,28 @@ def _plant(args):
     return load_plant(args.plant or "ideal", args.robot)
 
 
+def terrains(args) -> list:
+    """The `--terrain` value's terrains (quadmanip_gym.terrain): one spec, or a comma-separated list of kinds."""
+    from quadmanip_gym.terrain import Flat, parse_terrain
+
+    text = getattr(args, "terrain", None)
+    if text is None:
+        return [Flat()]
+    parts = [text] if text.strip().startswith("{") else [p for p in text.split(",") if p.strip()]
+    try:
+        return [parse_terrain(p.strip() if isinstance(p, str) else p) for p in parts]
+    except ValueError as err:  # a ConfigError names the bad kind or value; bad JSON is a ValueError too
+        raise UserError(f"--terrain {text!r}: {err}") from None
+
+
+def _terrain(args):
+    """The one terrain of a command that runs on one ground."""
+    found = terrains(args)
+    if len(found) > 1:
+        raise UserError(f"--terrain {args.terrain!r}: {args.command} runs on one terrain (robustness takes a list)")
+    return found[0]
+
+
 def cmd_reproduce(args) -> int:
     """Run the paper's experiments and write CSVs, metrics.json, figures and summary.md."""
     from tqdm import tqdm
@@ -52,7 +74,8 @@ def cmd_reproduce(args) -> int:
     total = sum(round(config.runs[i].duration / params.control_period) * (1 + (config.runs[i].gait is not None))
                 for i in run_ids)
     with tqdm(total=total, unit="tick", desc=f"{len(run_ids)} runs", smoothing=0.05) as bar:
-        results = run_experiments(robot, params, config, run_ids, progress=bar.update, plant=_plant(args))
+        results = run_experiments(robot, params, config, run_ids, progress=bar.update, plant=_plant(args),
+                                  terrain=_terrain(args))
     out = Path(args.out)
     write_outputs(results, out)
     print((out / "summary.md").read_text())
@@ -150,9 +173,11 @@ def cmd_robustness(args) -> int:
 
     robot, params = _robot(args), _controller_params(args)
     per_seed = round((args.in_place + args.walking) / params.control_period)
-    with tqdm(total=len(PAPER_GAITS) * args.seeds * per_seed, unit="tick", desc="robustness") as bar:
+    grounds = terrains(args)
+    with tqdm(total=len(grounds) * len(PAPER_GAITS) * args.seeds * per_seed, unit="tick", desc="robustness") as bar:
         campaign = Campaign(seeds=args.seeds, in_place=args.in_place, walking=args.walking, walk_speed=args.speed)
-        doc = robustness(robot, params, campaign, progress=bar.update, n_jobs=args.n_jobs, plant=_plant(args))
+        doc = robustness(robot, params, campaign, progress=bar.update, n_jobs=args.n_jobs, plant=_plant(args),
+                         terrains=grounds)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "robustness.json").write_text(json.dumps(doc, indent=2))
@@ -198,7 +223,7 @@ def cmd_gaits(args) -> int:
     dfs, fss = grid(args.df), grid(args.fs)
     with tqdm(total=len(dfs) * len(fss) * len(CONDITIONS), unit="run", desc="gaits") as bar:
         doc = gait_feasibility(robot, params, dfs, fss, duration=args.duration, n_jobs=args.n_jobs,
-                               progress=bar.update)
+                               progress=bar.update, terrain=_terrain(args))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "gaits.json").write_text(json.dumps(doc, indent=2))
@@ -238,16 +263,18 @@ def cmd_demo(args) -> int:
 
     warmup = load(PaperConfig, args.paper_config).trot_warmup
     outputs = DemoOutputs(Path(args.out), args.rerun, args.video, args.fps)
-    return run_demo(_robot(args), _controller_params(args), outputs, args.duration, warmup=warmup, plant=_plant(args))
+    return run_demo(_robot(args), _controller_params(args), outputs, args.duration, warmup=warmup, plant=_plant(args),
+                    terrain=_terrain(args))
 
 
 def env_kwargs(args) -> dict:
-    """An env-based command's env config overrides: `--env-kwargs`, and `--plant` when given (the envs' own
-    per-episode draw otherwise)."""
+    """An env-based command's env config overrides: `--env-kwargs`, and `--plant` and `--terrain` when given (the
+    envs' own otherwise)."""
     from quadmanip_gym.robots import DEFAULT_ROBOT
 
     robot = {} if args.robot == DEFAULT_ROBOT else {"robot": args.robot}  # the default's kwargs stay as they were
-    return json_kwargs(args.env_kwargs) | ({"plant": args.plant} if args.plant else {}) | robot
+    ground = {"terrain": _terrain(args).model_dump()} if getattr(args, "terrain", None) is not None else {}
+    return json_kwargs(args.env_kwargs) | ({"plant": args.plant} if args.plant else {}) | robot | ground
 
 
 def json_kwargs(text: str | None) -> dict:
