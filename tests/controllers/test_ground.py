@@ -1,0 +1,59 @@
+"""The ground as the feet find it: the plane, its slope over a step, the tilt between planes, rotated pyramids."""
+
+import numpy as np
+import pytest
+
+from controllers.ground import GroundEstimate, plane_normal, plane_through, tilt_between
+from controllers.ingredients import FrictionPyramids
+
+
+def _on_plane(coeffs, xy):
+    c, gx, gy = coeffs
+    return np.column_stack([xy, c + gx * xy[:, 0] + gy * xy[:, 1]])
+
+
+FEET_XY = np.array([[0.37, 0.2], [-0.37, 0.2], [0.37, -0.2], [-0.37, -0.2]])
+
+
+def test_the_plane_through_points_on_a_plane_is_that_plane():
+    coeffs = np.array([0.1, 0.27, -0.05])
+    np.testing.assert_allclose(plane_through(_on_plane(coeffs, FEET_XY)), coeffs, atol=1e-12)
+
+
+def test_touchdowns_move_the_plane_and_footholds_follow_its_slope():
+    est = GroundEstimate(0.001, smoothing=0.3)
+    est.reset(_on_plane((0.0, 0.0, 0.0), FEET_XY))
+    assert est.rise(np.zeros(3), np.array([1.0, 0.0, 0.0])) == 0.0
+    slope = np.array([0.0, np.tan(np.radians(10.0)), 0.0])
+    for step in range(3):  # three touch-downs per foot on a 10 deg slope replace the flat history
+        for leg in range(4):
+            est.touchdown(leg, _on_plane(slope, FEET_XY + [0.1 * step, 0.0])[leg])
+    np.testing.assert_allclose(est.coeffs, slope, atol=1e-12)
+    assert est.rise(np.zeros(3), np.array([0.3, 0.0, 0.0])) == pytest.approx(0.3 * slope[1])
+    np.testing.assert_allclose(est.smoothed, 0.0)  # the smoothed copy lags ...
+    for _ in range(3000):
+        est.step()
+    np.testing.assert_allclose(est.smoothed, slope, atol=1e-4 * slope[1])  # ... by its time constant (10 of them)
+
+
+def test_the_tilt_between_two_planes_turns_one_normal_into_the_other():
+    n0, n1 = plane_normal(np.zeros(3)), plane_normal(np.array([0.0, 0.2, -0.1]))
+    r = tilt_between(n0, n1)
+    np.testing.assert_allclose(r @ n0, n1, atol=1e-12)
+    np.testing.assert_allclose(r @ r.T, np.eye(3), atol=1e-12)
+    np.testing.assert_array_equal(tilt_between(n0, n0), np.eye(3))
+
+
+def test_pyramids_about_the_vertical_are_the_flat_floors_and_a_tilted_one_bounds_the_tangential_force():
+    flat, tilted = FrictionPyramids(0.7, 5.0, 1500.0), FrictionPyramids(0.7, 5.0, 1500.0)
+    tilted.set_normal(np.array([0.0, 0.0, 1.0]))
+    np.testing.assert_array_equal(tilted._faces(), flat._faces())
+    n = plane_normal(np.array([0.0, np.tan(np.radians(15.0)), 0.0]))
+    tilted.set_normal(n)
+    faces = tilted._faces()
+    t1 = np.array([1.0, 0.0, 0.0]) - n[0] * n
+    t1 /= np.linalg.norm(t1)
+    for t in (t1, np.cross(n, t1)):  # the ground's two tangents
+        assert np.max(faces @ (100.0 * n + 70.0 * t)) == pytest.approx(0.0, abs=1e-9)  # |f_t| = mu f_n: the edge
+        assert np.max(faces @ (100.0 * n + 80.0 * t)) > 0  # beyond mu: outside
+    assert np.all(faces @ (100.0 * n) < 0)  # along the normal: well inside

@@ -1,0 +1,153 @@
+"""Terrain: the specs and their errors, the generated ground, the keyframe posed on it, and a trot on it."""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers.gait import GaitParams
+from controllers.params import ImpedanceParams
+from quadmanip_gym.errors import ConfigError
+from quadmanip_gym.sim.closed_loop import ClosedLoop
+from quadmanip_gym.sim.simulation import Simulation
+from quadmanip_gym.sim.terrain_model import PATCH_PROUD_M, START_PAD_M, Ground, terrain_model
+from quadmanip_gym.terrain import KINDS, Flat, Rough, Slippery, Slope, Steps, parse_terrain, sample_terrain
+
+
+def test_a_terrain_is_read_from_a_name_a_dict_or_json_and_bad_values_name_their_range():
+    assert parse_terrain(None) == Flat() and parse_terrain("flat") == Flat()
+    assert parse_terrain("slope") == Slope(angle_deg=15.0)  # a name: the top of its range
+    assert parse_terrain({"kind": "rough", "amplitude_m": 0.02}) == Rough(amplitude_m=0.02)
+    assert parse_terrain(json.dumps({"kind": "steps", "height_m": 0.05, "seed": 3})) == Steps(height_m=0.05, seed=3)
+    with pytest.raises(ConfigError, match="'ice' is not one of flat, slope, steps, rough, slippery"):
+        parse_terrain("ice")
+    with pytest.raises(ConfigError, match="angle_deg"):
+        parse_terrain({"kind": "slope", "angle_deg": 20})
+    with pytest.raises(ConfigError, match="height_m"):
+        parse_terrain({"kind": "steps", "height_m": 0.1})
+    with pytest.raises(ConfigError, match="amplitude"):
+        parse_terrain({"kind": "slope", "amplitude_m": 0.01})  # another kind's field
+
+
+def test_flat_is_the_robots_own_model(robot):
+    assert terrain_model(robot, Flat()) is robot.mj_model
+
+
+@pytest.mark.parametrize("terrain", [Steps(height_m=0.06, seed=1), Rough(amplitude_m=0.03, seed=2)],
+                         ids=["steps", "rough"])
+def test_fields_stay_in_their_range_and_follow_their_seed(terrain):
+    ground = Ground(terrain, 0.8)
+    top = terrain.height_m if terrain.kind == "steps" else terrain.amplitude_m
+    assert ground.grid.max() <= top + 1e-12 and ground.grid.min() >= (0.0 if terrain.kind == "steps" else -top - 1e-12)
+    assert ground.grid.max() - ground.grid.min() > 0.5 * top
+    np.testing.assert_array_equal(Ground(terrain, 0.8).grid, ground.grid)
+    assert not np.array_equal(Ground(terrain.model_copy(update={"seed": 9}), 0.8).grid, ground.grid)
+    if terrain.kind == "steps":  # the start pad is flat
+        x = np.linspace(-START_PAD_M, START_PAD_M, 11)
+        np.testing.assert_array_equal(ground.height(x[:, None], x[None, :]), 0.0)
+
+
+@pytest.mark.parametrize("kind", [k for k in KINDS if k != "flat"])
+def test_the_keyframe_stands_every_foot_on_its_ground(robot, kind):
+    sim = Simulation(robot, parse_terrain(kind))
+    mujoco.mj_forward(sim.model, sim.data)
+    feet, ground = sim.foot_centres(), sim.ground
+    # The sphere's centre r / n_z above the ground (n: the plane's normal; 1 on level ground), within a millimetre
+    # (a heightfield's triangles against bilinear heights).
+    gap = feet[:, 2] - ground.height(feet[:, 0], feet[:, 1]) - robot.foot_radius
+    slack = robot.foot_radius * (1 / np.cos(np.radians(15.0)) - 1) if kind == "slope" else 0.0
+    np.testing.assert_allclose(gap, slack, atol=1e-3)
+    base = sim.base_position()
+    assert abs(base[0]) < 1e-9 and abs(base[1]) < 1e-9  # the centre of mass stays over the feet
+
+
+def test_a_slippery_patch_sets_the_contacts_friction(robot, controller_params):
+    loop = ClosedLoop(robot, controller_params, ImpedanceParams.paper_nominal(), settle=0.3,
+                      terrain=Slippery(patch_friction=(0.35, 0.35), coverage=0.8, seed=4))
+    loop.reset()  # standing under the controller
+    sim, ground = loop.sim, loop.sim.ground
+    model, data = sim.model, sim.data
+    on_patch = 0
+    for i in range(data.ncon):
+        c = data.contact[i]
+        ground_geom = c.geom1 if model.geom_bodyid[c.geom1] == 0 else c.geom2
+        # A foot on a patch has the patch's friction, not the larger of the two (MuJoCo's geom priority).
+        assert c.friction[0] == pytest.approx(model.geom_friction[ground_geom, 0])
+        on_patch += model.geom(ground_geom).name.startswith("patch_")
+    assert on_patch and 0.35 in [ground.friction(x, y) for x, y, _ in sim.foot_centres()]
+    assert all(ground.height((x0 + x1) / 2, (y0 + y1) / 2) == PATCH_PROUD_M for x0, x1, y0, y1, _ in ground.patches)
+
+
+def test_terrains_drawn_for_episodes_follow_the_generator():
+    draws = [sample_terrain(np.random.default_rng(7)) for _ in range(2)]
+    assert draws[0] == draws[1]
+    kinds = {sample_terrain(np.random.default_rng(s)).kind for s in range(40)}
+    assert kinds == set(KINDS)
+
+
+def test_a_trot_walks_down_a_slope_without_a_fall(robot, controller_params):
+    """Downhill, the base ends far below its start: a fall is measured from the ground under it, not from z = 0."""
+    loop = ClosedLoop(robot, controller_params, ImpedanceParams.paper_nominal(), settle=0.3,
+                      gait=GaitParams(duty_factor=0.65, step_frequency=1.4),  # GP2
+                      terrain=Slope(angle_deg=15.0, heading_deg=180.0))
+    loop.set_command((0.3, 0.0))
+    loop.reset()
+    start = loop.sim.base_position()
+    loop.run(4000)
+    assert not loop.events.fell, loop.events.fall_reason
+    assert loop.events.qp_failures == 0
+    drop = start[2] - loop.sim.base_position()[2]
+    assert drop == pytest.approx(np.tan(np.radians(15.0)) * 1.2, rel=0.25)  # 1.2 m walked downhill
+    assert loop.ground is not None  # `auto`: off the flat floor the controller reads the ground from its feet
+
+
+def test_on_the_flat_floor_auto_is_the_flat_controller(robot, controller_params):
+    loop = ClosedLoop(robot, controller_params, ImpedanceParams.paper_nominal(),
+                      gait=GaitParams(duty_factor=0.65, step_frequency=1.8))
+    loop.reset()
+    assert loop.ground is None and loop.gait.ground is None
+
+
+def test_an_env_takes_its_terrain_from_its_config_or_a_reset_option_and_reports_it():
+    import gymnasium as gym
+
+    from quadmanip_gym.errors import OptionError
+
+    env = gym.make("QuadManip-Trot-v0", terrain={"kind": "rough", "amplitude_m": 0.01})
+    _, info = env.reset(seed=0)
+    assert info["terrain"] == Rough(amplitude_m=0.01).model_dump()
+    _, info = env.reset(seed=0, options={"terrain": {"kind": "slope", "angle_deg": 5}})
+    assert info["terrain"]["kind"] == "slope" and env.unwrapped.loop.sim.terrain == Slope(angle_deg=5)
+    _, reward, terminated, _, _ = env.step(np.zeros(env.action_space.shape))
+    assert np.isfinite(reward) and not terminated
+    with pytest.raises(OptionError, match="bad terrain option.*angle_deg"):
+        env.reset(options={"terrain": {"kind": "slope", "angle_deg": 40}})
+    env.close()
+
+
+def test_a_random_terrain_env_draws_the_same_terrains_for_the_same_seeds():
+    import gymnasium as gym
+
+    env = gym.make("QuadManip-Stance-v0", terrain="random", episode_duration=0.5)
+    kinds = [[env.reset(seed=s)[1]["terrain"] for s in (3, 4)] for _ in range(2)]
+    assert kinds[0] == kinds[1]
+    env.close()
+
+
+def test_the_cli_reads_terrain_lists_for_robustness_only():
+    from quadmanip_gym.errors import UserError
+    from quadmanip_gym.tools.cli import build_parser
+    from quadmanip_gym.tools.commands import _terrain, env_kwargs, terrains
+
+    parser = build_parser()[0]
+    args = parser.parse_args(["robustness", "--terrain", "slope,steps,rough,slippery"])
+    assert [t.kind for t in terrains(args)] == ["slope", "steps", "rough", "slippery"]
+    args = parser.parse_args(["--terrain", "slope,rough", "reproduce"])
+    with pytest.raises(UserError, match="one terrain"):
+        _terrain(args)
+    args = parser.parse_args(["safety", "--terrain", '{"kind": "slope", "angle_deg": 5}'])
+    assert env_kwargs(args)["terrain"] == Slope(angle_deg=5).model_dump()
+    assert "terrain" not in env_kwargs(parser.parse_args(["safety"]))
+    with pytest.raises(UserError, match="'ice' is not one of"):
+        terrains(parser.parse_args(["demo", "--terrain", "ice"]))
