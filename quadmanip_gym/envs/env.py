@@ -185,7 +185,7 @@ class QuadManipEnv(gym.Env):
         if noise > 0:
             self.loop.sim.kick(rng.uniform(-noise, noise, self.loop.sim.model.nv))
         if self._logger is not None:
-            self._logger.new_episode()
+            self._logger.new_episode(self.loop.sim.ground)
         if self.render_mode is not None:
             zero = np.zeros(3)
             self._renderer.restart(self.loop.time, markers(self.loop.sim, force.force(self.loop.time), zero, zero))

@@ -46,6 +46,7 @@ def run_demo(robot: Robot, params: ControllerParams, outputs: DemoOutputs, durat
                       warmup=warmup, plant=plant, terrain=terrain)
     where = rerun or f"save:{out / 'demo.rrd'}"
     logger = RerunLogger(robot, where, app_id="quadmanip-demo")
+    logger.log_ground(loop.sim.ground)
     loop.reset()
     records = []
     renderer = EnvRenderer(loop.sim, "rgb_array_list" if video else None, fps=fps)

@@ -98,13 +98,25 @@ class Ground:
                 return float(mu)
         return self.floor_friction
 
+    @property
+    def floor_quat_wxyz(self) -> list[float]:
+        """The floor plane's orientation (tilted on a slope, so that it rises along the heading)."""
+        t = self.terrain
+        if t.kind != "slope":
+            return [1.0, 0.0, 0.0, 0.0]
+        a, h = np.radians(t.angle_deg), np.radians(t.heading_deg)
+        axis = np.array([-np.sin(h), np.cos(h), 0.0])  # tilting about it raises the plane along the heading
+        return [float(np.cos(a / 2)), *(-np.sin(a / 2) * axis).tolist()]
+
+    def sampled(self, every: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The heightfield's x, y axes and (ny, nx) heights [m], every `every`-th sample (to draw it)."""
+        x, y = self._axes()
+        return x[::every], y[::every], self.grid[::every, ::every]
+
     def write(self, spec: mujoco.MjSpec) -> None:
         """Shape the spec's floor and add the terrain's geoms to its world body."""
-        floor, t = spec.geom("floor"), self.terrain
-        if t.kind == "slope":
-            a, h = np.radians(t.angle_deg), np.radians(t.heading_deg)
-            axis = np.array([-np.sin(h), np.cos(h), 0.0])  # tilting about it raises the plane along the heading
-            floor.quat = [np.cos(a / 2), *(-np.sin(a / 2) * axis)]
+        floor = spec.geom("floor")
+        floor.quat = self.floor_quat_wxyz
         if self.grid is not None:
             low, high = float(self.grid.min()), float(self.grid.max())
             floor.pos = [0.0, 0.0, low - 0.01]

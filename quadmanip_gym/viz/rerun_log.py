@@ -64,6 +64,7 @@ class RerunLogger:
         self._bodies = list(range(1, self.model.nbody))
         self._paths = {b: f"/world/robot/{self.model.body(b).name}" for b in self._bodies}
         self.rec.send_blueprint(_blueprint(robot.config.name, index.n_arm_joints))
+        self._ground = None  # the ground last logged (None: the flat floor)
         self._log_static()
         self._tick = 0
         # Logged ticks per batch of columns: a viewer shows a batch when it arrives (50: every 0.5 s of robot time
@@ -81,8 +82,7 @@ class RerunLogger:
     def _log_static(self) -> None:
         rr, rec, m = self._rr, self.rec, self.model
         rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        rec.log("/world/floor", rr.Boxes3D(half_sizes=[[3.0, 3.0, 0.001]], centers=[[0, 0, -0.001]],
-                                           colors=[[200, 210, 220]]), static=True)
+        self.log_ground(None)
         for g in range(m.ngeom):
             body = int(m.geom_bodyid[g])
             if body == 0 or m.geom_group[g] > 2:  # the world, or a primitive hidden under a visual mesh
@@ -131,12 +131,43 @@ class RerunLogger:
                 for a in AXES:
                     rec.log(f"/plots/{part}/{a}/{name}", rr.SeriesLines(colors=[color], names=[name]), static=True)
 
-    def new_episode(self) -> None:
+    def log_ground(self, ground) -> None:
+        """The ground under the robot (a quadmanip_gym.sim.terrain_model.Ground, or None: the flat floor), static:
+        a plane as a thin box (tilted on a slope), a heightfield as a mesh every 10 cm, slippery patches as boxes."""
+        rr, rec = self._rr, self.rec
+        rec.log("/world/terrain", rr.Clear(recursive=True), static=True)
+        floor = {"half_sizes": [[3.0, 3.0, 0.001]], "centers": [[0, 0, -0.001]], "colors": [[200, 210, 220]]}
+        if ground is not None and ground.terrain.kind == "slope":
+            quat = ground.floor_quat_wxyz
+            floor |= {"half_sizes": [[20.0, 20.0, 0.001]], "quaternions": [[*quat[1:], quat[0]]]}
+        rec.log("/world/floor", rr.Boxes3D(**floor), static=True)
+        if ground is None:
+            return
+        if ground.grid is not None:
+            x, y, z = ground.sampled(every=5)
+            vertices = np.column_stack([np.repeat(x[None, :], y.size, 0).ravel(), np.repeat(y, x.size), z.ravel()])
+            i = np.arange((y.size - 1) * x.size).reshape(y.size - 1, x.size)[:, :-1].ravel()
+            faces = np.concatenate([np.column_stack([i, i + 1, i + x.size]), np.column_stack([i + 1, i + 1 + x.size, i + x.size])])
+            shade = (z.ravel() - z.min()) / max(np.ptp(z), 1e-9)
+            colors = (np.column_stack([140 + 60 * shade, 128 + 50 * shade, 100 + 40 * shade])).astype(np.uint8)
+            rec.log("/world/terrain/field", rr.Mesh3D(vertex_positions=vertices, triangle_indices=faces,
+                                                      vertex_colors=colors), static=True)
+        if len(ground.patches):
+            p = ground.patches
+            rec.log("/world/terrain/patches", rr.Boxes3D(
+                centers=np.column_stack([(p[:, 0] + p[:, 1]) / 2, (p[:, 2] + p[:, 3]) / 2, np.full(len(p), 0.003)]),
+                half_sizes=np.column_stack([(p[:, 1] - p[:, 0]) / 2, (p[:, 3] - p[:, 2]) / 2, np.full(len(p), 0.003)]),
+                colors=[[60, 110, int(150 + 200 * (mu - 0.3))] for mu in p[:, 4]], fill_mode="solid"), static=True)
+
+    def new_episode(self, ground=None) -> None:
         """Mark an episode boundary (time restarts per episode on the `sim_time` timeline); only every
-        `episodes_every`-th episode is logged."""
+        `episodes_every`-th episode is logged. Its `ground` (log_ground) is sent when it differs from the last."""
         self._flush()
         self.episode += 1
         self.logging = (self.episode - 1) % self.episodes_every == 0
+        if self.logging and ground is not self._ground:
+            self._ground = ground
+            self.log_ground(ground)
         if self.logging:
             self.rec.set_time("sim_time", duration=0.0)  # where the episode's time starts
             self.rec.log("/events", self._rr.TextLog(f"episode {self.episode} start"))
