@@ -79,6 +79,19 @@ class RobotDynamics:
             # (3, 6) map from a foot centre's [linear; angular] motion to its contact point's linear motion:
             # [I, -[d]x] for d = (0, 0, -r), i.e. v_lin + w x d.
             self._to_contact = np.array([[1.0, 0, 0, 0, -r, 0], [0, 1.0, 0, r, 0, 0], [0, 0, 1.0, 0, 0, 0]])
+        self._offset = np.array([0.0, 0.0, -r])  # d: a foot's contact point from its centre [m, world]
+        self._tilted = False
+
+    def set_ground_normal(self, normal: np.ndarray | None) -> None:
+        """The feet touch ground with this unit normal [world] (None: the flat floor's z) from the next update on:
+        a sphere rests on a tilted plane at d = -r n from its centre, not at its lowest point."""
+        r = self.foot_radius
+        self._tilted = normal is not None and bool(np.any(np.asarray(normal)[:2]))
+        self._offset = -r * np.asarray(normal, dtype=float) if self._tilted else np.array([0.0, 0.0, -r])
+        d = self._offset
+        if not self.compiled:
+            self._to_contact = np.array([[1.0, 0, 0, 0, d[2], -d[1]], [0, 1.0, 0, -d[2], 0, d[0]],
+                                         [0, 0, 1.0, d[1], -d[0], 0]])
 
     def set_friction(self, friction: JointFriction | None) -> None:
         """Include this joint friction in h from the next update on (None: none)."""
@@ -105,8 +118,8 @@ class RobotDynamics:
         """The feet's and the EE's points in one kernel (the twin of `_points_numpy`)."""
         rotations, translations, velocities, accelerations = self._views
         motion_kernels.frame_points(data.J, rotations, translations, velocities, accelerations, self._offsets,
-                                    self._support, self.foot_radius, self.foot_jac, self.foot_drift,
-                                    self._contact_points, self.ee_jac, self.ee_drift, self.ee_pos)
+                                    self._support, self.foot_radius, self._offset, self._tilted, self.foot_jac,
+                                    self.foot_drift, self._contact_points, self.ee_jac, self.ee_drift, self.ee_pos)
 
     def _points_numpy(self, model: pin.Model, data: pin.Data) -> None:
         """The feet's contact-point Jacobians and drifts, the EE's Jacobian and drift (pinocchio, the reference)."""
@@ -120,10 +133,13 @@ class RobotDynamics:
         self.ee_drift = pin.getFrameClassicalAcceleration(model, data, self.ee_frame, world).linear
 
     def contact_point(self, leg: int) -> np.ndarray:
-        """Contact point (sphere bottom) of one foot [m, world] at the last update."""
+        """Contact point of one foot [m, world] at the last update: the sphere's bottom (on a tilted ground: where
+        it touches, `set_ground_normal`)."""
         if self.compiled:
             return self._contact_points[leg].copy()
         pos = self.data.oMf[self.foot_frames[leg]].translation.copy()
+        if self._tilted:
+            return pos + self._offset
         pos[2] -= self.foot_radius
         return pos
 

@@ -91,12 +91,12 @@ class GroundEstimate:
 
 
 class GroundFollower:
-    """Keeps a walking controller on the ground its feet find (the gait's footholds, the friction pyramids, the
-    base template's anchor).
+    """Keeps a controller on the ground its feet find: the feet's contact points and friction pyramids about the
+    plane's normal; walking, also the gait's footholds and the base template's anchor.
 
     Args:
         controller: the WholeBodyImpedanceController.
-        gait: its TrotGait (its footholds land on the touch-downs' plane).
+        gait: its TrotGait (its footholds follow the touch-downs' plane), or None: a stance on the plane at reset.
         control_period, smoothing: [s] (GroundEstimate's).
         normal_step: [rad] the pyramids are rebuilt when the smoothed normal has turned this far from theirs.
     """
@@ -104,7 +104,8 @@ class GroundFollower:
     def __init__(self, controller, gait, control_period: float, smoothing: float, normal_step: float = 0.005):
         self.controller, self.gait = controller, gait
         self.estimate = GroundEstimate(control_period, smoothing)
-        gait.ground = self.estimate
+        if gait is not None:
+            gait.ground = self.estimate
         self._cos_step = np.cos(normal_step)
         self._stance = (True, True, True, True)
 

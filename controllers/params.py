@@ -187,10 +187,11 @@ class ControllerParams(Strict):
     # their own, so they compensate none.
     compensate_friction: bool = False
     friction_velocity_scale: PositiveFloat = 0.02
-    # The ground a walking controller assumes (controllers.ground): "flat" (a floor at the feet's height at t = 0:
-    # footholds at lift-off height, vertical pyramids, a fixed anchor height), "feet" (the plane through the feet's
-    # last touch-downs, smoothed over `ground_smoothing` [s]) or "auto" (the operator's switch: "flat" on the flat
-    # floor, "feet" on any other terrain; the controller is told no more of the terrain than that).
+    # The ground the controller assumes (controllers.ground): "flat" (a level floor: contact points at the spheres'
+    # bottoms, vertical pyramids; walking, footholds at lift-off height and a fixed anchor height), "feet" (the plane
+    # through the feet at t = 0 and, walking, their last touch-downs, smoothed over `ground_smoothing` [s]) or "auto"
+    # (the operator's switch: "flat" on the flat floor, "feet" on any other terrain; the controller is told no more
+    # of the terrain than that).
     ground_model: Literal["auto", "flat", "feet"] = "auto"
     ground_smoothing: Annotated[float, Field(gt=0, le=5.0)] = 0.3
 

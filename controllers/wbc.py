@@ -187,7 +187,9 @@ class WholeBodyImpedanceController:
         self._dynamics_us = 1e6 * (perf_counter() - t0)
 
     def set_ground_normal(self, normal: np.ndarray | None) -> None:
-        """Friction pyramids about this ground normal [world] (None: the world's z) in every contact pattern."""
+        """Feet on a ground of this normal [world] (None: the world's z): their contact points, and the friction
+        pyramids about it in every contact pattern."""
+        self.dyn.set_ground_normal(normal)
         self.friction.set_normal(normal)
         for pattern, _, _ in set(self._per_pattern.values()):  # patterns made so far; new ones set it up
             self.friction.setup(pattern.layout, pattern.block(self.friction))

@@ -28,6 +28,7 @@ class Condition(NamedTuple):
     name: str
     speed: float  # [m/s] forward command
     push: float  # [N] step along +x at the EE, from 1 s
+    terrain: Terrain | None = None  # the ground (None: the flat floor)
 
 
 CONDITIONS = (
@@ -39,12 +40,17 @@ CONDITIONS = (
 PUSH_ONSET = 1.0  # [s]
 
 
+def on_terrain(terrain: Terrain | None, conditions=CONDITIONS) -> tuple[Condition, ...]:
+    """The conditions on this ground."""
+    return tuple(c._replace(terrain=terrain) for c in conditions)
+
+
 def trot_run(robot: Robot, params: ControllerParams, gait: GaitParams, condition: Condition, duration: float,
-             warmup: float = 1.0, terrain: Terrain | None = None) -> dict:
-    """One trot at the paper's nominal gains (on `terrain`, None: flat): what its actuators did, and the RMS distance
-    [mm] of base and EE from the template (3D)."""
+             warmup: float = 1.0) -> dict:
+    """One trot at the paper's nominal gains (on the condition's terrain): what its actuators did, and the RMS
+    distance [mm] of base and EE from the template (3D)."""
     loop = ClosedLoop(robot, params, ImpedanceParams.paper_nominal(robot.config.template), gait=gait, warmup=warmup,
-                      terrain=terrain)
+                      terrain=condition.terrain)
     loop.set_command((condition.speed, 0.0))
     loop.reset()
     push = StepForce(magnitude=condition.push, direction=(1.0, 0.0, 0.0), onset=PUSH_ONSET)
@@ -63,12 +69,10 @@ def trot_run(robot: Robot, params: ControllerParams, gait: GaitParams, condition
 
 
 def _cell(job) -> dict:
-    robot, params, df, fs, condition, duration, terrain = job
+    robot, params, df, fs, condition, duration = job
     gait = GaitParams(duty_factor=df, step_frequency=fs)
-    demand = trot_run(robot, params.model_copy(update={"joint_speed_limits": False}), gait, condition, duration,
-                      terrain=terrain)
-    limited = trot_run(robot, params.model_copy(update={"joint_speed_limits": True}), gait, condition, duration,
-                       terrain=terrain)
+    demand = trot_run(robot, params.model_copy(update={"joint_speed_limits": False}), gait, condition, duration)
+    limited = trot_run(robot, params.model_copy(update={"joint_speed_limits": True}), gait, condition, duration)
     clean = not limited["fell"] and limited["qp_failures"] == 0 and limited["velocity_limit_hits"] == 0
     return {"duty_factor": df, "step_frequency": fs, "condition": condition.name,
             "unlimited": demand, "limited": limited,
@@ -76,12 +80,11 @@ def _cell(job) -> dict:
 
 
 def gait_feasibility(robot: Robot, params: ControllerParams, duty_factors, step_frequencies,
-                     conditions=CONDITIONS, duration: float = 4.0, n_jobs: int = 1, progress=None,
-                     terrain: Terrain | None = None) -> dict:
-    """The grid, every cell in every condition (on `terrain`, None: flat); `progress(1)` after each (cell,
-    condition)."""
-    jobs = [(robot, params, float(df), float(fs), c, duration, terrain) for df in duty_factors
-            for fs in step_frequencies for c in conditions]
+                     conditions=CONDITIONS, duration: float = 4.0, n_jobs: int = 1, progress=None) -> dict:
+    """The grid, every cell in every condition (a condition's terrain: `on_terrain`); `progress(1)` after each
+    (cell, condition)."""
+    jobs = [(robot, params, float(df), float(fs), c, duration) for df in duty_factors for fs in step_frequencies
+            for c in conditions]
     rows = run_jobs(_cell, jobs, n_jobs, progress)
     gaits = {}
     for r in rows:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -25,6 +25,14 @@ from quadmanip_gym.sim.robot import Robot
 from quadmanip_gym.terrain import Terrain
 
 
+class World(NamedTuple):
+    """Where a run happens besides the paper's ideal: the plant between controller and simulator (None: the ideal
+    one) and the ground (None: the flat floor)."""
+
+    plant: PlantParams | None = None
+    terrain: Terrain | None = None
+
+
 def simulate(
     robot: Robot,
     params: ControllerParams,
@@ -33,14 +41,12 @@ def simulate(
     progress: Callable[[int], None] | None = None,
     with_force: bool = True,
     warmup: float = 0.0,
-    plant: PlantParams | None = None,
-    terrain: Terrain | None = None,
+    world: World = World(),
 ) -> tuple[np.ndarray, ClosedLoop, np.ndarray]:
-    """Run one experiment (stance, or trot if the run has a gait); returns (table, the loop at the end,
-    per-tick controller timings [us]). `with_force=False` runs the same experiment without the push; `plant`
-    stands between controller and simulator (None: the ideal one); `terrain` is the ground (None: flat)."""
-    loop = ClosedLoop(robot, params, run.impedance(), settle=settle, gait=run.gait, warmup=warmup, plant=plant,
-                      terrain=terrain)
+    """Run one experiment (stance, or trot if the run has a gait) in `world`; returns (table, the loop at the end,
+    per-tick controller timings [us]). `with_force=False` runs the same experiment without the push."""
+    loop = ClosedLoop(robot, params, run.impedance(), settle=settle, gait=run.gait, warmup=warmup, plant=world.plant,
+                      terrain=world.terrain)
     loop.reset()
     ticks = round(run.duration / params.control_period)
     table = np.empty((ticks, len(CSV_COLUMNS)))
@@ -100,12 +106,13 @@ def run_experiments(
     results = []
     for rid in run_ids:
         run = config.runs[rid]
+        world = World(plant, terrain)
         table, loop, timings = simulate(robot, params, run, config.settle, progress, warmup=config.trot_warmup,
-                                        plant=plant, terrain=terrain)
+                                        world=world)
         twin = None
         if run.gait is not None:  # the gait-subtracted variant needs the same trot without the push
             twin = simulate(robot, params, run, config.settle, progress, with_force=False, warmup=config.trot_warmup,
-                            plant=plant, terrain=terrain)[0]
+                            world=world)[0]
         results.append(run_metrics(rid, run, table, loop, timings, twin))
     return results
 

@@ -86,7 +86,7 @@ class ClosedLoop:
         self.templates = TemplateBank(params.control_period, self.compiled)
         self.templates.set("commanded", impedance)
         self.events = Events(robot.index.n_leg_joints, robot.index.n_joints, robot.config.fall_height)
-        self.ground: GroundFollower | None = None  # with a gait on ground read from the feet (params.ground_model)
+        self.ground: GroundFollower | None = None  # the ground read from the feet (params.ground_model), from t = 0
         self._reads_ground = params.ground_model == "feet" or (
             params.ground_model == "auto" and self.sim.terrain.kind != "flat")
         self.senses = Senses(self.sim, self.controller, params, robot.foot_radius)
@@ -128,6 +128,8 @@ class ClosedLoop:
         """Start at the standing keyframe (or a given state), settle, then anchor controller and template."""
         self.sim.reset(qpos, qvel)
         self.gait, self.ground = None, None  # the settle is a stance; a gait (re)starts at t = 0
+        if self._reads_ground:  # every settle starts from the flat assumption (the same seed, the same run)
+            self.controller.set_ground_normal(None)
         self.stance = ALL_STANCE
         self.senses.reset()
         for _ in range(round(self.settle / self.params.control_period)):
@@ -142,9 +144,10 @@ class ClosedLoop:
             self.gait = TrotGait(self.gait_params, p.foot_placement, nominal, p.swing_stiffness, p.swing_damping,
                                  compiled=self.compiled)
             self.gait.reset(0.0)
-            if self._reads_ground:
-                self.ground = GroundFollower(self.controller, self.gait, p.control_period, p.ground_smoothing)
-                self.ground.reset(self.feet_at_start)
+        if self._reads_ground:  # the plane under the feet now, and (trotting) the ground they find from here
+            p = self.params
+            self.ground = GroundFollower(self.controller, self.gait, p.control_period, p.ground_smoothing)
+            self.ground.reset(self.feet_at_start)
         if self.gait is not None and self.warmup > 0:
             # Trot without a push until the gait is steady, then anchor again: t = 0 falls mid-trot.
             for _ in range(round(self.warmup / self.params.control_period)):

@@ -216,14 +216,14 @@ def cmd_gaits(args) -> int:
 
     from tqdm import tqdm
 
-    from quadmanip_gym.experiments.gaits import CONDITIONS, feasibility_summary, gait_feasibility, grid
+    from quadmanip_gym.experiments.gaits import CONDITIONS, feasibility_summary, gait_feasibility, grid, on_terrain
     from quadmanip_gym.experiments.plots import gait_feasibility_figure
 
     robot, params = _robot(args), _controller_params(args)
     dfs, fss = grid(args.df), grid(args.fs)
     with tqdm(total=len(dfs) * len(fss) * len(CONDITIONS), unit="run", desc="gaits") as bar:
-        doc = gait_feasibility(robot, params, dfs, fss, duration=args.duration, n_jobs=args.n_jobs,
-                               progress=bar.update, terrain=_terrain(args))
+        doc = gait_feasibility(robot, params, dfs, fss, on_terrain(_terrain(args)), duration=args.duration,
+                               n_jobs=args.n_jobs, progress=bar.update)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "gaits.json").write_text(json.dumps(doc, indent=2))

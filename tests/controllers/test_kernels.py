@@ -39,10 +39,15 @@ def test_gram_equals_the_numpy_stacking():
     np.testing.assert_array_equal(out[1][0], out[1][0].T)
 
 
-def test_compiled_dynamics_equal_the_numpy_ones(robot, stand_state):
-    """motion_kernels.frame_points against pinocchio's frame functions, on states with a tilted, turned base."""
+@pytest.mark.parametrize("normal", [None, (0.2, -0.1, 0.97)], ids=["flat", "tilted_ground"])
+def test_compiled_dynamics_equal_the_numpy_ones(robot, stand_state, normal):
+    """motion_kernels.frame_points against pinocchio's frame functions, on states with a tilted, turned base (on a
+    tilted ground, the feet's contact points where their spheres touch it)."""
     rng = np.random.default_rng(1)
     reference, compiled = (RobotDynamics(robot.pin_model, robot.layout, c) for c in (False, True))
+    if normal is not None:
+        for dyn in (reference, compiled):
+            dyn.set_ground_normal(np.array(normal) / np.linalg.norm(normal))
     for _ in range(5):
         q, v = stand_state[0].copy(), stand_state[1] + rng.normal(0, 0.3, stand_state[1].size)
         q[:3] += rng.normal(0, 0.1, 3)
@@ -56,6 +61,10 @@ def test_compiled_dynamics_equal_the_numpy_ones(robot, stand_state):
             np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name), rtol=1e-12, atol=1e-12,
                                        err_msg=name)
         assert np.abs(compiled.foot_drift).max() > 0.1  # the drifts are not trivially zero at these speeds
+    if normal is not None:  # each contact point lies a radius from its sphere's centre, against the normal
+        n = np.array(normal) / np.linalg.norm(normal)
+        centres = np.array([reference.data.oMf[f].translation for f in reference.foot_frames])
+        np.testing.assert_allclose(compiled.contact_points, centres - robot.foot_radius * n, atol=1e-12)
 
 
 @pytest.mark.parametrize("s", [0.0, 0.1, 0.5, 0.93, 1.0, 1.2])
