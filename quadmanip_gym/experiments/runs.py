@@ -41,10 +41,12 @@ def simulate(
     progress: Callable[[int], None] | None = None,
     with_force: bool = True,
     warmup: float = 0.0,
-    world: World = World(),
+    world: World | None = None,
 ) -> tuple[np.ndarray, ClosedLoop, np.ndarray]:
-    """Run one experiment (stance, or trot if the run has a gait) in `world`; returns (table, the loop at the end,
-    per-tick controller timings [us]). `with_force=False` runs the same experiment without the push."""
+    """Run one experiment (stance, or trot if the run has a gait) in `world` (None: the ideal plant on the flat
+    floor); returns (table, the loop at the end, per-tick controller timings [us]). `with_force=False` runs the same
+    experiment without the push."""
+    world = world or World()
     loop = ClosedLoop(robot, params, run.impedance(), settle=settle, gait=run.gait, warmup=warmup, plant=world.plant,
                       terrain=world.terrain)
     loop.reset()
