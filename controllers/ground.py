@@ -121,8 +121,8 @@ class GroundFollower:
 
     def tick(self, stance: tuple[bool, ...], contact_points: np.ndarray, base_pos: np.ndarray, base_vel: np.ndarray
              ) -> None:
-        """After the gait's update: feet that touched down this tick, the smoothed plane, then the anchor at the
-        walk's `base_pos` / `base_vel` [m, m/s, world] raised and tilted with the plane since t = 0."""
+        """After the gait's update: feet that touched down this tick, the smoothed plane, then (walking) the anchor at
+        the walk's `base_pos` / `base_vel` [m, m/s, world] raised and tilted with the plane since t = 0."""
         est = self.estimate
         for leg in range(4):
             if stance[leg] and not self._stance[leg]:
@@ -133,6 +133,8 @@ class GroundFollower:
         if normal @ self._normal < self._cos_step:
             self._normal = normal
             self.controller.set_ground_normal(normal)
+        if not np.any(base_vel):  # in place the ground under the robot is the one at t = 0: the anchor stays (on
+            return                # rough ground a touch-down moves the plane, not the ground the robot stands on)
         pos = np.array(base_pos, dtype=float)
         pos[2] += est.height(pos[0], pos[1], est.smoothed) - self._start_height  # the same height above the ground
         vel = np.array(base_vel, dtype=float)

@@ -146,8 +146,10 @@ class FrictionPyramids(Ingredient):
         self.normal: np.ndarray | None = None  # the ground's normal (None: the world's z, a flat floor)
 
     def set_normal(self, normal: np.ndarray | None) -> None:
-        """Pyramids about this unit normal [world] from the next `setup` on: |f.t_i| <= mu f.n for two tangents t_i
-        (t_1 the world's x projected on the ground); f_z keeps its bounds (on slopes up to 15 deg, f.n >= 0.97 f_z)."""
+        """Pyramids about this unit normal [world] from the next `setup` on, inscribed in the cone of mu: |f.t_i| <=
+        mu / sqrt(2) f.n for two tangents t_i (t_1 the world's x projected on the ground), so that no corner asks for
+        more than mu (the flat floor's pyramid, |f_x|, |f_y| <= mu f_z, reaches sqrt(2) mu at its corners); f_z keeps
+        its bounds (on slopes up to 15 deg, f.n >= 0.97 f_z). None: the flat floor's pyramid."""
         self.normal = None if normal is None else np.asarray(normal, dtype=float).copy()
 
     def rows(self, layout):
@@ -160,7 +162,7 @@ class FrictionPyramids(Ingredient):
         t1 = np.array([1.0, 0.0, 0.0]) - n[0] * n
         t1 /= np.linalg.norm(t1)
         t2 = np.cross(n, t1)
-        return np.array([t1, -t1, t2, -t2]) - self.mu * n
+        return np.array([t1, -t1, t2, -t2]) - self.mu / np.sqrt(2.0) * n
 
     def setup(self, layout, block):
         faces = self._faces()

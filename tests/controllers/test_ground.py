@@ -44,16 +44,20 @@ def test_the_tilt_between_two_planes_turns_one_normal_into_the_other():
     np.testing.assert_array_equal(tilt_between(n0, n0), np.eye(3))
 
 
-def test_pyramids_about_the_vertical_are_the_flat_floors_and_a_tilted_one_bounds_the_tangential_force():
+def test_pyramids_about_a_normal_are_inscribed_in_the_cone_and_the_flat_floors_are_not():
     flat, tilted = FrictionPyramids(0.7, 5.0, 1500.0), FrictionPyramids(0.7, 5.0, 1500.0)
+    corner = 100.0 * np.array([0.7 / np.sqrt(2.0), 0.7 / np.sqrt(2.0), 1.0])  # |f_t| = mu f_z, diagonally
+    assert np.max(flat._faces() @ corner) < 0  # the flat floor's pyramid allows sqrt(2) mu at a corner
     tilted.set_normal(np.array([0.0, 0.0, 1.0]))
-    np.testing.assert_array_equal(tilted._faces(), flat._faces())
+    np.testing.assert_allclose(tilted._faces(), flat._faces() * [1, 1, 1 / np.sqrt(2.0)])
+    assert np.max(tilted._faces() @ corner) == pytest.approx(0.0, abs=1e-9)  # mu at most, in every direction
     n = plane_normal(np.array([0.0, np.tan(np.radians(15.0)), 0.0]))
     tilted.set_normal(n)
     faces = tilted._faces()
     t1 = np.array([1.0, 0.0, 0.0]) - n[0] * n
     t1 /= np.linalg.norm(t1)
     for t in (t1, np.cross(n, t1)):  # the ground's two tangents
-        assert np.max(faces @ (100.0 * n + 70.0 * t)) == pytest.approx(0.0, abs=1e-9)  # |f_t| = mu f_n: the edge
-        assert np.max(faces @ (100.0 * n + 80.0 * t)) > 0  # beyond mu: outside
+        on_face = 100.0 * (n + 0.7 / np.sqrt(2.0) * t)  # |f_t| = mu / sqrt(2) f_n along a tangent: a face
+        assert np.max(faces @ on_face) == pytest.approx(0.0, abs=1e-9)
+        assert np.max(faces @ (on_face + 5.0 * t)) > 0  # beyond it: outside
     assert np.all(faces @ (100.0 * n) < 0)  # along the normal: well inside
