@@ -13,6 +13,12 @@ QuadManip-Trot-v0:
   heavy_stiff: {spec: {base_mass: [120.0, 184.0], base_stiffness: [1400.0, 2000.0], ee_mass: [6.0, 10.0], ee_stiffness: [700.0, 1000.0]}}
   light_soft: {spec: {base_mass: [46.0, 70.0], base_stiffness: [500.0, 700.0], ee_mass: [0.4, 1.0], ee_stiffness: [300.0, 450.0]}}
   strongest_push: {force: {kinds: [step], magnitude: [60.0, 60.0]}}
+  # Off the flat floor (quadmanip_gym.terrain), one context per kind, each where the paper's gaits hold (NOTES.md,
+  # session 19: 8 cm steps are not walked yet).
+  slope: {terrain: {kind: slope, angle_deg: 10.0}}
+  steps: {terrain: {kind: steps, height_m: 0.02}}
+  rough: {terrain: {kind: rough, amplitude_m: 0.02}}
+  slippery: {terrain: {kind: slippery}}
 QuadManip-ForceDisturbance-v0:
   train_like: {}
   lateral_push: {force: {kinds: [step], directions: y}}
