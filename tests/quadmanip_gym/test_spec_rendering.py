@@ -74,7 +74,7 @@ def test_pinned_spec_force_and_command_are_honoured(trot):
 
 
 @pytest.mark.parametrize("options, message", [
-    ({"frobnicate": 1}, r"unknown reset option\(s\) \['frobnicate'\]; valid keys: \['spec', 'force', 'command', 'plant'\]"),
+    ({"frobnicate": 1}, r"unknown reset option\(s\) \['frobnicate'\]; valid keys: \['spec', 'force', 'command', 'plant', 'terrain'\]"),
     ({"spec": {"ee_mass": 50.0}}, r"spec ee_mass = 50.0 is outside its range \[0.4, 10.0\]"),
     ({"spec": {"mass": 5.0}}, r"unknown spec key\(s\) \['mass'\]; valid keys"),
     ({"force": {"kind": "step", "magnitude": -3}}, r"bad force option .*magnitude"),
