@@ -128,8 +128,16 @@ def _results(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, ray:
 
 
 def _job_key(job: tuple) -> str:
+    """A job's key in the cache: a shipped tuner by its place in the repository (`agents/tuners/<env-id>`), not by
+    the checkout it was read from, so that a resume from another checkout does not play its episodes again."""
     context, overrides, name, spec, seed = job
+    if isinstance(spec, str) and SHIPPED_PART in spec.replace("\\", "/"):
+        spec = spec.replace("\\", "/")
+        spec = spec[spec.index(SHIPPED_PART):]
     return json.dumps([context, overrides, name, spec, seed], sort_keys=True)
+
+
+SHIPPED_PART = "agents/tuners/"
 
 
 def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress, ray: str | None = None,
@@ -142,7 +150,7 @@ def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress
         for line in cache.read_text().splitlines():
             if line.strip():
                 row = json.loads(line)
-                done[row["key"]] = row["result"]
+                done[_job_key(tuple(json.loads(row["key"])))] = row["result"]  # (older keys: by absolute path)
     todo = [job for job in jobs if _job_key(job) not in done]
     if progress is not None and len(jobs) > len(todo):
         progress(len(jobs) - len(todo))

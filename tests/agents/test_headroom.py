@@ -42,3 +42,14 @@ def test_features_of_a_directed_push_and_of_a_chirp():
     np.testing.assert_allclose(episode_features(step, push=False), np.log(list(spec.values())))
     np.testing.assert_allclose(episode_features(step, push=True)[6:], [1, 0, 0, 0, 40, 0, 1, 0, 1.0])
     np.testing.assert_allclose(episode_features(chirp, push=True)[6:], [0, 0, 0, 1, 30, 0, 0, 1, 0.5])
+
+
+def test_a_shipped_tuners_cached_episodes_are_found_from_another_checkout():
+    from agents.evaluate import _job_key
+
+    here = ("train_like", {}, "tuner", "/work/a/agents/tuners/QuadManip-ForceDisturbance-v0", 1000000)
+    there = ("train_like", {}, "tuner", "/elsewhere/agents/tuners/QuadManip-ForceDisturbance-v0", 1000000)
+    assert _job_key(here) == _job_key(there)
+    assert _job_key(here) != _job_key(here[:4] + (1000001,))
+    trained = ("train_like", {}, "tuner", "/work/a/out/train", 1000000)
+    assert _job_key(trained) != _job_key(("train_like", {}, "tuner", "/work/b/out/train", 1000000))
