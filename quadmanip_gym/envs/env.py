@@ -167,13 +167,13 @@ class QuadManipEnv(gym.Env):
         pinned = check_options(options, cfg, self.env_id, self._plant_ranges)
         plant, plant_seed = sample_plant(rng, self._plant_profile, self._plant_ranges, cfg.plant == "random",
                                          pinned.get("plant", {}))
-        self.loop.set_plant(plant, plant_seed)
         self.spec_gains = sample_spec(rng, cfg) | pinned.get("spec", {})
         force = pinned["force"] if "force" in pinned else sample_force(rng, cfg, self.spec_gains)
         command = sample_command(rng, cfg) if self.trot else np.zeros(2)
         command = pinned.get("command", command)
         # Drawn last, so that a flat env's draws are what they were before terrain existed.
         self._use_terrain(pinned.get("terrain") or (sample_terrain(rng) if cfg.terrain == "random" else cfg.terrain))
+        self.loop.set_plant(plant, plant_seed)  # (on the terrain's loop)
         if self.trot:
             self.loop.set_command(command)
             self.loop.gait_params = _paper_gait("gp2")

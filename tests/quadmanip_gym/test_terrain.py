@@ -126,12 +126,13 @@ def test_an_env_takes_its_terrain_from_its_config_or_a_reset_option_and_reports_
     env.close()
 
 
-def test_a_random_terrain_env_draws_the_same_terrains_for_the_same_seeds():
+def test_a_random_terrain_env_draws_the_same_terrains_for_the_same_seeds_and_keeps_its_plant():
     import gymnasium as gym
 
-    env = gym.make("QuadManip-Stance-v0", terrain="random", episode_duration=0.5)
+    env = gym.make("QuadManip-Stance-v0", terrain="random", episode_duration=0.5, plant="realistic")
     kinds = [[env.reset(seed=s)[1]["terrain"] for s in (3, 4)] for _ in range(2)]
-    assert kinds[0] == kinds[1]
+    assert kinds[0] == kinds[1] and kinds[0][0] != kinds[0][1]
+    assert env.unwrapped.loop.plant is not None  # the plant is set on the loop of the episode's terrain
     env.close()
 
 
