@@ -60,7 +60,6 @@ class RobotDynamics:
         self.ee_drift = np.zeros(3)
         self.compiled = compiled
         self._points = self._points_numba if compiled else self._points_numpy  # the path, chosen once
-        r = self.foot_radius
         if compiled:  # motion_kernels.frame_points reads each frame's parent joint straight from pinocchio's data
             frames = [*self.foot_frames, self.ee_frame]
             joints = [model.frames[f].parentJoint for f in frames]
@@ -76,22 +75,17 @@ class RobotDynamics:
             self.ee_pos = np.zeros(3)
         else:
             self.ee_pos = data.oMf[self.ee_frame].translation
-            # (3, 6) map from a foot centre's [linear; angular] motion to its contact point's linear motion:
-            # [I, -[d]x] for d = (0, 0, -r), i.e. v_lin + w x d.
-            self._to_contact = np.array([[1.0, 0, 0, 0, -r, 0], [0, 1.0, 0, r, 0, 0], [0, 0, 1.0, 0, 0, 0]])
-        self._offset = np.array([0.0, 0.0, -r])  # d: a foot's contact point from its centre [m, world]
-        self._tilted = False
+        self.set_ground_normal(None)
 
     def set_ground_normal(self, normal: np.ndarray | None) -> None:
         """The feet touch ground with this unit normal [world] (None: the flat floor's z) from the next update on:
-        a sphere rests on a tilted plane at d = -r n from its centre, not at its lowest point."""
-        r = self.foot_radius
-        self._tilted = normal is not None and bool(np.any(np.asarray(normal)[:2]))
-        self._offset = -r * np.asarray(normal, dtype=float) if self._tilted else np.array([0.0, 0.0, -r])
-        d = self._offset
-        if not self.compiled:
-            self._to_contact = np.array([[1.0, 0, 0, 0, d[2], -d[1]], [0, 1.0, 0, -d[2], 0, d[0]],
-                                         [0, 0, 1.0, d[1], -d[0], 0]])
+        a sphere rests on a plane at d = -r n from its centre (on a tilted plane not its lowest point)."""
+        n = np.array([0.0, 0.0, 1.0]) if normal is None else np.asarray(normal, dtype=float)
+        self._offset = d = -self.foot_radius * n  # [m, world] a foot's contact point from its centre
+        # (3, 6) map from a foot centre's [linear; angular] motion to its contact point's linear motion:
+        # [I, -[d]x], i.e. v_lin + w x d (the NumPy path's).
+        self._to_contact = np.array([[1.0, 0, 0, 0, d[2], -d[1]], [0, 1.0, 0, -d[2], 0, d[0]],
+                                     [0, 0, 1.0, d[1], -d[0], 0]])
 
     def set_friction(self, friction: JointFriction | None) -> None:
         """Include this joint friction in h from the next update on (None: none)."""
@@ -118,8 +112,8 @@ class RobotDynamics:
         """The feet's and the EE's points in one kernel (the twin of `_points_numpy`)."""
         rotations, translations, velocities, accelerations = self._views
         motion_kernels.frame_points(data.J, rotations, translations, velocities, accelerations, self._offsets,
-                                    self._support, self.foot_radius, self._offset, self._tilted, self.foot_jac,
-                                    self.foot_drift, self._contact_points, self.ee_jac, self.ee_drift, self.ee_pos)
+                                    self._support, self._offset, self.foot_jac, self.foot_drift,
+                                    self._contact_points, self.ee_jac, self.ee_drift, self.ee_pos)
 
     def _points_numpy(self, model: pin.Model, data: pin.Data) -> None:
         """The feet's contact-point Jacobians and drifts, the EE's Jacobian and drift (pinocchio, the reference)."""
@@ -137,11 +131,7 @@ class RobotDynamics:
         it touches, `set_ground_normal`)."""
         if self.compiled:
             return self._contact_points[leg].copy()
-        pos = self.data.oMf[self.foot_frames[leg]].translation.copy()
-        if self._tilted:
-            return pos + self._offset
-        pos[2] -= self.foot_radius
-        return pos
+        return self.data.oMf[self.foot_frames[leg]].translation + self._offset
 
     @property
     def contact_points(self) -> np.ndarray:

@@ -157,12 +157,12 @@ def _point_motion(rotation, translation, velocity, acceleration, offset, point):
         point[6 + i] = rotation[i, 0] * al0 + rotation[i, 1] * al1 + rotation[i, 2] * al2
 
 @jit
-def frame_points(joint_jac, rotations, translations, velocities, accelerations, offsets, support, radius,
-                 contact_offset, tilted, foot_jac, foot_drift, contact_points, ee_jac, ee_drift, ee_pos):
+def frame_points(joint_jac, rotations, translations, velocities, accelerations, offsets, support, contact_offset,
+                 foot_jac, foot_drift, contact_points, ee_jac, ee_drift, ee_pos):
     """RobotDynamics' point kinematics from one pinocchio pass (the compiled twin of its getFrameJacobian /
-    getFrameClassicalAcceleration calls): frames 0-3 are the feet, mapped to their contact points (the sphere's
-    lowest point, frame + d with d = -r z: J_lin - [d]x J_ang, a + alpha x d; with `tilted`, d = contact_offset,
-    -r n on a ground of normal n), frame 4 the EE.
+    getFrameClassicalAcceleration calls): frames 0-3 are the feet, mapped to their contact points (frame + d with
+    d = contact_offset: -r z, the sphere's lowest point, or -r n on a ground of normal n; J_lin - [d]x J_ang,
+    a + alpha x d), frame 4 the EE.
 
     joint_jac is pinocchio's data.J (world, at the origin); a frame's LOCAL_WORLD_ALIGNED linear Jacobian at
     world point p is J_lin + J_ang x p on the columns that support its joint (`support`, frames x nv).
@@ -172,20 +172,13 @@ def frame_points(joint_jac, rotations, translations, velocities, accelerations, 
     for k in range(n_feet + 1):
         _point_motion(rotations[k], translations[k], velocities[k], accelerations[k], offsets[k], point)
         p0, p1, p2 = point[0], point[1], point[2]
-        if k < n_feet and tilted:  # the contact point where the sphere touches a tilted ground
+        if k < n_feet:  # the contact point, where the sphere touches the ground
             d0, d1, d2 = contact_offset[0], contact_offset[1], contact_offset[2]
             p0, p1, p2 = p0 + d0, p1 + d1, p2 + d2
             contact_points[k, 0], contact_points[k, 1], contact_points[k, 2] = p0, p1, p2
             foot_drift[3 * k] = point[3] + point[7] * d2 - point[8] * d1
             foot_drift[3 * k + 1] = point[4] + point[8] * d0 - point[6] * d2
             foot_drift[3 * k + 2] = point[5] + point[6] * d1 - point[7] * d0
-            jac, row = foot_jac, 3 * k
-        elif k < n_feet:
-            p2 -= radius  # the contact point
-            contact_points[k, 0], contact_points[k, 1], contact_points[k, 2] = p0, p1, p2
-            foot_drift[3 * k] = point[3] - radius * point[7]
-            foot_drift[3 * k + 1] = point[4] + radius * point[6]
-            foot_drift[3 * k + 2] = point[5]
             jac, row = foot_jac, 3 * k
         else:
             for i in range(3):

@@ -86,10 +86,9 @@ class Ground:
             u, v = fx - j, fy - i
             g = self.grid
             return ((1 - v) * ((1 - u) * g[i, j] + u * g[i, j + 1]) + v * ((1 - u) * g[i + 1, j] + u * g[i + 1, j + 1]))
-        out = np.zeros(np.broadcast(x, y).shape)
-        for x0, x1, y0, y1, _ in self.patches:
-            out = np.where((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1), PATCH_PROUD_M, out)
-        return out
+        x0, x1, y0, y1 = self.patches[:, :4].T  # every patch at once: the point's axes against the patches'
+        inside = (x[..., None] >= x0) & (x[..., None] <= x1) & (y[..., None] >= y0) & (y[..., None] <= y1)
+        return np.where(inside.any(axis=-1), PATCH_PROUD_M, 0.0)
 
     def friction(self, x: float, y: float) -> float:
         """The Coulomb coefficient a foot finds at (x, y): a patch's, or the floor's."""
