@@ -12,6 +12,7 @@ template is anchored (the base's desired height and orientation), not the direct
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 HISTORY = 3  # touch-downs per foot in the plane: on rough ground one step's height is noise
 
@@ -29,14 +30,8 @@ def plane_normal(coeffs: np.ndarray) -> np.ndarray:
 
 
 def tilt_between(normal_from: np.ndarray, normal_to: np.ndarray) -> np.ndarray:
-    """(3, 3) the smallest rotation that turns one unit normal into the other (Rodrigues)."""
-    axis = np.cross(normal_from, normal_to)
-    s, c = np.linalg.norm(axis), float(normal_from @ normal_to)
-    if s < 1e-12:
-        return np.eye(3)
-    k = axis / s
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + s * kx + (1.0 - c) * kx @ kx
+    """(3, 3) the smallest rotation that turns one unit normal into the other (pinocchio's FromTwoVectors)."""
+    return pin.Quaternion.FromTwoVectors(normal_from, normal_to).matrix()
 
 
 class GroundEstimate:
@@ -58,7 +53,6 @@ class GroundEstimate:
         self.points[:] = contact_points
         self.coeffs[:] = plane_through(self.points[0])
         self.smoothed[:] = self.coeffs
-        self.start = self.smoothed.copy()
 
     def touchdown(self, leg: int, point: np.ndarray) -> None:
         """A foot landed at `point` [m, world]: the plane through the feet's last touch-downs."""
@@ -79,15 +73,6 @@ class GroundEstimate:
         """How far the touch-downs' plane rises from `start` to `end` [m, world] (a foothold's height over its
         lift-off: on rough ground the lift-off height is the better local guess, the plane gives the trend)."""
         return float(self.coeffs[1] * (end[0] - start[0]) + self.coeffs[2] * (end[1] - start[1]))
-
-    @property
-    def normal(self) -> np.ndarray:
-        """The smoothed plane's upward unit normal (the friction pyramids')."""
-        return plane_normal(self.smoothed)
-
-    def tilt(self) -> np.ndarray:
-        """(3, 3) the rotation from the plane at t = 0 to the smoothed plane now (applied to the trunk's reference)."""
-        return tilt_between(plane_normal(self.start), plane_normal(self.smoothed))
 
 
 class GroundFollower:
@@ -115,7 +100,7 @@ class GroundFollower:
         anchor = self.controller.anchor
         self._start_rotation = anchor.base_rotation.copy()
         self._start_height = self.estimate.height(anchor.base_pos[0], anchor.base_pos[1])  # the ground under it
-        self._normal = plane_normal(self.estimate.smoothed)
+        self._start_normal = self._normal = plane_normal(self.estimate.smoothed)  # the pyramids' normal, t = 0's
         self.controller.set_ground_normal(self._normal)
         self._stance = (True, True, True, True)
 
@@ -141,4 +126,5 @@ class GroundFollower:
         vel[2] += est.smoothed[1] * vel[0] + est.smoothed[2] * vel[1]
         anchor = self.controller.anchor
         self.controller.set_anchor(anchor._replace(base_pos=pos, base_vel=vel,
-                                                   base_rotation=est.tilt() @ self._start_rotation))
+                                                   base_rotation=tilt_between(self._start_normal, normal)
+                                                   @ self._start_rotation))
