@@ -127,17 +127,16 @@ def _results(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, ray:
         yield from pool.imap(_episode, jobs)
 
 
+SHIPPED_PART = "agents/tuners/"
+
+
 def _job_key(job: tuple) -> str:
     """A job's key in the cache: a shipped tuner by its place in the repository (`agents/tuners/<env-id>`), not by
     the checkout it was read from, so that a resume from another checkout does not play its episodes again."""
     context, overrides, name, spec, seed = job
-    if isinstance(spec, str) and SHIPPED_PART in spec.replace("\\", "/"):
-        spec = spec.replace("\\", "/")
+    if isinstance(spec, str) and SHIPPED_PART in spec:
         spec = spec[spec.index(SHIPPED_PART):]
     return json.dumps([context, overrides, name, spec, seed], sort_keys=True)
-
-
-SHIPPED_PART = "agents/tuners/"
 
 
 def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress, ray: str | None = None,

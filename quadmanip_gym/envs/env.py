@@ -112,6 +112,7 @@ class QuadManipEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(self._names),), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBSERVATION.size,), dtype=np.float32)
         self._robot, self._render_args = robot, (render_mode, render_fps, render_realtime)
+        self.terrain, self._renderer = None, None  # the loop's terrain and renderer (`_use_terrain`)
         self._use_terrain(Flat() if self.cfg.terrain == "random" else self.cfg.terrain)
         self.metadata = {**self.metadata, "render_fps": self._renderer.fps}
         self._logger = None
@@ -124,9 +125,9 @@ class QuadManipEnv(gym.Env):
 
     def _use_terrain(self, terrain: Terrain) -> None:
         """The loop (and its renderer) on this terrain, rebuilt only when the terrain changes."""
-        if getattr(self, "terrain", None) == terrain:
+        if self.terrain == terrain:
             return
-        if getattr(self, "_renderer", None) is not None:
+        if self._renderer is not None:
             self._renderer.close()
         self.terrain = terrain
         gait = _paper_gait("gp2") if self.trot else None

@@ -46,7 +46,7 @@ def terrains(args) -> list:
         return [Flat()]
     parts = [text] if text.strip().startswith("{") else [p for p in text.split(",") if p.strip()]
     try:
-        return [parse_terrain(p.strip() if isinstance(p, str) else p) for p in parts]
+        return [parse_terrain(p.strip()) for p in parts]
     except ValueError as err:  # a ConfigError names the bad kind or value; bad JSON is a ValueError too
         raise UserError(f"--terrain {text!r}: {err}") from None
 
