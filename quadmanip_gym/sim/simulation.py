@@ -19,6 +19,7 @@ from quadmanip_gym.sim.robot import Robot
 from quadmanip_gym.sim.terrain_model import ground_of, terrain_model
 from quadmanip_gym.terrain import Flat, Terrain
 
+SUPPORT_NORMAL_Z = 0.5  # a foot contact stands on the ground if its normal is within 60 deg of vertical
 
 def apply_mismatch(model: mujoco.MjModel, nominal: mujoco.MjModel, mismatch: ModelMismatch, trunk: str,
                    tool: str, arm_bodies: list[int]) -> None:
@@ -179,10 +180,13 @@ class Simulation:
         return 0.0 if self.ground is None else float(self.ground.height(point[0], point[1]))
 
     def foot_contacts(self) -> np.ndarray:
-        """(4,) bool: is each foot sphere touching the ground."""
-        ground, leg_of = self._is_ground, self._leg_of_geom
+        """(4,) bool: does each foot sphere stand on the ground: a contact whose normal is within
+        `SUPPORT_NORMAL_Z` of vertical (a foot grazing a step's face or edge from the side is not on the ground)."""
+        ground, leg_of, d = self._is_ground, self._leg_of_geom, self.data
         touching = [False] * 5  # the fifth: any other geom
-        for g1, g2 in self.data.contact.geom[: self.data.ncon].tolist():
+        for (g1, g2), nz in zip(d.contact.geom[: d.ncon].tolist(), d.contact.frame[: d.ncon, 2].tolist()):
+            if abs(nz) < SUPPORT_NORMAL_Z:
+                continue
             if ground[g1]:
                 touching[leg_of[g2]] = True
             elif ground[g2]:

@@ -1,11 +1,13 @@
 """A terrain's geometry inside the MJCF, generated from its spec and seed (quadmanip_gym.terrain; no downloads).
 
 * `slope`: the floor plane tilted, through the origin.
-* `steps` and `rough`: a heightfield of `SAMPLE_M` samples (a step's edge is one sample wide) over `FIELD_X_M` x
-  `FIELD_Y_M` (a 60 s walk at 0.3 m/s along +x, with room to turn); the floor plane under it catches a robot that
-  leaves. `steps` keeps a flat pad of `START_PAD_M` around the origin (a foot on a step's edge is no start).
-* `slippery`: box patches `PATCH_PROUD_M` proud of the floor (a wet tile), whose friction wins over the foot's
-  through MuJoCo's geom priority.
+* `rough`: a heightfield of `SAMPLE_M` samples over `FIELD_X_M` x `FIELD_Y_M` (a 60 s walk at 0.3 m/s along +x,
+  with room to turn); the floor plane under it catches a robot that leaves.
+* `steps`: one box a cell over the same field, standing on the floor (vertical faces, exact box-sphere contacts: a
+  heightfield's one-sample edges are steep thin prisms a foot sank into); a flat pad of `START_PAD_M` around the
+  origin is the floor itself (a foot on a step's edge is no start).
+* `slippery`: box patches `PATCH_PROUD_M` proud of the floor (a wet tile).
+Boxes (steps, patches) have geom priority 1: a contact takes their friction, not the larger of the two.
 
 The robot starts at the origin. The standing keyframe is posed on the terrain: the trunk tilted with the plane
 fitted under the feet, each leg bent to its foot's ground (`terrain_model`).
@@ -24,7 +26,7 @@ from quadmanip_gym.sim.mjcf import STAND_KEY
 from quadmanip_gym.terrain import Terrain, parse_terrain
 
 FIELD_X_M, FIELD_Y_M = (-4.0, 22.0), (-4.0, 4.0)  # [m] the heightfields' and patches' extent
-SAMPLE_M = 0.02  # [m] heightfield grid spacing (a step's edge is one sample wide)
+SAMPLE_M = 0.02  # [m] heightfield grid spacing
 START_PAD_M = 1.0  # [m] half-width of the flat pad `steps` leaves around the origin
 PATCH_PROUD_M = 0.005  # [m] a slippery patch's top above the floor (deeper than a foot sinks in)
 TERRAIN_RGBA = (0.55, 0.5, 0.42, 1.0)
@@ -36,8 +38,9 @@ class Ground:
 
     def __init__(self, terrain: Terrain, floor_friction: float):
         self.terrain, self.floor_friction = terrain, float(floor_friction)
-        self.grid = self._heightfield() if terrain.kind in ("steps", "rough") else None  # (ny, nx) [m]
-        self.patches = self._patches() if terrain.kind == "slippery" else np.zeros((0, 5))  # x0, x1, y0, y1, mu
+        self.grid = self._heightfield() if terrain.kind == "rough" else None  # (ny, nx) [m]
+        # x0, x1, y0, y1, top [m], mu: the steps' cells or the slippery patches (none otherwise)
+        self.boxes = {"steps": self._cells, "slippery": self._patches}.get(terrain.kind, lambda: np.zeros((0, 6)))()
 
     def _axes(self) -> tuple[np.ndarray, np.ndarray]:
         nx = round((FIELD_X_M[1] - FIELD_X_M[0]) / SAMPLE_M) + 1
@@ -47,18 +50,28 @@ class Ground:
     def _heightfield(self) -> np.ndarray:
         t, rng = self.terrain, np.random.default_rng(self.terrain.seed)
         x, y = self._axes()
-        if t.kind == "steps":
-            cx, cy = np.floor(x / t.cell_m).astype(int), np.floor(y / t.cell_m).astype(int)
-            heights = rng.uniform(0.0, t.height_m, (cy.max() - cy.min() + 1, cx.max() - cx.min() + 1))
-            grid = heights[np.ix_(cy - cy.min(), cx - cx.min())]
-            pad = (np.abs(y)[:, None] <= START_PAD_M) & (np.abs(x)[None, :] <= START_PAD_M)
-            return np.where(pad, 0.0, grid)
         grid = np.zeros((y.size, x.size))
         for _ in range(24):  # random plane waves, amplitude in proportion to the wavelength
             wavelength, angle, phase = rng.uniform(0.5, 2.0), rng.uniform(0, np.pi), rng.uniform(0, 2 * np.pi)
             k = 2 * np.pi / wavelength
             grid += wavelength * np.cos(k * (np.cos(angle) * x[None, :] + np.sin(angle) * y[:, None]) + phase)
         return grid * (t.amplitude_m / np.abs(grid).max())
+
+    def _cells(self) -> np.ndarray:
+        """The steps: a cell's height uniform in [0, height_m], cells on the grid k * cell_m, clipped to the field;
+        none on the start pad."""
+        t, rng = self.terrain, np.random.default_rng(self.terrain.seed)
+        ix = np.arange(np.floor(FIELD_X_M[0] / t.cell_m), np.floor(FIELD_X_M[1] / t.cell_m) + 1)
+        iy = np.arange(np.floor(FIELD_Y_M[0] / t.cell_m), np.floor(FIELD_Y_M[1] / t.cell_m) + 1)
+        heights = rng.uniform(0.0, t.height_m, (iy.size, ix.size))
+        rows = []
+        for (r, c), top in np.ndenumerate(heights):
+            x0, x1 = np.clip(ix[c] * t.cell_m + np.array([0.0, t.cell_m]), *FIELD_X_M)
+            y0, y1 = np.clip(iy[r] * t.cell_m + np.array([0.0, t.cell_m]), *FIELD_Y_M)
+            on_pad = max(abs(x0), abs(x1)) <= START_PAD_M and max(abs(y0), abs(y1)) <= START_PAD_M
+            if x1 > x0 and y1 > y0 and not on_pad:
+                rows.append((x0, x1, y0, y1, top, self.floor_friction))
+        return np.array(rows)
 
     def _patches(self) -> np.ndarray:
         t, rng = self.terrain, np.random.default_rng(self.terrain.seed)
@@ -67,13 +80,13 @@ class Ground:
         while covered < t.coverage * area:  # overlaps make the true share a little smaller
             sx, sy = rng.uniform(0.4, 1.5, 2)
             x0, y0 = rng.uniform(FIELD_X_M[0], FIELD_X_M[1] - sx), rng.uniform(FIELD_Y_M[0], FIELD_Y_M[1] - sy)
-            rows.append((x0, x0 + sx, y0, y0 + sy, rng.uniform(*t.patch_friction)))
+            rows.append((x0, x0 + sx, y0, y0 + sy, PATCH_PROUD_M, rng.uniform(*t.patch_friction)))
             covered += sx * sy
         return np.array(rows)
 
     def height(self, x, y) -> np.ndarray:
         """The ground's height [m] at world (x, y) (arrays broadcast): the plane, the field (bilinear between its
-        samples) or a patch's top."""
+        samples) or the top of the box there (the floor's 0 between them)."""
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         t = self.terrain
         if t.kind == "slope":
@@ -86,13 +99,13 @@ class Ground:
             u, v = fx - j, fy - i
             g = self.grid
             return ((1 - v) * ((1 - u) * g[i, j] + u * g[i, j + 1]) + v * ((1 - u) * g[i + 1, j] + u * g[i + 1, j + 1]))
-        x0, x1, y0, y1 = self.patches[:, :4].T  # every patch at once: the point's axes against the patches'
+        x0, x1, y0, y1, top = self.boxes[:, :5].T  # every box at once: the point's axes against the boxes'
         inside = (x[..., None] >= x0) & (x[..., None] <= x1) & (y[..., None] >= y0) & (y[..., None] <= y1)
-        return np.where(inside.any(axis=-1), PATCH_PROUD_M, 0.0)
+        return np.where(inside, top, 0.0).max(axis=-1, initial=0.0)
 
     def friction(self, x: float, y: float) -> float:
-        """The Coulomb coefficient a foot finds at (x, y): a patch's, or the floor's."""
-        for x0, x1, y0, y1, mu in self.patches[::-1]:  # the last patch written lies on top
+        """The Coulomb coefficient a foot finds at (x, y): a box's (a patch's, a step's), or the floor's."""
+        for x0, x1, y0, y1, _, mu in self.boxes[::-1]:  # the last box written lies on top
             if x0 <= x <= x1 and y0 <= y <= y1:
                 return float(mu)
         return self.floor_friction
@@ -126,13 +139,13 @@ class Ground:
             spec.worldbody.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain",
                                     pos=[sum(FIELD_X_M) / 2, sum(FIELD_Y_M) / 2, low], rgba=list(TERRAIN_RGBA),
                                     friction=[self.floor_friction, 0.005, 0.0001])
-        for k, (x0, x1, y0, y1, mu) in enumerate(self.patches):
-            half = PATCH_PROUD_M / 2
+        steps = self.terrain.kind == "steps"
+        for k, (x0, x1, y0, y1, top, mu) in enumerate(self.boxes):
             shade = 0.5 + 0.5 * (mu - 0.3) / 0.5  # lighter: more grip
-            spec.worldbody.add_geom(name=f"patch_{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                    pos=[(x0 + x1) / 2, (y0 + y1) / 2, half], size=[(x1 - x0) / 2, (y1 - y0) / 2, half],
-                                    friction=[mu, 0.005, 0.0001], priority=1,
-                                    rgba=[PATCH_RGBA[0] * shade, PATCH_RGBA[1] * shade, PATCH_RGBA[2], 1.0])
+            rgba = TERRAIN_RGBA if steps else (PATCH_RGBA[0] * shade, PATCH_RGBA[1] * shade, PATCH_RGBA[2], 1.0)
+            spec.worldbody.add_geom(name=f"{'step' if steps else 'patch'}_{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                                    pos=[(x0 + x1) / 2, (y0 + y1) / 2, top / 2], size=[(x1 - x0) / 2, (y1 - y0) / 2, top / 2],
+                                    friction=[mu, 0.005, 0.0001], priority=1, rgba=list(rgba))
 
 
 @lru_cache(maxsize=8)

@@ -133,7 +133,8 @@ class RerunLogger:
 
     def log_ground(self, ground) -> None:
         """The ground under the robot (a quadmanip_gym.sim.terrain_model.Ground, or None: the flat floor), static:
-        a plane as a thin box (tilted on a slope), a heightfield as a mesh every 10 cm, slippery patches as boxes."""
+        a plane as a thin box (tilted on a slope), a heightfield as a mesh every 10 cm, steps and slippery patches
+        as boxes."""
         rr, rec = self._rr, self.rec
         rec.log("/world/terrain", rr.Clear(recursive=True), static=True)
         floor = {"half_sizes": [[3.0, 3.0, 0.001]], "centers": [[0, 0, -0.001]], "colors": [[200, 210, 220]]}
@@ -152,12 +153,16 @@ class RerunLogger:
             colors = (np.column_stack([140 + 60 * shade, 128 + 50 * shade, 100 + 40 * shade])).astype(np.uint8)
             rec.log("/world/terrain/field", rr.Mesh3D(vertex_positions=vertices, triangle_indices=faces,
                                                       vertex_colors=colors), static=True)
-        if len(ground.patches):
-            p = ground.patches
-            rec.log("/world/terrain/patches", rr.Boxes3D(
-                centers=np.column_stack([(p[:, 0] + p[:, 1]) / 2, (p[:, 2] + p[:, 3]) / 2, np.full(len(p), 0.003)]),
-                half_sizes=np.column_stack([(p[:, 1] - p[:, 0]) / 2, (p[:, 3] - p[:, 2]) / 2, np.full(len(p), 0.003)]),
-                colors=[[60, 110, int(150 + 200 * (mu - 0.3))] for mu in p[:, 4]], fill_mode="solid"), static=True)
+        if len(ground.boxes):  # the steps' cells (shaded by height) or the slippery patches (lighter: more grip)
+            x0, x1, y0, y1, top, mu = ground.boxes.T
+            steps = ground.terrain.kind == "steps"
+            shade = top / max(top.max(), 1e-9) if steps else (mu - 0.3) / 0.5
+            colors = np.column_stack([140 + 60 * shade, 128 + 50 * shade, 100 + 40 * shade]) if steps else \
+                np.column_stack([np.full(len(mu), 60), np.full(len(mu), 110), 150 + 100 * shade])
+            rec.log(f"/world/terrain/{'steps' if steps else 'patches'}", rr.Boxes3D(
+                centers=np.column_stack([(x0 + x1) / 2, (y0 + y1) / 2, top / 2]),
+                half_sizes=np.column_stack([(x1 - x0) / 2, (y1 - y0) / 2, top / 2]),
+                colors=colors.astype(np.uint8), fill_mode="solid"), static=True)
 
     def new_episode(self, ground=None) -> None:
         """Mark an episode boundary (time restarts per episode on the `sim_time` timeline); only every

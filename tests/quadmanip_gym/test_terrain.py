@@ -34,18 +34,59 @@ def test_flat_is_the_robots_own_model(robot):
     assert terrain_model(robot, Flat()) is robot.mj_model
 
 
-@pytest.mark.parametrize("terrain", [Steps(height_m=0.06, seed=1), Rough(amplitude_m=0.03, seed=2)],
-                         ids=["steps", "rough"])
-def test_fields_stay_in_their_range_and_follow_their_seed(terrain):
+def test_a_rough_field_stays_in_its_range_and_follows_its_seed():
+    terrain = Rough(amplitude_m=0.03, seed=2)
     ground = Ground(terrain, 0.8)
-    top = terrain.height_m if terrain.kind == "steps" else terrain.amplitude_m
-    assert ground.grid.max() <= top + 1e-12 and ground.grid.min() >= (0.0 if terrain.kind == "steps" else -top - 1e-12)
-    assert ground.grid.max() - ground.grid.min() > 0.5 * top
+    assert ground.grid.max() <= 0.03 + 1e-12 and ground.grid.min() >= -0.03 - 1e-12
+    assert ground.grid.max() - ground.grid.min() > 0.5 * 0.03
     np.testing.assert_array_equal(Ground(terrain, 0.8).grid, ground.grid)
     assert not np.array_equal(Ground(terrain.model_copy(update={"seed": 9}), 0.8).grid, ground.grid)
-    if terrain.kind == "steps":  # the start pad is flat
-        x = np.linspace(-START_PAD_M, START_PAD_M, 11)
-        np.testing.assert_array_equal(ground.height(x[:, None], x[None, :]), 0.0)
+
+
+def test_steps_are_boxes_on_the_floor_in_range_off_the_start_pad_and_follow_their_seed():
+    terrain = Steps(height_m=0.06, cell_m=0.5, seed=1)
+    ground = Ground(terrain, 0.8)
+    x0, x1, y0, y1, top, mu = ground.boxes.T
+    assert ground.grid is None and top.max() <= 0.06 and top.min() >= 0.0 and np.ptp(top) > 0.5 * 0.06
+    np.testing.assert_allclose(np.union1d(x1 - x0, y1 - y0), [0.5])  # whole cells over the field
+    assert ((np.maximum(abs(x0), abs(x1)) > START_PAD_M) | (np.maximum(abs(y0), abs(y1)) > START_PAD_M)).all()
+    np.testing.assert_array_equal(mu, 0.8)
+    x = np.linspace(-START_PAD_M, START_PAD_M, 11) * 0.999  # the start pad is the floor (its edges: steps)
+    np.testing.assert_array_equal(ground.height(x[:, None], x[None, :]), 0.0)
+    np.testing.assert_array_equal(Ground(terrain, 0.8).boxes, ground.boxes)
+    assert not np.array_equal(Ground(terrain.model_copy(update={"seed": 9}), 0.8).boxes, ground.boxes)
+
+
+@pytest.mark.parametrize("terrain", [Steps(seed=3), Rough(seed=3), Slope(angle_deg=10, heading_deg=30)],
+                         ids=["steps", "rough", "slope"])
+def test_the_height_a_fall_is_measured_from_is_the_simulated_grounds(robot, terrain):
+    """A ray cast down onto the compiled model meets the ground at `Ground.height` (the robot's geoms aside)."""
+    sim = Simulation(robot, terrain)
+    mujoco.mj_forward(sim.model, sim.data)
+    geom = np.zeros(1, dtype=np.int32)
+    points = np.random.default_rng(0).uniform([-3.0, -3.0], [8.0, 3.0], (300, 2))
+    for x, y in points:
+        distance = mujoco.mj_ray(sim.model, sim.data, np.array([x, y, 1.0]), np.array([0.0, 0.0, -1.0]), None, 1,
+                                 -1, geom)
+        if sim.model.geom_bodyid[geom[0]] == 0:
+            assert 1.0 - distance == pytest.approx(sim.ground_height(np.array([x, y, 0.0])), abs=1e-3)
+
+
+def test_a_foot_against_a_steps_face_is_not_standing(robot):
+    """A foot sphere touching a step's vertical face, in the air, has a contact but no support."""
+    sim = Simulation(robot, Steps(seed=0))
+    ground = sim.ground
+    below = ground.height(ground.boxes[:, 0] - 0.1, ground.boxes[:, 2:4].mean(axis=1))  # the ground before each face
+    k = int(np.argmax(ground.boxes[:, 4] - below))  # the highest face
+    x0, _, y0, y1, top, _ = ground.boxes[k]
+    assert top - below[k] > 3 * robot.foot_radius
+    mujoco.mj_forward(sim.model, sim.data)
+    target = np.array([x0 - robot.foot_radius + 0.002, (y0 + y1) / 2, below[k] + 1.5 * robot.foot_radius])
+    sim.data.qpos[:3] += target - sim.foot_centres()[0]  # the whole robot moved: lf's sphere 2 mm into the face
+    mujoco.mj_forward(sim.model, sim.data)
+    names = {sim.model.geom(g).name for pair in sim.data.contact.geom[: sim.data.ncon] for g in pair}
+    assert robot.foot_sites[0] in names and any(n.startswith("step_") for n in names)
+    assert not sim.foot_contacts()[0]
 
 
 @pytest.mark.parametrize("kind", [k for k in KINDS if k != "flat"])
@@ -76,7 +117,7 @@ def test_a_slippery_patch_sets_the_contacts_friction(robot, controller_params):
         assert c.friction[0] == pytest.approx(model.geom_friction[ground_geom, 0])
         on_patch += model.geom(ground_geom).name.startswith("patch_")
     assert on_patch and 0.35 in [ground.friction(x, y) for x, y, _ in sim.foot_centres()]
-    assert all(ground.height((x0 + x1) / 2, (y0 + y1) / 2) == PATCH_PROUD_M for x0, x1, y0, y1, _ in ground.patches)
+    assert all(ground.height((x0 + x1) / 2, (y0 + y1) / 2) == PATCH_PROUD_M for x0, x1, y0, y1, *_ in ground.boxes)
 
 
 def test_terrains_drawn_for_episodes_follow_the_generator():
