@@ -46,3 +46,11 @@ foot_placement:                # trot (controllers.gait)
   retarget_swing: true         # swing feet follow the push's lean as it changes, not its value at lift-off
   touchdown_speed: 0.3         # [m/s] late touch-down: keep descending at this speed ...
   max_touchdown_delay: 0.1     # [s] ... for at most this long, then count the foot as standing
+terrain_foot_placement:        # the trot where the controller reads the ground from its feet (ground_model feet; auto off the flat floor)
+  swing_height: 0.14           # [m] over a step up to 8 cm with the foot's radius and a margin
+  swing_lift: 0.25             # the foot rises in the first quarter of the swing before it moves, comes down in the last
+  raibert_gain: 0.1
+  retarget_swing: true
+  touchdown_speed: 0.3
+  max_touchdown_delay: 0.4     # [s] 12 cm below the foothold: a step down of 8 cm and more
+  contact_decides: true        # a late foot holds the schedule; a stance foot that slid off an edge touches down again

@@ -1,4 +1,4 @@
-"""Walking trot: contact schedule, touch-down handling, Raibert footholds and swing trajectories.
+"""Walking trot: contact schedule, touch-down handling and Raibert footholds (swing trajectories: controllers.swing).
 
 Legs are ordered lf, lh, rf, rh. Diagonal pairs LF+RH and RF+LH alternate: leg i
 has phase phi_i = (fs t + offset_i) mod 1 with offsets (0, 1/2, 1/2, 0); it is in
@@ -13,6 +13,9 @@ Touch-down rule (the schedule is a plan; contact decides):
   until it touches or `max_touchdown_delay` has passed, then it is a stance foot
   anyway. A stance foot in the QP is a zero-acceleration constraint, so neither
   case can make the QP infeasible; they only decide where force may be applied.
+* with `contact_decides` (the placement off the flat floor), the schedule waits for a
+  late foot (its clock stands still), and a stance foot that falls off the ground it
+  stood on for `LOST_CONTACT_TICKS` ticks is a late touch-down again.
 """
 
 from __future__ import annotations
@@ -26,9 +29,11 @@ from controllers.dynamics import RobotDynamics
 from controllers.kernels import gait as gait_kernels
 from controllers.params import FootPlacement, Strict
 from controllers.state import yaw_angle, yaw_matrix
+from controllers.swing import swing_reference
 
 PHASE_OFFSETS = np.array([0.0, 0.5, 0.5, 0.0])  # lf, lh, rf, rh: LF+RH, then RF+LH
 # The paper's gait parameters {duty factor, step frequency [Hz]}.
+LOST_CONTACT_TICKS = 3  # a stance foot off the ground this many ticks in a row has lost it (contact_decides)
 PAPER_GAITS = {"gp1": (0.55, 1.4), "gp2": (0.65, 1.4), "gp3": (0.55, 1.8), "gp4": (0.65, 1.8)}
 
 
@@ -77,41 +82,6 @@ def push_lean(force: np.ndarray, push_height: float, weight: float) -> np.ndarra
     return lean
 
 
-def _blend(s: float) -> tuple[float, float, float]:
-    """Quintic 0 -> 1 with zero velocity and acceleration at both ends: value, d/ds, d2/ds2."""
-    return 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4, 60 * s - 180 * s**2 + 120 * s**3
-
-
-def _bump(s: float) -> tuple[float, float, float]:
-    """64 s^3 (1 - s)^3: 0 at both ends with zero velocity and acceleration, 1 at s = 1/2."""
-    return (
-        64 * s**3 * (1 - s) ** 3,
-        192 * s**2 * (1 - s) ** 2 * (1 - 2 * s),
-        192 * (2 * s * (1 - s) ** 2 * (1 - 2 * s) - 2 * s**2 * (1 - s) * (1 - 2 * s) - 2 * s**2 * (1 - s) ** 2),
-    )
-
-
-def swing_reference(
-    start: np.ndarray, end: np.ndarray, height: float, s: float, duration: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration [m, m/s, m/s^2] of a swing from `start` to `end` at progress s in [0, 1].
-
-    Horizontal and vertical travel follow the quintic blend; the apex `height` above the
-    straight line is added by the bump, so all three are smooth and at rest at both ends.
-    """
-    s = min(max(float(s), 0.0), 1.0)  # Python floats: numpy scalars and 3-vectors cost more than the math
-    b, db, ddb = _blend(s)
-    h, dh, ddh = _bump(s)
-    rate = 1.0 / duration
-    (x0, y0, z0), (x1, y1, z1) = start.tolist(), end.tolist()
-    dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
-    vel_scale, acc_scale = db * rate, ddb * rate * rate
-    pos = np.array([x0 + dx * b, y0 + dy * b, z0 + dz * b + height * h])
-    vel = np.array([dx * vel_scale, dy * vel_scale, dz * vel_scale + height * dh * rate])
-    acc = np.array([dx * acc_scale, dy * acc_scale, dz * acc_scale + height * ddh * rate * rate])
-    return pos, vel, acc
-
-
 class TrotGait:
     """Decides each tick which feet stand and where swing feet should accelerate.
 
@@ -143,6 +113,9 @@ class TrotGait:
         self.swing_start = np.zeros(4)
         self._t_offset = 0.0
         self._planned = (True, True, True, True)  # the schedule's stance at the previous tick
+        self._waiting, self._t_last = False, 0.0  # a late foot holds the schedule (placement.contact_decides)
+        self._stood = np.zeros(4, dtype=bool)  # a stance foot has stood on the ground since it touched down
+        self._lost = np.zeros(4, dtype=int)  # ticks a stance foot that stood has been off the ground
         self.compiled = compiled
         self.ground = None  # the slope footholds follow (controllers.ground.GroundEstimate; None: a flat floor)
         self._legs = self._legs_numba if compiled else self._legs_numpy  # the per-leg loop's path, chosen once
@@ -153,7 +126,7 @@ class TrotGait:
                                              self.foothold, self._swinging, self._elapsed, self._acc)
         if compiled:  # compile (or load from numba's disk cache) now, not at the first swing
             warm = self._leg_arrays._replace(in_stance=self.in_stance.copy())
-            gait_kernels.gait_swings(warm, gait_kernels.SwingShape(0.0, 1.0, 0.0, 0.0, 0.0, 0.0), 0.0, self.in_stance,
+            gait_kernels.gait_swings(warm, gait_kernels.SwingShape(0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.0, self.in_stance,
                                      False, self._no_lean, self.foothold, np.zeros((12, 1)), np.zeros(1))
 
     def set_params(self, params: GaitParams, t: float) -> None:
@@ -165,6 +138,7 @@ class TrotGait:
     def shift_time(self, dt: float) -> None:
         """Move the gait's clock by dt [s] (when the caller's time origin moves), keeping its state."""
         self._t_offset += dt
+        self._t_last += dt
         self.swing_start += dt
 
     def phase(self, t: float) -> np.ndarray:
@@ -177,6 +151,8 @@ class TrotGait:
         self.swing_start[:] = t
         self._t_offset = t
         self._planned = (True, True, True, True)
+        self._waiting, self._t_last = False, t
+        self._stood[:], self._lost[:] = False, 0
 
     def update(
         self,
@@ -193,10 +169,19 @@ class TrotGait:
         `lean` [m, world] shifts new footholds, e.g. so that gravity balances the moment of an
         external push (see `push_lean`).
         """
+        if self._waiting:  # a late foot holds the schedule: the clock stands still until it touches down
+            self._t_offset += t - self._t_last
+        self._t_last = t
         first, second = _pair_stance(t - self._t_offset, self.params)
         planned = (first, second, second, first)  # lf, lh, rf, rh
         previous, self._planned = self._planned, planned
-        return self._legs(t, dyn, v, touching, command_vel, lean, previous, planned)
+        if self.placement.contact_decides:
+            self._regain(t, dyn, v, touching)
+        stance, acc = self._legs(t, dyn, v, touching, command_vel, lean, previous, planned)
+        if self.placement.contact_decides:
+            late = t - self.params.swing_duration
+            self._waiting = any(not stance[leg] and self.swing_start[leg] < late for leg in range(4))
+        return stance, acc
 
     def _legs_numpy(self, t, dyn, v, touching, command_vel, lean, previous, planned):
         """`update`'s per-leg loop: lift-offs, touch-downs and the swing PD (Python and NumPy, the reference)."""
@@ -217,7 +202,7 @@ class TrotGait:
                 continue
             if s <= 1.0:
                 ref_pos, ref_vel, ref_acc = swing_reference(
-                    self.liftoff[leg], self.foothold[leg], fp.swing_height, s, p.swing_duration
+                    self.liftoff[leg], self.foothold[leg], fp.swing_height, s, p.swing_duration, fp.swing_lift
                 )
             else:  # late touch-down: keep descending below the foothold
                 ref_pos = self.foothold[leg] - np.array([0.0, 0.0, fp.touchdown_speed * (elapsed - p.swing_duration)])
@@ -238,16 +223,34 @@ class TrotGait:
         p, fp = self.params, self.placement
         retarget = fp.retarget_swing and lean is not None
         shape = gait_kernels.SwingShape(fp.swing_height, p.swing_duration, fp.max_touchdown_delay, fp.touchdown_speed,
-                                        self.kp, self.kd)
+                                        self.kp, self.kd, fp.swing_lift)
         swinging = gait_kernels.gait_swings(self._leg_arrays, shape, t, touching, retarget,
                                             self._no_lean if lean is None else lean, dyn.contact_points_view,
                                             dyn.foot_jac, v)
         return tuple(self.in_stance.tolist()), self._acc if swinging else None
 
+    def _regain(self, t: float, dyn: RobotDynamics, v: np.ndarray, touching) -> None:
+        """Contact decides: a stance foot that stood on the ground and has been off it for `LOST_CONTACT_TICKS`
+        ticks, falling (it slid off a step's edge; a foot the trunk lifts off is not), is a late touch-down again,
+        descending from where it is."""
+        for leg in range(4):
+            if not self.in_stance[leg]:
+                continue
+            if touching[leg]:
+                self._stood[leg], self._lost[leg] = True, 0
+            elif self._stood[leg]:
+                self._lost[leg] += 1
+                if self._lost[leg] >= LOST_CONTACT_TICKS and dyn.foot_jac[3 * leg + 2] @ v < 0.0:
+                    self._stood[leg], self._lost[leg] = False, 0
+                    self.in_stance[leg] = False
+                    self.swing_start[leg] = t - self.params.swing_duration
+                    self.foothold[leg] = self._planned_foothold[leg] = dyn.contact_point(leg)
+
     def _lift_off(self, leg: int, t: float, dyn: RobotDynamics, v: np.ndarray, command_vel: np.ndarray, lean) -> None:
         """Start a swing: remember where the foot leaves and choose where it will land."""
         self.in_stance[leg] = False
         self.swing_start[leg] = t
+        self._stood[leg], self._lost[leg] = False, 0
         self.liftoff[leg] = dyn.contact_point(leg)
         rotation = dyn.base_rotation
         base_vel = rotation @ v[:3]

@@ -121,6 +121,13 @@ class FootPlacement(Strict):
     retarget_swing: bool = Field(description="swing feet follow the lean as it changes (not only its value at lift-off)")
     touchdown_speed: Annotated[float, Field(gt=0.0, le=2.0, description="late touch-down descent [m/s]")]
     max_touchdown_delay: Annotated[float, Field(ge=0.0, le=0.5, description="late touch-down give-up time [s]")]
+    # The share of the swing the foot rises before it moves horizontally, and comes down after it stops (0: both
+    # over the whole swing): over a step's edge rather than into it (controllers.gait.swing_reference).
+    swing_lift: Annotated[float, Field(ge=0.0, le=0.4, description="lift-before-move share of the swing")] = 0.0
+    # Contact decides the step, not the clock: a foot late to touch down holds the schedule (the other legs keep
+    # standing) until it touches or gives up, and a stance foot that loses the ground it stood on (slides off an
+    # edge) is a late touch-down again (controllers.gait.TrotGait).
+    contact_decides: bool = False
 
 
 class JointFriction(Strict):
@@ -170,6 +177,10 @@ class ControllerParams(Strict):
     swing_stiffness: PositiveFloat  # Cartesian PD of the swing task [1/s^2]
     swing_damping: PositiveFloat  # [1/s]
     foot_placement: FootPlacement
+    # The trot's settings where the controller reads the ground from its feet (`ground_model` feet, or auto off the
+    # flat floor): a blind robot on unknown ground lifts higher and before it moves, and lets contact end each step
+    # (None: `foot_placement`).
+    terrain_foot_placement: FootPlacement | None = None
     solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # "daqp", "piqp" or any qpsolvers name
     fallback_solver: Annotated[str, Field(pattern=r"^[a-z_]+$")]  # tried when `solver` fails
     fallback_regularization: PositiveFloat  # added to the Hessian diagonal on the fallback try

@@ -11,7 +11,8 @@ from controllers.kernels import jit
 
 class SwingShape(NamedTuple):
     """A swing's settings (floats): apex height [m], duration [s], the longest late touch-down [s], the descent
-    speed below the foothold then [m/s], and the swing PD's gains [1/s^2, 1/s]."""
+    speed below the foothold then [m/s], the swing PD's gains [1/s^2, 1/s], and the share of the swing the foot
+    rises before it moves (and comes down after it stops) horizontally."""
 
     height: float
     duration: float
@@ -19,6 +20,7 @@ class SwingShape(NamedTuple):
     touchdown_speed: float
     kp: float
     kd: float
+    lift: float
 
 
 class Legs(NamedTuple):
@@ -43,6 +45,8 @@ def swing_accelerations(legs, shape, contact_points, foot_jac, v):
     height, duration, touchdown_speed, kp, kd = shape.height, shape.duration, shape.touchdown_speed, shape.kp, shape.kd
     acc[:, :] = 0.0
     rate = 1.0 / duration
+    span = 1.0 - 2.0 * shape.lift
+    rate_h = 1.0 / (duration * span)
     ref_pos, ref_vel, ref_acc = np.empty(3), np.empty(3), np.empty(3)
     for leg in range(4):
         if not swinging[leg]:
@@ -56,12 +60,21 @@ def swing_accelerations(legs, shape, contact_points, foot_jac, v):
             h = 64 * s**3 * (1 - s) ** 3
             dh = 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s)
             ddh = 192 * (2 * s * (1 - s) ** 2 * (1 - 2 * s) - 2 * s**2 * (1 - s) * (1 - 2 * s) - 2 * s**2 * (1 - s) ** 2)
+            sh = min(max((s - shape.lift) / span, 0.0), 1.0)  # horizontal travel over [lift, 1 - lift]
+            bh = 10 * sh**3 - 15 * sh**4 + 6 * sh**5
+            dbh = 30 * sh**2 - 60 * sh**3 + 30 * sh**4
+            ddbh = 60 * sh - 180 * sh**2 + 120 * sh**3
             vel_scale, acc_scale = db * rate, ddb * rate * rate
-            for i in range(3):
+            vel_h, acc_h = dbh * rate_h, ddbh * rate_h * rate_h
+            for i in range(2):
                 d = foothold[leg, i] - liftoff[leg, i]
-                ref_pos[i] = liftoff[leg, i] + d * b
-                ref_vel[i] = d * vel_scale
-                ref_acc[i] = d * acc_scale
+                ref_pos[i] = liftoff[leg, i] + d * bh
+                ref_vel[i] = d * vel_h
+                ref_acc[i] = d * acc_h
+            d = foothold[leg, 2] - liftoff[leg, 2]
+            ref_pos[2] = liftoff[leg, 2] + d * b
+            ref_vel[2] = d * vel_scale
+            ref_acc[2] = d * acc_scale
             ref_pos[2] += height * h
             ref_vel[2] += height * dh * rate
             ref_acc[2] += height * ddh * rate * rate

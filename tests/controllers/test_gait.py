@@ -106,3 +106,71 @@ def test_swing_feet_follow_a_changing_lean_only_when_retargeting(retarget):
     gait.update(t, dyn, v, touching, still, after)
     expected = planned + (after - before) if retarget else planned
     np.testing.assert_allclose(gait.foothold[leg], expected, atol=1e-12)
+
+
+def test_a_lifted_swing_rises_before_it_moves_and_comes_down_after():
+    start, end = np.array([0.3, 0.2, 0.0]), np.array([0.55, 0.1, 0.02])
+    duration, height, lift = 0.25, 0.14, 0.25
+    for s in (0.0, 0.1, 0.25):  # rising in place
+        p, v, _ = swing_reference(start, end, height, s, duration, lift)
+        np.testing.assert_allclose(p[:2], start[:2]) and np.testing.assert_allclose(v[:2], 0.0, atol=1e-12)
+    for s in (0.75, 0.9, 1.0):  # coming down onto the foothold
+        p, v, _ = swing_reference(start, end, height, s, duration, lift)
+        np.testing.assert_allclose(p[:2], end[:2]) and np.testing.assert_allclose(v[:2], 0.0, atol=1e-12)
+    # Once it moves a tenth of the way, it is more than half the apex up (the plain swing: a fifth).
+    p, _, _ = swing_reference(start, end, height, 0.4, duration, lift)
+    assert np.linalg.norm(p[:2] - start[:2]) > 0.1 * np.linalg.norm(end[:2] - start[:2])
+    p_on_time = swing_reference(start, end, height, 0.322, duration, lift)[0]
+    assert p_on_time[2] - start[2] > 0.5 * height
+    for s_end in (0.0, 1.0):
+        _, v, a = swing_reference(start, end, height, s_end, duration, lift)
+        np.testing.assert_allclose(v, 0.0, atol=1e-9) and np.testing.assert_allclose(a, 0.0, atol=1e-9)
+    ds = 1e-6
+    for s in (0.1, 0.37, 0.6, 0.8):
+        pa, va, aa = swing_reference(start, end, height, s, duration, lift)
+        pb, vb, _ = swing_reference(start, end, height, s + ds, duration, lift)
+        np.testing.assert_allclose((pb - pa) / (ds * duration), va, rtol=1e-4, atol=1e-6)
+        np.testing.assert_allclose((vb - va) / (ds * duration), aa, rtol=1e-3, atol=1e-3)
+
+
+def _never_touching_trot(contact_decides: bool):
+    """A 2 Hz trot (df 0.6) whose swing feet never find the ground: each swing is late until it gives up."""
+    feet = np.array([[0.4, 0.3, 0.0], [-0.4, 0.3, 0.0], [0.4, -0.3, 0.0], [-0.4, -0.3, 0.0]])
+    placement = FootPlacement(swing_height=0.08, raibert_gain=0.1, retarget_swing=False, touchdown_speed=0.3,
+                              max_touchdown_delay=0.1, contact_decides=contact_decides)
+    gait = TrotGait(GaitParams(duty_factor=0.6, step_frequency=2.0), placement, feet, 400.0, 40.0)
+    return gait, _StandingDynamics(feet)
+
+
+@pytest.mark.parametrize("contact_decides", [False, True])
+def test_a_late_foot_holds_the_schedule_only_when_contact_decides(contact_decides):
+    gait, dyn = _never_touching_trot(contact_decides)
+    v, touching, still = np.zeros(3), np.zeros(4, dtype=bool), np.zeros(3)
+    lifted, fewest = {}, 4  # leg -> time of its first lift-off; the fewest feet standing at once
+    for tick in range(500):
+        t = tick * 0.001
+        gait.update(t, dyn, v, touching, still)
+        lifted |= {leg: t for leg in range(4) if not gait.in_stance[leg] and leg not in lifted}
+        fewest = min(fewest, int(gait.in_stance.sum()))
+    # RF + LH lift off first (phase 0.5 + 2 t reaches df 0.6 at 0.05 s), are late from 0.25 s and give up at 0.35 s;
+    # the schedule lifts LF + RH at 0.3 s. Held, they lift off once the late feet stand: at 0.35 s + 0.05 s of the
+    # schedule left (the clock stood still from 0.25 s).
+    assert lifted[1] == lifted[2] == pytest.approx(0.05)
+    expected = 0.399 if contact_decides else 0.3
+    assert lifted[0] == lifted[3] == pytest.approx(expected, abs=1.5e-3)
+    assert fewest == (2 if contact_decides else 0)  # without: all four feet in the air
+
+
+def test_a_stance_foot_that_falls_off_its_ground_touches_down_again_when_contact_decides():
+    gait, dyn = _never_touching_trot(True)
+    v, still = np.array([0.0, 0.0, 1.0]), np.zeros(3)
+    touching = np.ones(4, dtype=bool)
+    gait.update(0.0, dyn, v, touching, still)  # every foot stands on the ground
+    touching[1] = touching[2] = False  # LH loses it, lifted by the trunk; RF, falling
+    dyn.foot_jac[3 * 1 + 2] = [0.0, 0.0, 0.5]
+    dyn.foot_jac[3 * 2 + 2] = [0.0, 0.0, -0.5]
+    for tick in range(1, 4):
+        gait.update(tick * 0.001, dyn, v, touching, still)
+    assert list(gait.in_stance) == [True, True, False, True]  # three ticks off the ground, falling: a late swing
+    assert gait.swing_start[2] == pytest.approx(0.003 - gait.params.swing_duration)
+    np.testing.assert_allclose(gait.foothold[2], dyn.feet[2])  # descending from where it is

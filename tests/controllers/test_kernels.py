@@ -67,8 +67,9 @@ def test_compiled_dynamics_equal_the_numpy_ones(robot, stand_state, normal):
         np.testing.assert_allclose(compiled.contact_points, centres - robot.foot_radius * n, atol=1e-12)
 
 
+@pytest.mark.parametrize("lift", [0.0, 0.25])
 @pytest.mark.parametrize("s", [0.0, 0.1, 0.5, 0.93, 1.0, 1.2])
-def test_swing_accelerations_equal_the_numpy_swing_pd(s):
+def test_swing_accelerations_equal_the_numpy_swing_pd(s, lift):
     rng = np.random.default_rng(5)
     liftoff, foothold = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
     contact_points, foot_jac, v = rng.normal(size=(4, 3)), rng.normal(size=(12, 25)), rng.normal(size=25)
@@ -77,14 +78,14 @@ def test_swing_accelerations_equal_the_numpy_swing_pd(s):
     elapsed = np.full(4, s * duration)
     acc = np.full((4, 3), np.nan)
     legs = gait_kernels.Legs(np.zeros(4, dtype=bool), np.zeros(4), foothold, liftoff, foothold, swinging, elapsed, acc)
-    shape = gait_kernels.SwingShape(height, duration, 0.0, speed, kp, kd)
+    shape = gait_kernels.SwingShape(height, duration, 0.0, speed, kp, kd, lift)
     gait_kernels.swing_accelerations(legs, shape, contact_points, foot_jac, v)
     for leg in range(4):
         if not swinging[leg]:
             np.testing.assert_array_equal(acc[leg], 0.0)
             continue
         if s <= 1.0:
-            ref_pos, ref_vel, ref_acc = swing_reference(liftoff[leg], foothold[leg], height, s, duration)
+            ref_pos, ref_vel, ref_acc = swing_reference(liftoff[leg], foothold[leg], height, s, duration, lift)
         else:  # late touch-down: straight down below the foothold at `speed`
             ref_pos = foothold[leg] - [0.0, 0.0, speed * (elapsed[leg] - duration)]
             ref_vel, ref_acc = np.array([0.0, 0.0, -speed]), np.zeros(3)
