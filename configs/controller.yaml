@@ -51,6 +51,6 @@ terrain_foot_placement:        # the trot where the controller reads the ground 
   swing_lift: 0.25             # the foot rises in the first quarter of the swing before it moves, comes down in the last
   raibert_gain: 0.1
   retarget_swing: true
-  touchdown_speed: 0.3
-  max_touchdown_delay: 0.4     # [s] 12 cm below the foothold: a step down of 8 cm and more
+  touchdown_speed: 1.0         # [m/s] a late foot reaches a step down quickly (at 0.3 m/s, 5 cm took the trunk 0.17 s to tip over)
+  max_touchdown_delay: 0.15    # [s] 15 cm below the foothold: a step down of 8 cm and more
   contact_decides: true        # a late foot holds the schedule; a stance foot that slid off an edge touches down again
