@@ -4,7 +4,7 @@ Kinds (each a typed spec whose defaults are the top of its range, the hardest; `
 or a JSON string; quadmanip_gym.sim.terrain_model makes the geometry):
 * `flat`: the floor plane; the model is the robot's own, bit for bit.
 * `slope`: the floor plane tilted by `angle_deg` (<= 15) so that it rises along `heading_deg`, through the origin.
-* `steps`: a field of square steps `cell_m` wide, each `0`-`height_m` high (<= 8 cm), on a heightfield.
+* `steps`: a field of square steps `cell_m` wide, each `0`-`height_m` high (<= 8 cm), one box a cell.
 * `rough`: a smooth random heightfield within +-`amplitude_m` (<= 4 cm), wavelengths 0.5-2 m.
 * `slippery`: patches of friction mu drawn in `patch_friction` (>= 0.3) on the floor's 0.8.
 """

@@ -69,8 +69,11 @@ class Ground:
             x0, x1 = np.clip(ix[c] * t.cell_m + np.array([0.0, t.cell_m]), *FIELD_X_M)
             y0, y1 = np.clip(iy[r] * t.cell_m + np.array([0.0, t.cell_m]), *FIELD_Y_M)
             on_pad = max(abs(x0), abs(x1)) <= START_PAD_M and max(abs(y0), abs(y1)) <= START_PAD_M
-            if x1 > x0 and y1 > y0 and not on_pad:
+            if on_pad or x1 <= x0 or y1 <= y0:  # the pad, or a cell beyond the field: the floor
+                heights[r, c] = 0.0
+            else:
                 rows.append((x0, x1, y0, y1, top, self.floor_friction))
+        self._cell_tops = (heights, ix[0] * t.cell_m, iy[0] * t.cell_m)  # what `height` looks up, cell by cell
         return np.array(rows)
 
     def _patches(self) -> np.ndarray:
@@ -99,6 +102,13 @@ class Ground:
             u, v = fx - j, fy - i
             g = self.grid
             return ((1 - v) * ((1 - u) * g[i, j] + u * g[i, j + 1]) + v * ((1 - u) * g[i + 1, j] + u * g[i + 1, j + 1]))
+        if t.kind == "steps":  # the cell's top (the floor beyond the field)
+            tops, x0, y0 = self._cell_tops
+            c, r = np.floor((x - x0) / t.cell_m).astype(int), np.floor((y - y0) / t.cell_m).astype(int)
+            if c.ndim == 0 and r.ndim == 0:  # one point (the fall check's, every tick): no array indexing
+                return tops[r, c] if 0 <= r < tops.shape[0] and 0 <= c < tops.shape[1] else np.float64(0.0)
+            inside = (r >= 0) & (r < tops.shape[0]) & (c >= 0) & (c < tops.shape[1])
+            return np.where(inside, tops[np.clip(r, 0, tops.shape[0] - 1), np.clip(c, 0, tops.shape[1] - 1)], 0.0)
         x0, x1, y0, y1, top = self.boxes[:, :5].T  # every box at once: the point's axes against the boxes'
         inside = (x[..., None] >= x0) & (x[..., None] <= x1) & (y[..., None] >= y0) & (y[..., None] <= y1)
         return np.where(inside, top, 0.0).max(axis=-1, initial=0.0)

@@ -55,6 +55,12 @@ def test_steps_are_boxes_on_the_floor_in_range_off_the_start_pad_and_follow_thei
     np.testing.assert_array_equal(ground.height(x[:, None], x[None, :]), 0.0)
     np.testing.assert_array_equal(Ground(terrain, 0.8).boxes, ground.boxes)
     assert not np.array_equal(Ground(terrain.model_copy(update={"seed": 9}), 0.8).boxes, ground.boxes)
+    # The height is the top of the box a point is over (looked up cell by cell), the floor's 0 elsewhere.
+    points = np.random.default_rng(1).uniform([-5.0, -5.0], [23.0, 5.0], (2000, 2))
+    over = ((points[:, :1] >= x0) & (points[:, :1] <= x1) & (points[:, 1:] >= y0) & (points[:, 1:] <= y1))
+    tops = np.where(over, top, 0.0).max(axis=1)
+    np.testing.assert_array_equal(ground.height(points[:, 0], points[:, 1]), tops)
+    assert [ground.height(x, y) for x, y in points[:50]] == tops[:50].tolist()
 
 
 @pytest.mark.parametrize("terrain", [Steps(seed=3), Rough(seed=3), Slope(angle_deg=10, heading_deg=30)],
