@@ -7,7 +7,7 @@ import sys
 
 from agents.origin import read_origin
 from quadmanip_gym import ENV_IDS
-from quadmanip_gym.errors import require
+from quadmanip_gym.errors import UserError, require
 from quadmanip_gym.tools.cli import add_terrain, count, positive_float, positive_int, run
 from quadmanip_gym.tools.cli import build_parser as simulator_parser
 from quadmanip_gym.tools.commands import env_kwargs
@@ -42,6 +42,8 @@ def cmd_train(args) -> int:
 
 def cmd_evaluate(args) -> int:
     """Tuner vs GP1-GP4, random and Optuna on held-out episodes."""
+    if args.suite and args.contexts:
+        raise UserError(f"--suite plays every context and --contexts {args.contexts} some of them: give one")
     _require_rl("evaluate")
     from tqdm import tqdm
 

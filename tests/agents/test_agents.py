@@ -389,3 +389,10 @@ def test_evaluate_plays_the_lookup_table_at_the_optuna_budget(tmp_path):
     assert set(doc["lookup"]["families"]) == {"light", "medium", "heavy"}
     assert doc["lookup"]["budget_simulated_s"] == doc["optuna"]["budget_simulated_s"] == 1.5
     assert "lookup" in doc["contexts"]["train_like"]["policies"]
+
+
+def test_evaluate_refuses_both_the_whole_suite_and_some_contexts(capsys):
+    from agents.cli import main
+
+    assert main(["evaluate", "--env", "QuadManip-ForceDisturbance-v0", "--suite", "--contexts", "chirp"]) == 2
+    assert "--suite plays every context and --contexts chirp some of them" in capsys.readouterr().err
