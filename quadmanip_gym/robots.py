@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import Field, model_validator
+from pydantic import Field, NonNegativeFloat, model_validator
 
 from controllers.params import Strict
 from quadmanip_gym.config import Finite, Vec3, load, validate
@@ -47,6 +47,9 @@ class TableArm(Strict):
     table: str = Field(description="the table's name, e.g. kinova_gen3")
     prefix: str = Field(description="its bodies' and joints' names in the model start with this")
     mount: MountPose
+    # The drives' rotor inertia reflected to each joint (N^2 J_rotor of a geared drive) [kg m^2], which the table
+    # (a link description) leaves out; the simulator and the controller's model both carry it.
+    armature: NonNegativeFloat = 0.0
 
 
 class UrdfArm(Strict):

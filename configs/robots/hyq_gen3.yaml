@@ -17,6 +17,11 @@ arm:
   mount:                 # Gen3 base_link in the trunk frame: on top, forward of the centre
     pos: [0.30, 0.0, 0.08] # [m]
     rpy: [0.0, 0.0, 0.0]   # [rad]
+  # The drives' rotor inertia at each joint [kg m^2]. Kinova publishes none (nor does Menagerie's gen3.xml); 0.1 is
+  # MuJoCo Lab's (mjlab) for the Gen3 under torque control, and what a 100:1-class strain-wave drive reflects
+  # (N^2 J_rotor: 100^2 x 1e-5 kg m^2) [E]. Without it the wrist's link inertia (~0.002 kg m^2) let an unsensed
+  # 50 N step spin it to 1.7x its speed limit in the sensor's 4 ms (NOTES.md, sessions 16 and 20).
+  armature: 0.1
 template:
   base_mass_scale: 1.0   # the paper's robot: its templates as published
 timestep: 0.001          # [s] MuJoCo step; the controller runs once per step (1 kHz)

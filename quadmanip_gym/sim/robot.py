@@ -42,8 +42,8 @@ from quadmanip_gym.sim.urdf import add_legs, add_urdf_arm, add_visual_meshes, ur
 def _add_table_arm(spec, trunk, cfg: RobotConfig, velocity_limits: list[float]) -> None:
     """A table arm (the Gen3) on the trunk at the configured mount, ending in the tool with the F/T sensor.
 
-    The table gives no rotor inertia or joint damping (neither does the manufacturer's URDF), so
-    the joints have no armature and no damping.
+    The table gives no rotor inertia or joint damping (neither does the manufacturer's URDF): each joint gets the
+    config's `armature` (the drives' reflected rotor inertia) and no damping.
     """
     arm = cfg.arm
     table = arm_table(arm.table)
@@ -62,7 +62,8 @@ def _add_table_arm(spec, trunk, cfg: RobotConfig, velocity_limits: list[float]) 
         if joint is not None:
             kwargs = {} if joint["range"] is None else {"range": joint["range"]}
             name = f"{arm.prefix}{joint['name']}"
-            body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], **kwargs)
+            body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], armature=arm.armature,
+                           **kwargs)
             motor(spec, name, joint["effort"])
             velocity_limits.append(float(joint["velocity"]))
         child_pos = links[i + 1]["pos"] if i + 1 < len(links) else table["end_effector"]["pos"]

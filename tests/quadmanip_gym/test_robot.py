@@ -5,7 +5,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controllers.state import BASE_ANG_V, BASE_LIN_V, mujoco_to_pinocchio, pinocchio_to_mujoco
+from controllers.state import BASE_ANG_V, BASE_LIN_V, JOINTS_V, mujoco_to_pinocchio, pinocchio_to_mujoco
 from quadmanip_gym.sim.mjcf import EE_SITE, FORCE_SENSOR, TORQUE_SENSOR
 
 
@@ -90,6 +90,17 @@ def test_mujoco_and_pinocchio_agree(name, seed, request):
         jac = pin.getFrameJacobian(pm, pd, fid, pin.LOCAL_WORLD_ALIGNED)
         close(jacp @ t, jac[:3])
         close(jacr @ t, jac[3:])
+
+
+def test_the_gen3s_drives_carry_their_rotor_inertia_in_both_models(robot):
+    """The config's armature on every arm joint, in MuJoCo's model and pinocchio's (whose mass matrices agree:
+    test_mujoco_and_pinocchio_agree)."""
+    arm = robot.config.arm.armature
+    assert arm > 0
+    dofs = [robot.mj_model.joint(n).dofadr[0] for n in robot.config.arm_joints]
+    np.testing.assert_array_equal(robot.mj_model.dof_armature[dofs], arm)
+    np.testing.assert_array_equal(robot.pin_model.armature[JOINTS_V][-len(dofs):], arm)
+    np.testing.assert_array_equal(robot.mj_model.dof_armature[6:-len(dofs)], 0.0)  # the legs' hydraulics: none
 
 
 def test_visual_meshes_change_the_looks_not_the_physics(robot, robot_config, controller_params, nominal_impedance):
