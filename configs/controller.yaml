@@ -48,7 +48,7 @@ foot_placement:                # trot (controllers.gait)
   max_touchdown_delay: 0.1     # [s] ... for at most this long, then count the foot as standing
 terrain_foot_placement:        # the trot where the controller reads the ground from its feet (ground_model feet; auto off the flat floor)
   swing_height: 0.14           # [m] over a step up to 8 cm with the foot's radius and a margin
-  swing_lift: 0.25             # the foot rises in the first quarter of the swing before it moves, comes down in the last
+  swing_lift: 0.15             # the foot rises in the first 15 % of the swing before it moves, comes down in the last (0.25: slips on mu 0.3 at GP4)
   raibert_gain: 0.1
   retarget_swing: true
   touchdown_speed: 1.0         # [m/s] a late foot reaches a step down quickly (at 0.3 m/s, 5 cm took the trunk 0.17 s to tip over)
