@@ -147,6 +147,7 @@ def test_a_trot_walks_down_a_slope_without_a_fall(robot, controller_params):
     drop = start[2] - loop.sim.base_position()[2]
     assert drop == pytest.approx(np.tan(np.radians(15.0)) * 1.2, rel=0.25)  # 1.2 m walked downhill
     assert loop.ground is not None  # `auto`: off the flat floor the controller reads the ground from its feet
+    assert loop.gait.placement == controller_params.terrain_foot_placement  # ... and lets contact end each step
 
 
 def test_on_the_flat_floor_auto_is_the_flat_controller(robot, controller_params):
@@ -154,6 +155,7 @@ def test_on_the_flat_floor_auto_is_the_flat_controller(robot, controller_params)
                       gait=GaitParams(duty_factor=0.65, step_frequency=1.8))
     loop.reset()
     assert loop.ground is None and loop.gait.ground is None
+    assert loop.gait.placement == controller_params.foot_placement != controller_params.terrain_foot_placement
 
 
 def test_an_env_takes_its_terrain_from_its_config_or_a_reset_option_and_reports_it():
