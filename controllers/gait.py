@@ -32,8 +32,8 @@ from controllers.state import yaw_angle, yaw_matrix
 from controllers.swing import swing_reference
 
 PHASE_OFFSETS = np.array([0.0, 0.5, 0.5, 0.0])  # lf, lh, rf, rh: LF+RH, then RF+LH
-# The paper's gait parameters {duty factor, step frequency [Hz]}.
 LOST_CONTACT_TICKS = 3  # a stance foot off the ground this many ticks in a row has lost it (contact_decides)
+# The paper's gait parameters {duty factor, step frequency [Hz]}.
 PAPER_GAITS = {"gp1": (0.55, 1.4), "gp2": (0.65, 1.4), "gp3": (0.55, 1.8), "gp4": (0.65, 1.8)}
 
 
@@ -126,8 +126,8 @@ class TrotGait:
                                              self.foothold, self._swinging, self._elapsed, self._acc)
         if compiled:  # compile (or load from numba's disk cache) now, not at the first swing
             warm = self._leg_arrays._replace(in_stance=self.in_stance.copy())
-            gait_kernels.gait_swings(warm, gait_kernels.SwingShape(0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.0, self.in_stance,
-                                     False, self._no_lean, self.foothold, np.zeros((12, 1)), np.zeros(1))
+            gait_kernels.gait_swings(warm, gait_kernels.SwingShape(0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.0,
+                                     self.in_stance, False, self._no_lean, self.foothold, np.zeros((12, 1)), np.zeros(1))
 
     def set_params(self, params: GaitParams, t: float) -> None:
         """Change duty factor or step frequency at time t, keeping each leg's phase continuous."""

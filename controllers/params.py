@@ -206,6 +206,13 @@ class ControllerParams(Strict):
     ground_model: Literal["auto", "flat", "feet"] = "auto"
     ground_smoothing: Annotated[float, Field(gt=0, le=5.0)] = 0.3
 
+    def trot_placement(self, reads_ground: bool) -> FootPlacement:
+        """The trot's swing and foothold settings: off the flat floor (the controller reads the ground from its feet)
+        `terrain_foot_placement` where there is one, else `foot_placement`."""
+        if reads_ground and self.terrain_foot_placement is not None:
+            return self.terrain_foot_placement
+        return self.foot_placement
+
     @model_validator(mode="after")
     def _force_range(self):
         if self.max_normal_force <= self.min_normal_force:

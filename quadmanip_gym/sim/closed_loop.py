@@ -141,9 +141,8 @@ class ClosedLoop:
             yaw = yaw_angle(dyn.base_rotation)
             nominal = (self.feet_at_start - dyn.base_pos) @ yaw_matrix(yaw)  # rows: R_yaw^T (p - p_b)
             p = self.params
-            placement = p.terrain_foot_placement if self._reads_ground and p.terrain_foot_placement else p.foot_placement
-            self.gait = TrotGait(self.gait_params, placement, nominal, p.swing_stiffness, p.swing_damping,
-                                 compiled=self.compiled)
+            self.gait = TrotGait(self.gait_params, p.trot_placement(self._reads_ground), nominal, p.swing_stiffness,
+                                 p.swing_damping, compiled=self.compiled)
             self.gait.reset(0.0)
         if self._reads_ground:  # the plane under the feet now, and (trotting) the ground they find from here
             p = self.params

@@ -21,6 +21,7 @@ from quadmanip_gym.terrain import Flat, Terrain
 
 SUPPORT_NORMAL_Z = 0.5  # a foot contact stands on the ground if its normal is within 60 deg of vertical
 
+
 def apply_mismatch(model: mujoco.MjModel, nominal: mujoco.MjModel, mismatch: ModelMismatch, trunk: str,
                    tool: str, arm_bodies: list[int]) -> None:
     """Set the simulated model's masses from the nominal model's and the mismatch (the controller keeps the
@@ -182,9 +183,9 @@ class Simulation:
     def foot_contacts(self) -> np.ndarray:
         """(4,) bool: does each foot sphere stand on the ground: a contact whose normal is within
         `SUPPORT_NORMAL_Z` of vertical (a foot grazing a step's face or edge from the side is not on the ground)."""
-        ground, leg_of, d = self._is_ground, self._leg_of_geom, self.data
+        ground, leg_of, n, contact = self._is_ground, self._leg_of_geom, self.data.ncon, self.data.contact
         touching = [False] * 5  # the fifth: any other geom
-        for (g1, g2), nz in zip(d.contact.geom[: d.ncon].tolist(), d.contact.frame[: d.ncon, 2].tolist()):
+        for (g1, g2), nz in zip(contact.geom[:n].tolist(), contact.frame[:n, 2].tolist()):
             if abs(nz) < SUPPORT_NORMAL_Z:
                 continue
             if ground[g1]:

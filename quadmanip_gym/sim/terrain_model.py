@@ -39,8 +39,16 @@ class Ground:
     def __init__(self, terrain: Terrain, floor_friction: float):
         self.terrain, self.floor_friction = terrain, float(floor_friction)
         self.grid = self._heightfield() if terrain.kind == "rough" else None  # (ny, nx) [m]
+        # The steps' tops, cell by cell (heights; the first cell's indices, cell k spanning [k, k + 1) cell_m; 0 on the
+        # pad and beyond the field)
+        self._cell_tops = self._step_tops() if terrain.kind == "steps" else None
         # x0, x1, y0, y1, top [m], mu: the steps' cells or the slippery patches (none otherwise)
-        self.boxes = {"steps": self._cells, "slippery": self._patches}.get(terrain.kind, lambda: np.zeros((0, 6)))()
+        if terrain.kind == "steps":
+            self.boxes = self._cells()
+        elif terrain.kind == "slippery":
+            self.boxes = self._patches()
+        else:
+            self.boxes = np.zeros((0, 6))
 
     def _axes(self) -> tuple[np.ndarray, np.ndarray]:
         nx = round((FIELD_X_M[1] - FIELD_X_M[0]) / SAMPLE_M) + 1
@@ -57,24 +65,32 @@ class Ground:
             grid += wavelength * np.cos(k * (np.cos(angle) * x[None, :] + np.sin(angle) * y[:, None]) + phase)
         return grid * (t.amplitude_m / np.abs(grid).max())
 
-    def _cells(self) -> np.ndarray:
-        """The steps: a cell's height uniform in [0, height_m], cells on the grid k * cell_m, clipped to the field;
-        none on the start pad."""
+    def _step_tops(self) -> tuple[np.ndarray, float, float]:
+        """The steps: a cell's height uniform in [0, height_m], cells on the grid k * cell_m; the start pad and cells
+        beyond the field are the floor (0)."""
         t, rng = self.terrain, np.random.default_rng(self.terrain.seed)
         ix = np.arange(np.floor(FIELD_X_M[0] / t.cell_m), np.floor(FIELD_X_M[1] / t.cell_m) + 1)
         iy = np.arange(np.floor(FIELD_Y_M[0] / t.cell_m), np.floor(FIELD_Y_M[1] / t.cell_m) + 1)
         heights = rng.uniform(0.0, t.height_m, (iy.size, ix.size))
-        rows = []
-        for (r, c), top in np.ndenumerate(heights):
-            x0, x1 = np.clip(ix[c] * t.cell_m + np.array([0.0, t.cell_m]), *FIELD_X_M)
-            y0, y1 = np.clip(iy[r] * t.cell_m + np.array([0.0, t.cell_m]), *FIELD_Y_M)
+        for r, c in np.ndindex(heights.shape):
+            x0, x1, y0, y1 = self._cell_extent(ix[c], iy[r])
             on_pad = max(abs(x0), abs(x1)) <= START_PAD_M and max(abs(y0), abs(y1)) <= START_PAD_M
-            if on_pad or x1 <= x0 or y1 <= y0:  # the pad, or a cell beyond the field: the floor
+            if on_pad or x1 <= x0 or y1 <= y0:
                 heights[r, c] = 0.0
-            else:
-                rows.append((x0, x1, y0, y1, top, self.floor_friction))
-        self._cell_tops = (heights, ix[0] * t.cell_m, iy[0] * t.cell_m)  # what `height` looks up, cell by cell
-        return np.array(rows)
+        return heights, ix[0], iy[0]
+
+    def _cell_extent(self, i: float, j: float) -> tuple[float, float, float, float]:
+        """x0, x1, y0, y1 [m] of cell (i, j) (x in [i, i + 1) cell_m), clipped to the field."""
+        cell = self.terrain.cell_m
+        x0, x1 = np.clip(i * cell + np.array([0.0, cell]), *FIELD_X_M)
+        y0, y1 = np.clip(j * cell + np.array([0.0, cell]), *FIELD_Y_M)
+        return float(x0), float(x1), float(y0), float(y1)
+
+    def _cells(self) -> np.ndarray:
+        """One box a raised cell (the floor is the rest)."""
+        tops, i0, j0 = self._cell_tops
+        return np.array([(*self._cell_extent(i0 + c, j0 + r), tops[r, c], self.floor_friction)
+                         for r, c in zip(*np.nonzero(tops))])
 
     def _patches(self) -> np.ndarray:
         t, rng = self.terrain, np.random.default_rng(self.terrain.seed)
@@ -103,11 +119,12 @@ class Ground:
             g = self.grid
             return ((1 - v) * ((1 - u) * g[i, j] + u * g[i, j + 1]) + v * ((1 - u) * g[i + 1, j] + u * g[i + 1, j + 1]))
         if t.kind == "steps":  # the cell's top (the floor beyond the field)
-            tops, x0, y0 = self._cell_tops
-            c, r = np.floor((x - x0) / t.cell_m).astype(int), np.floor((y - y0) / t.cell_m).astype(int)
-            if c.ndim == 0 and r.ndim == 0:  # one point (the fall check's, every tick): no array indexing
-                return tops[r, c] if 0 <= r < tops.shape[0] and 0 <= c < tops.shape[1] else np.float64(0.0)
-            inside = (r >= 0) & (r < tops.shape[0]) & (c >= 0) & (c < tops.shape[1])
+            tops, i0, j0 = self._cell_tops
+            c = np.floor((x - i0 * t.cell_m) / t.cell_m).astype(int)
+            r = np.floor((y - j0 * t.cell_m) / t.cell_m).astype(int)
+            inside = (x >= FIELD_X_M[0]) & (x <= FIELD_X_M[1]) & (y >= FIELD_Y_M[0]) & (y <= FIELD_Y_M[1])
+            if inside.ndim == 0:  # one point (the fall check's, every tick): no array indexing
+                return tops[r, c] if inside else np.float64(0.0)
             return np.where(inside, tops[np.clip(r, 0, tops.shape[0] - 1), np.clip(c, 0, tops.shape[1] - 1)], 0.0)
         x0, x1, y0, y1, top = self.boxes[:, :5].T  # every box at once: the point's axes against the boxes'
         inside = (x[..., None] >= x0) & (x[..., None] <= x1) & (y[..., None] >= y0) & (y[..., None] <= y1)
@@ -154,7 +171,8 @@ class Ground:
             shade = 0.5 + 0.5 * (mu - 0.3) / 0.5  # lighter: more grip
             rgba = TERRAIN_RGBA if steps else (PATCH_RGBA[0] * shade, PATCH_RGBA[1] * shade, PATCH_RGBA[2], 1.0)
             spec.worldbody.add_geom(name=f"{'step' if steps else 'patch'}_{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                    pos=[(x0 + x1) / 2, (y0 + y1) / 2, top / 2], size=[(x1 - x0) / 2, (y1 - y0) / 2, top / 2],
+                                    pos=[(x0 + x1) / 2, (y0 + y1) / 2, top / 2],
+                                    size=[(x1 - x0) / 2, (y1 - y0) / 2, top / 2],
                                     friction=[mu, 0.005, 0.0001], priority=1, rgba=list(rgba))
 
 

@@ -201,3 +201,13 @@ def test_the_cli_reads_terrain_lists_for_robustness_only():
     assert "terrain" not in env_kwargs(parser.parse_args(["safety"]))
     with pytest.raises(UserError, match="'ice' is not one of"):
         terrains(parser.parse_args(["demo", "--terrain", "ice"]))
+
+
+def test_steps_whose_cells_do_not_divide_the_field_are_the_floor_beyond_it():
+    """0.3 m cells: the field's edge cuts its last cells; beyond the field the height is the floor's, as the boxes."""
+    ground = Ground(Steps(cell_m=0.3, height_m=0.05, seed=3), 0.8)
+    x0, x1, y0, y1, top, _ = ground.boxes.T
+    points = np.random.default_rng(2).uniform([-5.0, -5.0], [23.0, 5.0], (3000, 2))
+    over = ((points[:, :1] >= x0) & (points[:, :1] <= x1) & (points[:, 1:] >= y0) & (points[:, 1:] <= y1))
+    np.testing.assert_array_equal(ground.height(points[:, 0], points[:, 1]), np.where(over, top, 0.0).max(axis=1))
+    assert ground.height(3.0, 4.1) == 0.0 and ground.height(22.1, 0.0) == 0.0
