@@ -8,6 +8,8 @@ and a grouped bar plot of cost (minus the reward) and rendering error per contex
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 from pathlib import Path
 
@@ -130,13 +132,33 @@ def _results(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, ray:
 SHIPPED_PART = "agents/tuners/"
 
 
+@functools.cache
+def _tuner_digest(folder: str) -> str:
+    """What a tuner folder holds, by content (its SB3 model's bytes): a tuner retrained into the same folder, or a
+    new tuner shipped in its place, is not taken for the one whose episodes a cache holds."""
+    return hashlib.sha256((Path(folder) / "model.zip").read_bytes()).hexdigest()[:16]
+
+
 def _job_key(job: tuple) -> str:
-    """A job's key in the cache: a shipped tuner by its place in the repository (`agents/tuners/<env-id>`), not by
-    the checkout it was read from, so that a resume from another checkout does not play its episodes again."""
+    """A job's key in the cache: a tuner by its content and, if shipped, by its place in the repository
+    (`agents/tuners/<env-id>`), not by the checkout it was read from, so that a resume from another checkout does
+    not play its episodes again and a resume after a new tuner shipped does."""
     context, overrides, name, spec, seed = job
-    if isinstance(spec, str) and SHIPPED_PART in spec:
-        spec = spec[spec.index(SHIPPED_PART):]
+    if name == "tuner":
+        digest = _tuner_digest(spec)
+        spec = (spec[spec.index(SHIPPED_PART):] if SHIPPED_PART in spec else spec) + "@" + digest
     return json.dumps([context, overrides, name, spec, seed], sort_keys=True)
+
+
+def _stored_key(key: str) -> str | None:
+    """A cache row's key as `_job_key` makes it today, or None for a tuner's row that names no content (written
+    before tuners were keyed by it: which tuner played it is unknown, so it is played again)."""
+    context, overrides, name, spec, seed = json.loads(key)
+    if name == "tuner":
+        if "@" not in spec:
+            return None
+        return json.dumps([context, overrides, name, spec, seed], sort_keys=True)
+    return _job_key((context, overrides, name, spec, seed))
 
 
 def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress, ray: str | None = None,
@@ -149,7 +171,9 @@ def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress
         for line in cache.read_text().splitlines():
             if line.strip():
                 row = json.loads(line)
-                done[_job_key(tuple(json.loads(row["key"])))] = row["result"]  # (older keys: by absolute path)
+                key = _stored_key(row["key"])
+                if key is not None:
+                    done[key] = row["result"]
     todo = [job for job in jobs if _job_key(job) not in done]
     if progress is not None and len(jobs) > len(todo):
         progress(len(jobs) - len(todo))

@@ -44,12 +44,29 @@ def test_features_of_a_directed_push_and_of_a_chirp():
     np.testing.assert_allclose(episode_features(chirp, push=True)[6:], [0, 0, 0, 1, 30, 0, 0, 1, 0.5])
 
 
-def test_a_shipped_tuners_cached_episodes_are_found_from_another_checkout():
-    from agents.evaluate import _job_key
+def test_a_tuners_cached_episodes_are_found_from_another_checkout_and_not_after_it_changed(tmp_path):
+    import json
 
-    here = ("train_like", {}, "tuner", "/work/a/agents/tuners/QuadManip-ForceDisturbance-v0", 1000000)
-    there = ("train_like", {}, "tuner", "/elsewhere/agents/tuners/QuadManip-ForceDisturbance-v0", 1000000)
+    from agents.evaluate import _job_key, _stored_key, _tuner_digest
+
+    def tuner(folder, content):
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "model.zip").write_bytes(content)
+        _tuner_digest.cache_clear()
+        return str(folder)
+
+    shipped = "agents/tuners/QuadManip-ForceDisturbance-v0"
+    here = ("train_like", {}, "tuner", tuner(tmp_path / "a" / shipped, b"one"), 1000000)
+    there = ("train_like", {}, "tuner", tuner(tmp_path / "b" / shipped, b"one"), 1000000)
     assert _job_key(here) == _job_key(there)
+    assert _stored_key(_job_key(here)) == _job_key(here)  # a row read back finds its job
     assert _job_key(here) != _job_key(here[:4] + (1000001,))
-    trained = ("train_like", {}, "tuner", "/work/a/out/train", 1000000)
-    assert _job_key(trained) != _job_key(("train_like", {}, "tuner", "/work/b/out/train", 1000000))
+    new = ("train_like", {}, "tuner", tuner(tmp_path / "c" / shipped, b"two"), 1000000)
+    assert _job_key(new) != _job_key(here)  # a new tuner shipped in its place plays again
+    trained = ("train_like", {}, "tuner", tuner(tmp_path / "out" / "train", b"one"), 1000000)
+    assert _job_key(trained) != _job_key(here)
+    # a row written before tuners were keyed by content names no content: played again, other rows kept
+    assert _stored_key(json.dumps(["train_like", {}, "tuner", shipped, 1000000])) is None
+    spec_row = json.dumps(["train_like", {}, "spec", None, 1000000])
+    assert _stored_key(spec_row) == _job_key(("train_like", {}, "spec", None, 1000000))
+
