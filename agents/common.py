@@ -36,8 +36,8 @@ class AgentConfig(Strict):
     checkpoint_every: Annotated[int, Field(ge=1)]
     ppo: dict[str, Any]
     sac: dict[str, Any]
-    # PPO only (SAC ignores it): initial exploration std per action entry (by name, in action units), overriding
-    # `log_std_init` there; e.g. small on the EE ratios, whose best value is the spec's.
+    # Initial exploration std per action entry (by name, in action units; agents.train._set_initial_policy): PPO's
+    # log std (overriding `log_std_init`), SAC's log-std head (the same std in every state at the start).
     initial_action_std: dict[str, Annotated[float, Field(gt=0.0, le=2.0)]] = {}
     # `quadmanip sweep` (agents.sweep): per algorithm, {hyperparameter or "seed": {distribution: arguments}}.
     sweep: dict[str, dict[str, dict[str, list]]] = {}

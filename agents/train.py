@@ -86,22 +86,28 @@ def _in_memory_policy(model, venv, origin: Origin | None) -> Callable[[np.ndarra
     return act
 
 
-def _set_initial_std(model, algo: str, stds: dict[str, float], n_actions: int) -> None:
-    """Per-entry initial exploration std of a PPO policy (its state-independent log std).
+def _set_initial_policy(model, algo: str, stds: dict[str, float], n_actions: int, residual: bool) -> None:
+    """A new policy's start. A residual tuner's mean action is exactly 0, its origin (the action head zeroed: it
+    learns from there; PPO's small initial head and SAC's random one would start it elsewhere). Each entry named in
+    `stds` explores with that initial std: PPO's state-independent log std; SAC's log-std head, its weights zeroed
+    and its bias set, so the std starts the same in every state and is learned from there."""
+    import torch
 
-    SAC's std is an output of its network, set by the entropy weight: the entry does not apply there.
-    """
-    if not stds or algo != "ppo":
-        return
     names = action_names(trot=n_actions > 6)
     unknown = sorted(set(stds) - set(names))
     if unknown:
         raise ConfigError(f"initial_action_std: unknown action entries {unknown}; this env's are {list(names)}")
-    import torch
-
+    mean_head = model.policy.action_net if algo == "ppo" else model.actor.mu
     with torch.no_grad():
+        if residual:
+            mean_head.weight.zero_()
+            mean_head.bias.zero_()
         for name, std in stds.items():
-            model.policy.log_std[names.index(name)] = math.log(std)
+            if algo == "ppo":
+                model.policy.log_std[names.index(name)] = math.log(std)
+            else:
+                model.actor.log_std.weight[names.index(name)].zero_()
+                model.actor.log_std.bias[names.index(name)] = math.log(std)
 
 
 REPLAY_BUFFER = "replay_buffer.pkl"  # SAC's transitions, so a resumed run learns from them (tens of MB: not shipped)
@@ -136,7 +142,8 @@ def _origin(meta: dict | None, job: TrainJob, names: list[str]) -> Origin | None
     return recorded
 
 
-def _model(algo: str, cfg, venv, seed: int, folder: Path, meta: dict | None, hyperparameters: dict | None):
+def _model(algo: str, cfg, venv, seed: int, folder: Path, meta: dict | None, hyperparameters: dict | None,
+           residual: bool = False):
     """(model, venv wrapped in VecNormalize if the run normalises, simulated seconds so far): a new model, or
     the checkpoint's with its statistics, replay buffer and RNG streams."""
     from stable_baselines3 import PPO, SAC
@@ -149,7 +156,7 @@ def _model(algo: str, cfg, venv, seed: int, folder: Path, meta: dict | None, hyp
                                 gamma=getattr(cfg, algo).get("gamma", 0.99))
         model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
                     **{**getattr(cfg, algo), **(hyperparameters or {})})
-        _set_initial_std(model, algo, cfg.initial_action_std, venv.action_space.shape[0])
+        _set_initial_policy(model, algo, cfg.initial_action_std, venv.action_space.shape[0], residual)
         return model, venv, 0.0
     if (folder / "vecnormalize.pkl").exists():
         venv = VecNormalize.load(str(folder / "vecnormalize.pkl"), venv)
@@ -207,7 +214,7 @@ def train(job: TrainJob, progress: bool = True) -> TrainResult:
         check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape, ranges, clamp, robot)
     if origin is not None:
         venv = VecActionOrigin(venv, origin)
-    model, venv, simulated = _model(algo, cfg, venv, seed, folder, meta, job.hyperparameters)
+    model, venv, simulated = _model(algo, cfg, venv, seed, folder, meta, job.hyperparameters, origin is not None)
     settings = {"env_id": env_id, "robot": robot, "algo": algo, "seed": seed, "n_envs": n_envs,
                 "env_kwargs": env_kwargs or {},
                 "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp,

@@ -60,3 +60,8 @@ QuadManip-Trot-v0:
     policy_kwargs: {net_arch: [128, 128]}
 QuadManip-ForceDisturbance-v0:
   sac: *tuner_sac   # the Trot tuner's settings
+  # A residual about a tuned table (the tuner this env ships): explore close to it. SAC with its own start (mean
+  # action 0.08 from the origin, std ~1) explored the whole box, its actor followed a Q fitted there, and it probed
+  # 0.084-0.098 at 1024-2048 steps where its origin probes 0.069 (NOTES.md, session 21).
+  initial_action_std: {base_mass_scale: 0.1, base_stiffness_scale: 0.1, base_damping_ratio_scale: 0.1,
+                       ee_mass_scale: 0.1, ee_stiffness_scale: 0.1, ee_damping_ratio_scale: 0.1}

@@ -262,7 +262,7 @@ def test_initial_action_std_per_entry(tmp_path):
     import yaml
     from stable_baselines3 import PPO
 
-    from agents.train import _set_initial_std
+    from agents.train import _set_initial_policy
     from quadmanip_gym.config import read_yaml
     from quadmanip_gym.errors import ConfigError
 
@@ -276,7 +276,37 @@ def test_initial_action_std_per_entry(tmp_path):
     assert std[3] == pytest.approx(0.05, rel=0.02)  # as configured (two small PPO updates since)
     assert std[0] == pytest.approx(np.exp(-1.6), rel=0.02)  # the others keep log_std_init
     with pytest.raises(ConfigError, match="duty_factor"):
-        _set_initial_std(PPO.load(run.folder / "model.zip", device="cpu"), "ppo", {"duty_factor": 0.1}, 6)
+        _set_initial_policy(PPO.load(run.folder / "model.zip", device="cpu"), "ppo", {"duty_factor": 0.1}, 6, False)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_a_new_residual_tuner_starts_exactly_at_its_origin_with_the_configured_std(tmp_path, algo):
+    """A residual's mean action is its origin before any update (SAC's random head, PPO's small one, would start
+    it elsewhere), and SAC's std per entry is the configured one in every state."""
+    import torch
+    from stable_baselines3 import PPO, SAC
+
+    from agents.train import _set_initial_policy
+    from quadmanip_gym.envs.factory import make_env
+
+    env = make_env("QuadManip-Stance-v0", **TINY)
+    try:
+        model = {"ppo": PPO, "sac": SAC}[algo]("MlpPolicy", env, seed=3, device="cpu")
+        _set_initial_policy(model, algo, {"ee_mass_scale": 0.1}, 6, residual=True)
+        obs = torch.as_tensor(np.random.default_rng(0).normal(size=(5, *env.observation_space.shape)),
+                              dtype=torch.float32)
+        with torch.no_grad():
+            if algo == "ppo":
+                mean, std = model.policy.action_net(model.policy.mlp_extractor.forward_actor(
+                    model.policy.extract_features(obs, model.policy.pi_features_extractor))), model.policy.log_std.exp()
+                std = std.expand(5, -1)
+            else:
+                mean, log_std, _ = model.actor.get_action_dist_params(obs)
+                std = log_std.exp()
+        np.testing.assert_array_equal(mean.numpy(), 0.0)
+        np.testing.assert_allclose(std[:, 3].numpy(), 0.1, rtol=1e-6)
+    finally:
+        env.close()
 
 
 def test_the_oracle_takes_each_episodes_best_grid_vector():
