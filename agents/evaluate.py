@@ -8,14 +8,13 @@ and a grouped bar plot of cost (minus the reward) and rendering error per contex
 
 from __future__ import annotations
 
-import functools
-import hashlib
 import json
 from pathlib import Path
 
 import numpy as np
 
 from agents.common import EVAL_SEED_BASE, check_for_env, read_meta
+from agents.episode_cache import job_key, read_cache
 from agents.headroom import headroom_grid, observable_rows, oracle
 from agents.jobs import EvaluationJob
 from agents.lookup import LookupPolicy, tune_table
@@ -129,67 +128,28 @@ def _results(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, ray:
         yield from pool.imap(_episode, jobs)
 
 
-SHIPPED_PART = "agents/tuners/"
-
-
-@functools.cache
-def _tuner_digest(folder: str) -> str:
-    """What a tuner folder holds, by content (its SB3 model's bytes): a tuner retrained into the same folder, or a
-    new tuner shipped in its place, is not taken for the one whose episodes a cache holds."""
-    return hashlib.sha256((Path(folder) / "model.zip").read_bytes()).hexdigest()[:16]
-
-
-def _job_key(job: tuple) -> str:
-    """A job's key in the cache: a tuner by its content and, if shipped, by its place in the repository
-    (`agents/tuners/<env-id>`), not by the checkout it was read from, so that a resume from another checkout does
-    not play its episodes again and a resume after a new tuner shipped does."""
-    context, overrides, name, spec, seed = job
-    if name == "tuner":
-        digest = _tuner_digest(spec)
-        spec = (spec[spec.index(SHIPPED_PART):] if SHIPPED_PART in spec else spec) + "@" + digest
-    return json.dumps([context, overrides, name, spec, seed], sort_keys=True)
-
-
-def _stored_key(key: str) -> str | None:
-    """A cache row's key as `_job_key` makes it today, or None for a tuner's row that names no content (written
-    before tuners were keyed by it: which tuner played it is unknown, so it is played again)."""
-    context, overrides, name, spec, seed = json.loads(key)
-    if name == "tuner":
-        if "@" not in spec:
-            return None
-        return json.dumps([context, overrides, name, spec, seed], sort_keys=True)
-    return _job_key((context, overrides, name, spec, seed))
-
-
 def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress, ray: str | None = None,
          cache: Path | None = None, resume: bool = False) -> list[dict]:
     """Every job's episode result, in job order. With a `cache` file each result is appended to it as it comes
     (JSON lines); with `resume` the jobs it holds already (same context, policy, vector and seed) are not
     played again, so an interrupted evaluation continues where it stopped."""
-    done = {}
-    if cache is not None and resume and cache.exists():
-        for line in cache.read_text().splitlines():
-            if line.strip():
-                row = json.loads(line)
-                key = _stored_key(row["key"])
-                if key is not None:
-                    done[key] = row["result"]
-    todo = [job for job in jobs if _job_key(job) not in done]
+    done = read_cache(cache) if cache is not None and resume else {}
+    todo = [job for job in jobs if job_key(job) not in done]
     if progress is not None and len(jobs) > len(todo):
         progress(len(jobs) - len(todo))
     sink = None if cache is None else cache.open("a" if resume else "w")
     try:
         for job, result in zip(todo, _results(env_id, env_kwargs, todo, n_jobs, ray)):
-            done[_job_key(job)] = result
+            done[job_key(job)] = result
             if sink is not None:
-                sink.write(json.dumps({"key": _job_key(job), "result": result}) + "\n")
+                sink.write(json.dumps({"key": job_key(job), "result": result}) + "\n")
                 sink.flush()
             if progress is not None:
                 progress(1)
     finally:
         if sink is not None:
             sink.close()
-    return [done[_job_key(job)] for job in jobs]
+    return [done[job_key(job)] for job in jobs]
 
 
 def _reset_infos(env_id: str, env_kwargs: dict | None, chosen: dict, episodes: int) -> dict[str, list[dict]]:
@@ -234,8 +194,8 @@ def overall(contexts: dict) -> dict:
 def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool,
               sobol: int) -> tuple[dict | None, dict[str, object]]:
     """(the tuner's meta or None, policy name -> what builds it): the tuner if `folder` holds one made for this
-    env (and a residual tuner's origin, agents.origin), the paper's gaits (trot) or the spec (stance), random, and with `headroom` the grid. The specs are
-    picklable, for worker processes."""
+    env (and a residual tuner's origin, agents.origin), the paper's gaits (trot) or the spec (stance), random,
+    and with `headroom` the grid. The specs are picklable, for worker processes."""
     env = make_env(env_id, **(env_kwargs or {}))
     meta, specs = None, {}
     try:
@@ -296,8 +256,8 @@ def evaluate(job: EvaluationJob, progress=None) -> dict:
     jobs = [(c, o, name, spec, EVAL_SEED_BASE + i) for c, o in chosen.items() for name, spec in specs.items()
             for i in range(episodes)]
     results = _run(env_id, job.env_kwargs, jobs, job.n_jobs,
-                   None if progress is None else (lambda n: progress("suite", n)), job.ray, cache=out / "episodes.jsonl",
-                   resume=job.resume)
+                   None if progress is None else (lambda n: progress("suite", n)), job.ray,
+                   cache=out / "episodes.jsonl", resume=job.resume)
     by = {}
     for (c, _, name, _, _), r in zip(jobs, results):
         by.setdefault(c, {}).setdefault(name, []).append(r)

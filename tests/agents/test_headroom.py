@@ -47,26 +47,26 @@ def test_features_of_a_directed_push_and_of_a_chirp():
 def test_a_tuners_cached_episodes_are_found_from_another_checkout_and_not_after_it_changed(tmp_path):
     import json
 
-    from agents.evaluate import _job_key, _stored_key, _tuner_digest
+    from agents.episode_cache import job_key, stored_key, tuner_digest
 
     def tuner(folder, content):
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "model.zip").write_bytes(content)
-        _tuner_digest.cache_clear()
+        tuner_digest.cache_clear()
         return str(folder)
 
     shipped = "agents/tuners/QuadManip-ForceDisturbance-v0"
     here = ("train_like", {}, "tuner", tuner(tmp_path / "a" / shipped, b"one"), 1000000)
     there = ("train_like", {}, "tuner", tuner(tmp_path / "b" / shipped, b"one"), 1000000)
-    assert _job_key(here) == _job_key(there)
-    assert _stored_key(_job_key(here)) == _job_key(here)  # a row read back finds its job
-    assert _job_key(here) != _job_key(here[:4] + (1000001,))
+    assert job_key(here) == job_key(there)
+    assert stored_key(job_key(here)) == job_key(here)  # a row read back finds its job
+    assert job_key(here) != job_key(here[:4] + (1000001,))
     new = ("train_like", {}, "tuner", tuner(tmp_path / "c" / shipped, b"two"), 1000000)
-    assert _job_key(new) != _job_key(here)  # a new tuner shipped in its place plays again
+    assert job_key(new) != job_key(here)  # a new tuner shipped in its place plays again
     trained = ("train_like", {}, "tuner", tuner(tmp_path / "out" / "train", b"one"), 1000000)
-    assert _job_key(trained) != _job_key(here)
+    assert job_key(trained) != job_key(here)
     # a row written before tuners were keyed by content names no content: played again, other rows kept
-    assert _stored_key(json.dumps(["train_like", {}, "tuner", shipped, 1000000])) is None
+    assert stored_key(json.dumps(["train_like", {}, "tuner", shipped, 1000000])) is None
     spec_row = json.dumps(["train_like", {}, "spec", None, 1000000])
-    assert _stored_key(spec_row) == _job_key(("train_like", {}, "spec", None, 1000000))
+    assert stored_key(spec_row) == job_key(("train_like", {}, "spec", None, 1000000))
 
