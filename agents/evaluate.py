@@ -235,6 +235,14 @@ def _tuned_baselines(job: EvaluationJob, budget: float, progress) -> dict[str, d
     return out
 
 
+def _origin_is_lookup(specs: dict) -> bool:
+    """Whether a residual tuner's origin is the lookup table this evaluation tuned (the same vectors per family)."""
+    origin, lookup = specs.get("origin"), specs.get("lookup")
+    if not isinstance(origin, dict) or FAMILIES not in origin or lookup is None:
+        return False
+    return origin[FAMILIES] == {family: row["best_params"] for family, row in lookup.items()}
+
+
 def evaluate(job: EvaluationJob, progress=None) -> dict:
     """Compare the policies on `job.episodes` held-out episodes per context (agents.jobs.EvaluationJob); writes
     tables, JSON and a plot into `job.out`. `progress(stage, amount)`: Optuna's simulated seconds, the suite's
@@ -252,15 +260,19 @@ def evaluate(job: EvaluationJob, progress=None) -> dict:
     budget = job.optuna_budget if job.optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
     tuned = _tuned_baselines(job, budget, progress)
     specs |= {name: row["policy"] for name, row in tuned.items()}
+    origin_is_lookup = _origin_is_lookup(specs)  # a residual about this very table: its origin plays as the lookup
 
     jobs = [(c, o, name, spec, EVAL_SEED_BASE + i) for c, o in chosen.items() for name, spec in specs.items()
-            for i in range(episodes)]
+            for i in range(episodes) if not (origin_is_lookup and name == "origin")]
     results = _run(env_id, job.env_kwargs, jobs, job.n_jobs,
                    None if progress is None else (lambda n: progress("suite", n)), job.ray,
                    cache=out / "episodes.jsonl", resume=job.resume)
     by = {}
     for (c, _, name, _, _), r in zip(jobs, results):
         by.setdefault(c, {}).setdefault(name, []).append(r)
+    if origin_is_lookup:
+        for c in by:
+            by[c]["origin"] = by[c]["lookup"]
     if job.headroom:
         for c in by:
             by[c]["oracle"] = oracle(by[c])

@@ -70,3 +70,15 @@ def test_a_tuners_cached_episodes_are_found_from_another_checkout_and_not_after_
     spec_row = json.dumps(["train_like", {}, "spec", None, 1000000])
     assert stored_key(spec_row) == job_key(("train_like", {}, "spec", None, 1000000))
 
+
+
+def test_a_residual_about_the_evaluations_own_table_does_not_play_its_origin_twice():
+    from agents.evaluate import _origin_is_lookup
+
+    table = {"light": {"best_params": {"ee_mass_scale": -0.3}, "best_value": -20.0, "trials": 3},
+             "heavy": {"best_params": {"ee_mass_scale": 0.2}, "best_value": -30.0, "trials": 3}}
+    origin = {"families": {"light": {"ee_mass_scale": -0.3}, "heavy": {"ee_mass_scale": 0.2}}}
+    assert _origin_is_lookup({"origin": origin, "lookup": table})
+    assert not _origin_is_lookup({"origin": {"families": {"light": {"ee_mass_scale": -0.3}}}, "lookup": table})
+    assert not _origin_is_lookup({"origin": {"ee_mass_scale": -0.3}, "lookup": table})  # one vector, not a table
+    assert not _origin_is_lookup({"origin": origin})  # no lookup evaluated
