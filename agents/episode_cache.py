@@ -1,6 +1,6 @@
 """The evaluation's episode cache (`OUT/episodes.jsonl`, agents.evaluate): one JSON line per played episode, keyed
 by its job (context, overrides, policy name, what builds the policy, seed), so that `--resume` plays only what is
-missing. A tuner is keyed by its content, so a new tuner in an old one's folder plays again."""
+missing. A tuner is keyed by its content, wherever it is read from."""
 
 from __future__ import annotations
 
@@ -8,8 +8,6 @@ import functools
 import hashlib
 import json
 from pathlib import Path
-
-SHIPPED_PART = "agents/tuners/"
 
 
 @functools.cache
@@ -20,24 +18,24 @@ def tuner_digest(folder: str) -> str:
 
 
 def job_key(job: tuple) -> str:
-    """A job's key in the cache: a tuner by its content and, if shipped, by its place in the repository
-    (`agents/tuners/<env-id>`), not by the checkout it was read from, so that a resume from another checkout does
-    not play its episodes again and a resume after a new tuner shipped does."""
+    """A job's key in the cache: a tuner by its content alone, so that the same tuner found in another folder (a
+    sweep's best, then shipped; another checkout) does not play its episodes again and a new one in an old one's
+    folder does."""
     context, overrides, name, spec, seed = job
     if name == "tuner":
-        digest = tuner_digest(spec)
-        spec = (spec[spec.index(SHIPPED_PART):] if SHIPPED_PART in spec else spec) + "@" + digest
+        spec = "@" + tuner_digest(spec)
     return json.dumps([context, overrides, name, spec, seed], sort_keys=True)
 
 
 def stored_key(key: str) -> str | None:
     """A cache row's key as `job_key` makes it today, or None for a tuner's row that names no content (written
-    before tuners were keyed by it: which tuner played it is unknown, so it is played again)."""
+    before tuners were keyed by it: which tuner played it is unknown, so it is played again). Rows that named a
+    tuner by its folder and content (session 21) are keyed by the content."""
     context, overrides, name, spec, seed = json.loads(key)
     if name == "tuner":
         if "@" not in spec:
             return None
-        return json.dumps([context, overrides, name, spec, seed], sort_keys=True)
+        return json.dumps([context, overrides, name, spec[spec.index("@"):], seed], sort_keys=True)
     return job_key((context, overrides, name, spec, seed))
 
 

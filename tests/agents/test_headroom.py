@@ -44,7 +44,7 @@ def test_features_of_a_directed_push_and_of_a_chirp():
     np.testing.assert_allclose(episode_features(chirp, push=True)[6:], [0, 0, 0, 1, 30, 0, 0, 1, 0.5])
 
 
-def test_a_tuners_cached_episodes_are_found_from_another_checkout_and_not_after_it_changed(tmp_path):
+def test_a_tuners_cached_episodes_are_found_from_another_folder_and_not_after_it_changed(tmp_path):
     import json
 
     from agents.episode_cache import job_key, stored_key, tuner_digest
@@ -63,8 +63,10 @@ def test_a_tuners_cached_episodes_are_found_from_another_checkout_and_not_after_
     assert job_key(here) != job_key(here[:4] + (1000001,))
     new = ("train_like", {}, "tuner", tuner(tmp_path / "c" / shipped, b"two"), 1000000)
     assert job_key(new) != job_key(here)  # a new tuner shipped in its place plays again
-    trained = ("train_like", {}, "tuner", tuner(tmp_path / "out" / "train", b"one"), 1000000)
-    assert job_key(trained) != job_key(here)
+    trained = ("train_like", {}, "tuner", tuner(tmp_path / "out" / "best", b"one"), 1000000)
+    assert job_key(trained) == job_key(here)  # a sweep's best, then shipped: the same episodes
+    folder_and_content = json.dumps(["train_like", {}, "tuner", f"{shipped}@{tuner_digest(there[3])}", 1000000])
+    assert stored_key(folder_and_content) == job_key(here)
     # a row written before tuners were keyed by content names no content: played again, other rows kept
     assert stored_key(json.dumps(["train_like", {}, "tuner", shipped, 1000000])) is None
     spec_row = json.dumps(["train_like", {}, "spec", None, 1000000])
