@@ -9,12 +9,32 @@ import hashlib
 import json
 from pathlib import Path
 
+TUNER_FILES = ("model.zip", "vecnormalize.pkl", "meta.json")  # what its actions depend on (weights, statistics, origin)
+
+
+def tuner_digest(folder: str) -> str:
+    """What a tuner folder holds, by content (the files its actions depend on): a tuner retrained into the same
+    folder, or a new tuner shipped in its place, is not taken for the one whose episodes a cache holds."""
+    paths = [Path(folder) / name for name in TUNER_FILES]
+    stamps = tuple((p.stat().st_mtime_ns, p.stat().st_size) if p.exists() else None for p in paths)
+    return _digest(tuple(str(p) for p in paths), stamps)
+
 
 @functools.cache
-def tuner_digest(folder: str) -> str:
-    """What a tuner folder holds, by content (its SB3 model's bytes): a tuner retrained into the same folder, or a
-    new tuner shipped in its place, is not taken for the one whose episodes a cache holds."""
-    return hashlib.sha256((Path(folder) / "model.zip").read_bytes()).hexdigest()[:16]
+def _digest(paths: tuple[str, ...], stamps: tuple) -> str:  # memoised by the files' stamps: rewritten, re-read
+    h = hashlib.sha256()
+    for path, stamp in zip(paths, stamps):
+        if stamp is not None:
+            h.update(_tuner_bytes(Path(path)))
+    return h.hexdigest()[:16]
+
+
+def _tuner_bytes(path: Path) -> bytes:
+    """A file's part of the digest; of meta.json only the action origin (its other entries, e.g. the wall time, do
+    not change what the tuner plays)."""
+    if path.name != "meta.json":
+        return path.read_bytes()
+    return json.dumps(json.loads(path.read_text()).get("action_origin"), sort_keys=True).encode()
 
 
 def job_key(job: tuple) -> str:
@@ -35,7 +55,7 @@ def stored_key(key: str) -> str | None:
     if name == "tuner":
         if "@" not in spec:
             return None
-        return json.dumps([context, overrides, name, spec[spec.index("@"):], seed], sort_keys=True)
+        return json.dumps([context, overrides, name, spec[spec.rindex("@"):], seed], sort_keys=True)
     return job_key((context, overrides, name, spec, seed))
 
 

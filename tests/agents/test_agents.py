@@ -426,3 +426,25 @@ def test_evaluate_refuses_both_the_whole_suite_and_some_contexts(capsys):
 
     assert main(["evaluate", "--env", "QuadManip-ForceDisturbance-v0", "--suite", "--contexts", "chirp"]) == 2
     assert "--suite plays every context and --contexts chirp some of them" in capsys.readouterr().err
+
+
+def test_a_residual_about_the_evaluations_own_table_plays_it_once_and_reports_it_as_its_origin(tmp_path):
+    """evaluate's lookup table, a residual trained about it (starting exactly there), then evaluate again on the
+    same Optuna journal: the origin's episodes are the lookup's, and no origin row is played or cached."""
+    import json
+
+    from agents.origin import read_origin
+
+    kwargs = {"episodes": 1, "optuna_budget": 1.5, "env_kwargs": TINY | {"plant": "ideal"}, "lookup": True,
+              "storage": f"journal:{tmp_path / 'optuna.log'}"}
+    first = evaluate(EvaluationJob("QuadManip-Stance-v0", out=tmp_path / "first", **kwargs))
+    (tmp_path / "first" / "evaluation.json").write_text(json.dumps(first))
+    origin = read_origin(f"{tmp_path / 'first' / 'evaluation.json'}#lookup")
+    run = train(TrainJob("QuadManip-Stance-v0", timesteps=32, n_envs=1, seed=0, out=tmp_path / "tuner",
+                         env_kwargs=TINY | {"plant": "ideal"}, hyperparameters=SMOKE, action_origin=origin),
+                progress=False)
+    doc = evaluate(EvaluationJob("QuadManip-Stance-v0", model=run.folder, out=tmp_path / "second", **kwargs))
+    policies = doc["contexts"]["train_like"]["policies"]
+    assert policies["origin"] == policies["lookup"]
+    names = {json.loads(json.loads(line)["key"])[2] for line in (tmp_path / "second" / "episodes.jsonl").open()}
+    assert "origin" not in names and {"lookup", "tuner", "spec"} <= names

@@ -52,7 +52,6 @@ def test_a_tuners_cached_episodes_are_found_from_another_folder_and_not_after_it
     def tuner(folder, content):
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "model.zip").write_bytes(content)
-        tuner_digest.cache_clear()
         return str(folder)
 
     shipped = "agents/tuners/QuadManip-ForceDisturbance-v0"
@@ -63,9 +62,15 @@ def test_a_tuners_cached_episodes_are_found_from_another_folder_and_not_after_it
     assert job_key(here) != job_key(here[:4] + (1000001,))
     new = ("train_like", {}, "tuner", tuner(tmp_path / "c" / shipped, b"two"), 1000000)
     assert job_key(new) != job_key(here)  # a new tuner shipped in its place plays again
+    old = job_key(there)
+    tuner(tmp_path / "b" / shipped, b"one, retrained")
+    assert job_key(there) != old  # the same folder rewritten (in the same process)
+    (tmp_path / "b" / shipped / "meta.json").write_text(json.dumps({"action_origin": {"ee_mass_scale": 0.1}}))
+    assert job_key(there) != job_key(("train_like", {}, "tuner", tuner(tmp_path / "d" / shipped, b"one, retrained"),
+                                      1000000))  # the same weights about another origin
     trained = ("train_like", {}, "tuner", tuner(tmp_path / "out" / "best", b"one"), 1000000)
     assert job_key(trained) == job_key(here)  # a sweep's best, then shipped: the same episodes
-    folder_and_content = json.dumps(["train_like", {}, "tuner", f"{shipped}@{tuner_digest(there[3])}", 1000000])
+    folder_and_content = json.dumps(["train_like", {}, "tuner", f"/a@b/{shipped}@{tuner_digest(here[3])}", 1000000])
     assert stored_key(folder_and_content) == job_key(here)
     # a row written before tuners were keyed by content names no content: played again, other rows kept
     assert stored_key(json.dumps(["train_like", {}, "tuner", shipped, 1000000])) is None
