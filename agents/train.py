@@ -97,6 +97,8 @@ def _set_initial_policy(model, algo: str, stds: dict[str, float], n_actions: int
     unknown = sorted(set(stds) - set(names))
     if unknown:
         raise ConfigError(f"initial_action_std: unknown action entries {unknown}; this env's are {list(names)}")
+    if getattr(model, "use_sde", False) and (stds or residual):
+        raise ConfigError("initial_action_std and a residual's start are for policies without gSDE (use_sde: false)")
     mean_head = model.policy.action_net if algo == "ppo" else model.actor.mu
     with torch.no_grad():
         if residual:
