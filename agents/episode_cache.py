@@ -16,8 +16,15 @@ def tuner_digest(folder: str) -> str:
     """What a tuner folder holds, by content (the files its actions depend on): a tuner retrained into the same
     folder, or a new tuner shipped in its place, is not taken for the one whose episodes a cache holds."""
     paths = [Path(folder) / name for name in TUNER_FILES]
-    stamps = tuple((p.stat().st_mtime_ns, p.stat().st_size) if p.exists() else None for p in paths)
-    return _digest(tuple(str(p) for p in paths), stamps)
+    return _digest(tuple(str(p) for p in paths), tuple(_stamp(p) for p in paths))
+
+
+def _stamp(path: Path) -> tuple[int, int] | None:
+    try:
+        stat = path.stat()
+    except FileNotFoundError:
+        return None
+    return stat.st_mtime_ns, stat.st_size
 
 
 @functools.cache

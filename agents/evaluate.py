@@ -140,9 +140,10 @@ def _run(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, progress
     sink = None if cache is None else cache.open("a" if resume else "w")
     try:
         for job, result in zip(todo, _results(env_id, env_kwargs, todo, n_jobs, ray)):
-            done[job_key(job)] = result
+            key = job_key(job)
+            done[key] = result
             if sink is not None:
-                sink.write(json.dumps({"key": job_key(job), "result": result}) + "\n")
+                sink.write(json.dumps({"key": key, "result": result}) + "\n")
                 sink.flush()
             if progress is not None:
                 progress(1)
