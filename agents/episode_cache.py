@@ -9,6 +9,8 @@ import hashlib
 import json
 from pathlib import Path
 
+from quadmanip_gym.errors import UserError
+
 TUNER_FILES = ("model.zip", "vecnormalize.pkl", "meta.json")  # what its actions depend on (weights, statistics, origin)
 
 
@@ -77,3 +79,18 @@ def read_cache(path: Path) -> dict[str, dict]:
                 if key is not None:
                     done[key] = row["result"]
     return done
+
+
+def check_config(cache: Path, config: dict, resume: bool) -> None:
+    """Record beside the cache (`<cache>.env.json`) the env config its episodes are played in, and refuse to resume
+    a cache played in another: its rows would stand for other episodes under the same keys (another action box
+    maps the same action values to other gains; another plant or reward scores them otherwise). A cache from
+    before the record is taken as played in this config (a campaign's README says at which commit it was)."""
+    record = cache.with_name(cache.name + ".env.json")
+    if resume and record.exists():
+        played = json.loads(record.read_text())
+        changed = sorted(k for k in played.keys() | config.keys() if played.get(k) != config.get(k))
+        if changed:
+            raise UserError(f"{cache} was played in another env config (differing: {', '.join(changed)}; "
+                            f"recorded in {record}): resume it with that config, or evaluate into another --out")
+    record.write_text(json.dumps(config, indent=1, sort_keys=True))

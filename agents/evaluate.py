@@ -14,12 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from agents.common import EVAL_SEED_BASE, check_for_env, read_meta
-from agents.episode_cache import job_key, read_cache
+from agents.episode_cache import check_config, job_key, read_cache
+from agents.export import TunerPolicy
 from agents.headroom import headroom_grid, observable_rows, oracle
 from agents.jobs import EvaluationJob
 from agents.lookup import LookupPolicy, tune_table
 from agents.optuna_baseline import fixed_policy, optimize_parallel
-from agents.origin import FAMILIES, make_origin
+from agents.origin import FAMILIES
 from agents.shipped import SHIPPED
 from agents.suite_report import GRID, markdown, plot
 from controllers.gait import PAPER_GAITS
@@ -27,7 +28,6 @@ from quadmanip_gym.config import merge, read_yaml
 from quadmanip_gym.envs.baselines import FixedGainPolicy, RandomPolicy, run_episode
 from quadmanip_gym.envs.env import QuadManipEnv
 from quadmanip_gym.envs.factory import env_config, make_env
-from quadmanip_gym.envs.layout import action_names
 from quadmanip_gym.errors import ConfigError, UserError
 
 METRICS = ("reward_mean", "reward_std", "render_err_mean", "render_err_std", "track_err_mean", "energy_mean",
@@ -45,34 +45,6 @@ def load_suite(env_id: str, names: list[str] | None = None, path: str | Path = "
     if unknown:
         raise ConfigError(f"unknown context(s) {unknown} for {env_id}; known: {', '.join(contexts)}")
     return {n: contexts[n] for n in names}
-
-
-class TunerPolicy:
-    """A trained model with its observation normalisation, acting deterministically."""
-
-    def __init__(self, folder: str | Path, env: QuadManipEnv):
-        from stable_baselines3 import PPO, SAC
-        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-        folder = Path(folder)
-        self.meta = read_meta(folder)
-        check_for_env(self.meta, env)
-        self.model = {"ppo": PPO, "sac": SAC}[self.meta["algo"]].load(folder / "model.zip", device="cpu")
-        self.origin = make_origin(self.meta.get("action_origin"), action_names(env.trot))  # agents.origin
-        self.normalizer = None
-        if (folder / "vecnormalize.pkl").exists():  # trusted input: SB3's own pickle
-            self.normalizer = VecNormalize.load(str(folder / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
-            self.normalizer.training = False
-
-    def __call__(self, observation: np.ndarray) -> np.ndarray:
-        obs = np.asarray(observation, dtype=np.float32)
-        if self.normalizer is not None and self.normalizer.norm_obs:
-            obs = self.normalizer.normalize_obs(obs)
-        action, _ = self.model.predict(obs.astype(np.float32), deterministic=True)
-        return action if self.origin is None else self.origin.to_env(action, observation)
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return self(observation), None
 
 
 _process: dict = {"envs": {}, "policies": {}}
@@ -192,22 +164,21 @@ def overall(contexts: dict) -> dict:
     return out
 
 
-def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool,
-              sobol: int) -> tuple[dict | None, dict[str, object]]:
+def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool, sobol: int,
+              shipped: bool = False) -> tuple[dict | None, dict[str, object]]:
     """(the tuner's meta or None, policy name -> what builds it): the tuner if `folder` holds one made for this
     env (and a residual tuner's origin, agents.origin), the paper's gaits (trot) or the spec (stance), random,
-    and with `headroom` the grid. The specs are picklable, for worker processes."""
+    and with `headroom` the grid. A `shipped` tuner that does not fit this env (e.g. a campaign on another action
+    box) is left out with a message; any other tuner that does not fit is an error. The specs are picklable, for
+    worker processes."""
     env = make_env(env_id, **(env_kwargs or {}))
     meta, specs = None, {}
     try:
-        if (folder / "meta.json").exists():
-            meta = read_meta(folder)
-            check_for_env(meta, env)
+        meta = _tuner_meta(folder, env, shipped)
+        if meta is not None:
             specs["tuner"] = str(folder)
             if meta.get("action_origin") is not None:  # a residual tuner: also the vector it started from
                 specs["origin"] = meta["action_origin"]
-        else:
-            print(f"no tuner ships for {env_id}: evaluating the baselines only (pass --model DIR for a trained one)")
         specs |= {gp: None for gp in PAPER_GAITS} if env.trot else {"spec": None}
         if headroom:
             specs |= headroom_grid(env, sobol)
@@ -215,6 +186,22 @@ def _policies(env_id: str, folder: Path, env_kwargs: dict | None, headroom: bool
         env.close()
     specs["random"] = None
     return meta, specs
+
+
+def _tuner_meta(folder: Path, env: QuadManipEnv, shipped: bool) -> dict | None:
+    """The tuner's meta, checked against the env; None (said) where the shipped one is missing or does not fit."""
+    if not (folder / "meta.json").exists():
+        print(f"no tuner ships for {env.env_id}: evaluating the baselines only (pass --model DIR for a trained one)")
+        return None
+    meta = read_meta(folder)
+    try:
+        check_for_env(meta, env)
+    except UserError as error:
+        if not shipped:
+            raise
+        print(f"the shipped tuner does not fit this env ({error}): evaluating the baselines only")
+        return None
+    return meta
 
 
 def _tuned_baselines(job: EvaluationJob, budget: float, progress) -> dict[str, dict]:
@@ -257,7 +244,8 @@ def evaluate(job: EvaluationJob, progress=None) -> dict:
     chosen = load_suite(env_id, None if job.contexts is None else list(job.contexts))
     out = Path(job.out)
     out.mkdir(parents=True, exist_ok=True)
-    meta, specs = _policies(env_id, folder, job.env_kwargs, job.headroom, job.headroom_sobol)
+    check_config(out / "episodes.jsonl", env_config(env_id, job.env_kwargs).model_dump(mode="json"), job.resume)
+    meta, specs = _policies(env_id, folder, job.env_kwargs, job.headroom, job.headroom_sobol, model is None)
     budget = job.optuna_budget if job.optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
     tuned = _tuned_baselines(job, budget, progress)
     specs |= {name: row["policy"] for name, row in tuned.items()}

@@ -2,7 +2,7 @@
 
 `export_policy(folder)` writes `folder/policy.npz` from `model.zip` (PPO or SAC with an MLP policy) and
 `vecnormalize.pkl` (the observation normalisation); `NumpyPolicy(path)` acts from it as
-`TunerPolicy` (agents.evaluate) does with SB3's `predict(obs, deterministic=True)`: normalise the
+`TunerPolicy` (below) does with SB3's `predict(obs, deterministic=True)`: normalise the
 observation, the actor's layers, then PPO's mean clipped to the action box or SAC's tanh-squashed mean
 scaled onto it. Tested equal to SB3's to 1e-5.
 """
@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.common import check_for_env, read_meta
 from agents.origin import Origin, make_origin
 from quadmanip_gym.envs.layout import action_names
 
@@ -99,6 +100,34 @@ class NumpyPolicy:
         else:
             x = np.clip(x, self.low, self.high)
         return (x if self.origin is None else self.origin.to_env(x, observation)).astype(np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self(observation), None
+
+
+class TunerPolicy:
+    """A trained model with its observation normalisation, acting deterministically."""
+
+    def __init__(self, folder: str | Path, env):
+        from stable_baselines3 import PPO, SAC
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        folder = Path(folder)
+        self.meta = read_meta(folder)
+        check_for_env(self.meta, env)
+        self.model = {"ppo": PPO, "sac": SAC}[self.meta["algo"]].load(folder / "model.zip", device="cpu")
+        self.origin = make_origin(self.meta.get("action_origin"), action_names(env.trot))  # agents.origin
+        self.normalizer = None
+        if (folder / "vecnormalize.pkl").exists():  # trusted input: SB3's own pickle
+            self.normalizer = VecNormalize.load(str(folder / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+            self.normalizer.training = False
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        obs = np.asarray(observation, dtype=np.float32)
+        if self.normalizer is not None and self.normalizer.norm_obs:
+            obs = self.normalizer.normalize_obs(obs)
+        action, _ = self.model.predict(obs.astype(np.float32), deterministic=True)
+        return action if self.origin is None else self.origin.to_env(action, observation)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         return self(observation), None

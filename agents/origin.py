@@ -9,7 +9,7 @@ so a residual tuner starts where the engineer's table is and can only learn what
 to the origin and -1 and +1 stay the box's edges, so every env action is still reachable. Training wraps its
 vector env in `agents.train.VecActionOrigin`; the checkpoint's meta records the origin by action name
 (`meta["action_origin"]`: {name: value}, or {"families": {family: {name: value}}} for a table), and every
-policy that plays a checkpoint (agents.evaluate.TunerPolicy, agents.export.NumpyPolicy, the in-memory policy
+policy that plays a checkpoint (agents.export.TunerPolicy and NumpyPolicy, the in-memory policy
 of agents.train) maps its actions through it. Without an origin (None) the policy's action is the env's, as
 before. NumPy only: a shipped tuner plays without torch.
 """

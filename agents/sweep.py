@@ -40,7 +40,7 @@ def search_space(spec: dict[str, dict[str, list]]) -> dict:
 
 def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> float:
     """The tuner in `folder` on `episodes` probe episodes: its mean rendering error against the spec."""
-    from agents.evaluate import TunerPolicy
+    from agents.export import TunerPolicy
     from quadmanip_gym.envs.baselines import run_episode
     from quadmanip_gym.envs.factory import make_env
 

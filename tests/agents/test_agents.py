@@ -8,7 +8,8 @@ import pytest
 
 import quadmanip_gym
 from agents.common import check_compatible, read_meta
-from agents.evaluate import TunerPolicy, _run, evaluate
+from agents.evaluate import _run, evaluate
+from agents.export import TunerPolicy
 from agents.jobs import EvaluationJob, TrainJob
 from agents.optuna_baseline import optimize, optimize_parallel, storage_from
 from agents.train import train

@@ -79,6 +79,41 @@ def test_a_tuners_cached_episodes_are_found_from_another_folder_and_not_after_it
 
 
 
+def test_a_cache_played_in_another_env_config_is_not_resumed(tmp_path):
+    """Another action box maps the same action values (the rows' keys) to other gains: its rows are refused."""
+    from agents.episode_cache import check_config
+    from quadmanip_gym.envs.factory import env_config
+    from quadmanip_gym.errors import UserError
+
+    cache = tmp_path / "episodes.jsonl"
+    narrow = env_config("QuadManip-ForceDisturbance-v0", {}).model_dump(mode="json")
+    wide = env_config("QuadManip-ForceDisturbance-v0", {"actions": {"ee_mass_scale": [0.4, 2.5]}})
+    wide = wide.model_dump(mode="json")
+    check_config(cache, narrow, resume=True)  # first use: recorded
+    check_config(cache, narrow, resume=True)
+    with pytest.raises(UserError, match=r"another env config \(differing: actions"):
+        check_config(cache, wide, resume=True)
+    check_config(cache, wide, resume=False)  # a fresh evaluation into the folder records its own
+    with pytest.raises(UserError, match="differing: actions"):
+        check_config(cache, narrow, resume=True)
+
+
+def test_the_shipped_tuner_is_left_out_of_an_evaluation_on_another_box_and_a_given_one_is_refused(capsys):
+    from agents.evaluate import _policies
+    from agents.shipped import SHIPPED
+    from quadmanip_gym.errors import UserError
+
+    env_id, wide = "QuadManip-ForceDisturbance-v0", {"actions": {"ee_mass_scale": [0.4, 2.5]}}
+    folder = SHIPPED / env_id
+    meta, specs = _policies(env_id, folder, {}, False, 0, shipped=True)
+    assert meta is not None and "tuner" in specs
+    meta, specs = _policies(env_id, folder, wide, False, 0, shipped=True)
+    assert meta is None and "tuner" not in specs and {"spec", "random"} <= set(specs)
+    assert "does not fit this env" in capsys.readouterr().out
+    with pytest.raises(UserError, match="action ranges"):
+        _policies(env_id, folder, wide, False, 0, shipped=False)
+
+
 def test_a_residual_about_the_evaluations_own_table_does_not_play_its_origin_twice():
     from agents.evaluate import _origin_is_lookup
 

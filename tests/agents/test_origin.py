@@ -6,8 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from agents.evaluate import TunerPolicy
-from agents.export import NumpyPolicy
+from agents.export import NumpyPolicy, TunerPolicy
 from agents.jobs import TrainJob
 from agents.lookup import family_of
 from agents.origin import make_origin, read_origin, to_env

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from agents import shipped
-from agents.evaluate import TunerPolicy, evaluate
+from agents.evaluate import evaluate
+from agents.export import TunerPolicy
 from agents.jobs import EvaluationJob, TrainJob
 from agents.train import train
 from quadmanip_gym.envs.factory import make_env
