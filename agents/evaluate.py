@@ -244,6 +244,7 @@ def evaluate(job: EvaluationJob, progress=None) -> dict:
     chosen = load_suite(env_id, None if job.contexts is None else list(job.contexts))
     out = Path(job.out)
     out.mkdir(parents=True, exist_ok=True)
+    # before any tuning: a cache from another env config is refused before Optuna spends its budget
     check_config(out / "episodes.jsonl", env_config(env_id, job.env_kwargs).model_dump(mode="json"), job.resume)
     meta, specs = _policies(env_id, folder, job.env_kwargs, job.headroom, job.headroom_sobol, model is None)
     budget = job.optuna_budget if job.optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
