@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 
+from agents.lookup import LOOKUPS
 from agents.origin import read_origin
 from quadmanip_gym import ENV_IDS
 from quadmanip_gym.errors import UserError, require
@@ -235,8 +236,9 @@ def _add_evaluate(sub) -> None:
                     help="also a grid of fixed vectors and their per-episode best in hindsight: what a tuner could gain")
     ev.add_argument("--headroom-sobol", type=count, default=128,
                     help="quasi-random joint vectors over the whole action box in the headroom grid (default 128)")
-    ev.add_argument("--lookup", action="store_true",
-                    help="also the engineer's lookup table: Optuna per EE-mass (and walking) family at the same budget")
+    ev.add_argument("--lookup", nargs="?", const="family", choices=LOOKUPS,
+                    help="also the engineer's lookup table: Optuna per EE-mass (and walking) family at the same "
+                         "budget; 'push': also a steady push's vector per family (default: family)")
     ev.add_argument("--resume", action="store_true",
                     help="play only the episodes not yet in OUT/episodes.jsonl (an interrupted run continues)")
     ev.add_argument("--json", help="also write the JSON here")

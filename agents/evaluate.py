@@ -18,11 +18,12 @@ from agents.episode_cache import check_config, job_key, read_cache
 from agents.export import TunerPolicy
 from agents.headroom import headroom_grid, observable_rows, oracle
 from agents.jobs import EvaluationJob
-from agents.lookup import LookupPolicy, tune_table
+from agents.lookup import LOOKUPS, tune_table
 from agents.optuna_baseline import fixed_policy, optimize_parallel
 from agents.origin import FAMILIES
 from agents.shipped import SHIPPED
 from agents.suite_report import GRID, markdown, plot
+from agents.tables import LookupPolicy
 from controllers.gait import PAPER_GAITS
 from quadmanip_gym.config import merge, read_yaml
 from quadmanip_gym.envs.baselines import FixedGainPolicy, RandomPolicy, run_episode
@@ -217,7 +218,7 @@ def _tuned_baselines(job: EvaluationJob, budget: float, progress) -> dict[str, d
     if job.lookup:
         cfg = env_config(job.env_id, job.env_kwargs)
         table = tune_table(job.env_id, cfg.mode == "trot", cfg.command_speed, budget, job.env_kwargs, report,
-                           **parallel)
+                           push=job.lookup == "push", **parallel)
         out["lookup"] = {"policy": table, "report": {"budget_simulated_s": budget, "paired_episodes": job.optuna_paired,
                                                      "families": table}}
     return out
@@ -238,6 +239,8 @@ def evaluate(job: EvaluationJob, progress=None) -> dict:
     env_id, episodes, model = job.env_id, job.episodes, job.model
     if episodes < 1:
         raise UserError(f"episodes must be >= 1, got {episodes}")
+    if job.lookup not in (None, *LOOKUPS):
+        raise UserError(f"lookup must be one of {LOOKUPS} (or None), got {job.lookup!r}")
     folder = Path(model) if model is not None else SHIPPED / env_id
     if model is not None and not (folder / "meta.json").exists():
         raise UserError(f"no tuner checkpoint at {folder} (no meta.json)")

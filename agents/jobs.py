@@ -63,7 +63,8 @@ class EvaluationJob:
     """What `evaluate` plays: the tuner at `model` (None: the shipped one, agents/tuners/<env-id>/) against the
     paper's gaits, a random policy, Optuna's one vector (tuned for `optuna_budget` simulated s; None: the tuner's
     own simulated time; `optuna_paired` = N: every trial plays the same N episodes, agents.optuna_baseline) and,
-    with `lookup`, the engineer's lookup table at the same budget; `episodes` held-out
+    with `lookup`, the engineer's lookup table at the same budget ("family": a vector per context family, "push":
+    also per family and push class, agents.lookup); `episodes` held-out
     episodes per context of `contexts` (None: every context of configs/suite.yaml). With `headroom`, also every
     vector of the headroom grid (`headroom_sobol` Sobol points) and their per-episode best ("oracle").
 
@@ -79,7 +80,7 @@ class EvaluationJob:
     json_path: str | Path | None = None
     optuna_budget: float | None = None
     optuna_paired: int | None = None
-    lookup: bool = False
+    lookup: str | None = None
     headroom: bool = False
     headroom_sobol: int = HEADROOM_SOBOL
     env_kwargs: dict | None = None

@@ -3,7 +3,8 @@
 The vector is the tuner's own parametrisation (the env's action entries in [-1, 1]: gain scales
 of the spec, and in trot the gait), held for every step of every episode. Each trial plays
 episodes (seeds disjoint from training and evaluation) and scores their mean reward; the study stops
-when the trials' simulated seconds reach the budget. By default each trial draws 2 fresh episodes;
+when the trials' simulated seconds reach the budget. A new study plays the paper's choice and its one-gain
+moves first (TableEntry.starts), then TPE's samples. By default each trial draws 2 fresh episodes;
 with `paired_episodes` = N every trial plays the same N, so two trials are compared
 on the same pushes and specs (paired: the episode-to-episode spread, 35-45 % of a cost, cancels) at the
 price of tuning to those episodes (the suite's held-out seeds tell how far that carries).
@@ -15,10 +16,12 @@ machine) or any Optuna RDB URL (e.g. sqlite:///study.db, postgresql://...).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from agents.common import OPTUNA_SEED_BASE
+from agents.tables import LookupPolicy
 from quadmanip_gym.envs.baselines import FixedActionPolicy, FixedGainPolicy, run_episode
 from quadmanip_gym.envs.env import QuadManipEnv
 from quadmanip_gym.envs.factory import make_env
@@ -27,6 +30,34 @@ from quadmanip_gym.errors import UserError
 
 FRESH_EPISODES = 2  # a trial's episodes when they are not paired (fresh seeds per trial)
 PAIRED = "paired_episodes"  # the study's user attribute: its trials' pairing (None: fresh episodes)
+
+
+@dataclass(frozen=True)
+class TableEntry:
+    """A lookup table's entry (agents.tables) that a study tunes; its key names the study. Without `table` the
+    entry is one vector for the whole episode (a family's). With `table` (the families' rows) the trials play
+    that table with this entry in it, as it will be played (a steady-push entry: the family's vector until the
+    sensed force reads steady). A study starts at its references, the paper's choice (and with `table` the
+    family's vector first), and at each one's moves of one gain to either edge of the box: an engineer turns one
+    knob at a time first, and so does the search (TPE then samples from what they showed)."""
+
+    key: str
+    table: dict | None = None
+
+    def policy(self, env: QuadManipEnv, params: dict[str, float]):
+        if self.table is None:
+            return fixed_policy(env, params)
+        return LookupPolicy(env, self.table | {self.key: {"best_params": params}})
+
+    def starts(self, env: QuadManipEnv) -> list[dict[str, float]]:
+        """The trials a new study plays first: its references (the family's vector with a table, and the paper's
+        choice: the spec's gains with GP2) and their one-gain moves, each vector once."""
+        names = action_names(env.trot)
+        starts = [dict(zip(names, FixedGainPolicy(env, "gp2").action.tolist()))]
+        if self.table is not None:
+            starts.insert(0, self.table[self.key.split(":")[0]]["best_params"])
+        starts += [s | {n: edge} for s in starts for n in names for edge in (-1.0, 1.0)]
+        return [dict(v) for v in dict.fromkeys(tuple(s.items()) for s in starts)]
 
 
 def fixed_policy(env: QuadManipEnv, params: dict[str, float]) -> FixedActionPolicy:
@@ -56,13 +87,14 @@ def optimize(
     env_id: str,
     budget_seconds: float,
     storage: str | None = None,
-    study_name: str | None = None,
+    entry: TableEntry | None = None,
     seed: int = 0,
     paired_episodes: int | None = None,
     env_kwargs: dict | None = None,
     progress=None,
 ) -> dict:
-    """Run (or continue) a TPE study until its trials have simulated `budget_seconds`; returns best params and history."""
+    """Run (or continue) a TPE study until its trials have simulated `budget_seconds`; returns best params and history.
+    Without `entry`, one vector for the env (study "quadmanip-ENV"); with it, that table entry ("...-lookup-KEY")."""
     import optuna
 
     _check_budget(budget_seconds)
@@ -70,19 +102,11 @@ def optimize(
     episodes = paired_episodes or FRESH_EPISODES
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     env = make_env(env_id, **(env_kwargs or {}))
-    study = optuna.create_study(
-        direction="maximize", storage=storage_from(storage), study_name=study_name or f"quadmanip-{env_id}",
-        load_if_exists=True, sampler=optuna.samplers.TPESampler(seed=seed),
-    )
-    if not study.trials:  # start from the paper's choice: the spec's gains with GP2
-        study.set_user_attr(PAIRED, paired_episodes)  # before the first trial: a parallel worker sees both or neither
-        study.enqueue_trial(dict(zip(action_names(env.trot), FixedGainPolicy(env, "gp2").action.tolist())))
-    elif study.user_attrs.get(PAIRED) != paired_episodes:  # scores of other episodes do not compare
-        raise UserError(f"Optuna study {study.study_name!r} in {storage} ran with paired episodes = "
-                        f"{study.user_attrs.get(PAIRED)}, not {paired_episodes}: give its --optuna-paired, or another --storage")
+    study = _open_study(env, storage, entry, seed, paired_episodes)
+    entry = entry or TableEntry("")
 
     def objective(trial):
-        policy = fixed_policy(env, _suggest(trial, env))
+        policy = entry.policy(env, _suggest(trial, env))
         first = OPTUNA_SEED_BASE + (0 if paired_episodes else 100 * trial.number)
         results = [run_episode(env, policy, first + k) for k in range(episodes)]
         simulated = sum(r["simulated_s"] for r in results)
@@ -104,7 +128,30 @@ def optimize(
             total += t.user_attrs.get("simulated_s", 0.0)
             history.append({"simulated_s": total, "value": t.value})
     return {"best_params": study.best_params, "best_value": study.best_value, "history": history,
-            "trials": len(study.trials), "simulated_s": total}
+            "trials": len(history), "simulated_s": total}  # played trials (a queued start is not one yet)
+
+
+def study_name(env_id: str, entry: TableEntry | None) -> str:
+    return f"quadmanip-{env_id}" if entry is None else f"quadmanip-{env_id}-lookup-{entry.key}"
+
+
+def _open_study(env: QuadManipEnv, storage: str | None, entry: TableEntry | None, seed: int, paired_episodes):
+    """The study, created with its first trials queued (TableEntry.starts), or loaded if it ran with the same
+    pairing (scores of other episodes do not compare)."""
+    import optuna
+
+    study = optuna.create_study(direction="maximize", storage=storage_from(storage),
+                                study_name=study_name(env.env_id, entry), load_if_exists=True,
+                                sampler=optuna.samplers.TPESampler(seed=seed))
+    if not study.trials:
+        study.set_user_attr(PAIRED, paired_episodes)  # before the first trial: a parallel worker sees both or neither
+        for start in (entry or TableEntry("")).starts(env):
+            study.enqueue_trial(start)
+    elif study.user_attrs.get(PAIRED) != paired_episodes:
+        raise UserError(f"Optuna study {study.study_name!r} in {storage} ran with paired episodes = "
+                        f"{study.user_attrs.get(PAIRED)}, not {paired_episodes}: give its --optuna-paired, or another "
+                        f"--storage")
+    return study
 
 
 def _check_budget(budget_seconds: float) -> None:
@@ -126,12 +173,12 @@ def _spent(study) -> float:
     return sum(t.user_attrs.get("simulated_s", 0.0) for t in study.trials)
 
 
-def _simulated_seconds(storage: str, study_name: str) -> float:
+def _simulated_seconds(storage: str, name: str) -> float:
     """Simulated seconds the trials of a stored study have spent so far (0 before it exists)."""
     import optuna
 
     try:
-        study = optuna.load_study(study_name=study_name, storage=storage_from(storage))
+        study = optuna.load_study(study_name=name, storage=storage_from(storage))
     except KeyError:
         return 0.0
     return _spent(study)
@@ -151,7 +198,10 @@ def optimize_parallel(n_jobs: int, storage: str, progress=None, ray: str | None 
     if storage is None:
         raise UserError("n_jobs > 1 needs a shared --storage (e.g. journal:study.log)")
     seed = kwargs.pop("seed", 0)
-    name = kwargs.get("study_name") or f"quadmanip-{kwargs['env_id']}"
+    name = study_name(kwargs["env_id"], kwargs.get("entry"))
+    env = make_env(kwargs["env_id"], **(kwargs.get("env_kwargs") or {}))
+    _open_study(env, storage, kwargs.get("entry"), seed, kwargs.get("paired_episodes"))  # its starts queued once
+    env.close()
     jobs = [dict(kwargs, storage=storage, seed=seed + k) for k in range(n_jobs)]
     from agents.cluster import worker_pool
 

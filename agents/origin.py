@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.lookup import family_names, family_of
+from agents.tables import family_names, table_key
 from quadmanip_gym.errors import UserError
 
 FAMILIES = "families"  # the meta key of a table origin
@@ -50,7 +50,7 @@ class Origin:
         """The origin of one observation (a single origin ignores it)."""
         if not self.is_table:
             return self.vectors[None]
-        family = family_of(observation, self.trot)
+        family = table_key(observation, self.trot, self.vectors)
         if family not in self.vectors:
             raise UserError(f"the action origin's table has no vector for family {family!r} "
                             f"(it has {sorted(self.vectors)})")
@@ -98,7 +98,7 @@ def make_origin(origin: dict | None, names: list[str]) -> Origin | None:
         return None
     if FAMILIES not in origin:
         return Origin({None: _vector(origin, names)}, names)
-    known = family_names(trot="duty_factor" in names)
+    known = family_names(trot="duty_factor" in names, push=True)
     if not isinstance(origin[FAMILIES], dict):
         raise UserError(f"action origin table: {FAMILIES} must map family -> {{action: value}}, got {origin[FAMILIES]!r}")
     unknown = sorted(set(origin[FAMILIES]) - set(known))

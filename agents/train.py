@@ -33,8 +33,8 @@ from agents.common import (
 )
 from agents.export import export_policy
 from agents.jobs import TrainJob
-from agents.lookup import families
 from agents.origin import Origin, make_origin
+from agents.tables import families
 from quadmanip_gym.envs.factory import env_config
 from quadmanip_gym.envs.layout import LAYOUT, action_names, action_ranges, gait_clamp
 from quadmanip_gym.errors import ConfigError, UserError

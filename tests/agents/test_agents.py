@@ -182,7 +182,8 @@ def test_optuna_study_on_a_journal_file(tmp_path):
     second = optimize("QuadManip-Stance-v0", budget_seconds=1.0, storage=storage, paired_episodes=1, env_kwargs=TINY)
     assert second["trials"] == 2  # the study continued from the file: two trials in all
     assert (tmp_path / "study.log").stat().st_size > 0
-    sampled = optuna.load_study(study_name="quadmanip-QuadManip-Stance-v0", storage=storage_from(storage)).trials[-1]
+    trials = optuna.load_study(study_name="quadmanip-QuadManip-Stance-v0", storage=storage_from(storage)).trials
+    sampled = [t for t in trials if t.value is not None][-1]  # the rest of the starts wait, queued
     bounds = sampled.distributions["ee_mass_scale"]
     assert (bounds.low, bounds.high) == (-1.0, 1.0)  # the tuner's own parametrisation
 
@@ -191,14 +192,14 @@ def test_optuna_study_on_a_journal_file(tmp_path):
 def test_paired_optuna_trials_play_the_same_episodes(tmp_path, paired):
     """Two trials of one vector score the same with paired episodes, and differ on fresh ones."""
     storage = f"journal:{tmp_path / 'study.log'}"
-    study = optuna.create_study(direction="maximize", storage=storage_from(storage), study_name="s")
+    name = "quadmanip-QuadManip-Stance-v0"  # optimize's study of one vector for the env
+    study = optuna.create_study(direction="maximize", storage=storage_from(storage), study_name=name)
     study.set_user_attr("paired_episodes", paired)  # what optimize records when it makes a study
     for _ in range(2):
         study.enqueue_trial({"base_mass_scale": 0.3, "base_stiffness_scale": 0.0, "base_damping_ratio_scale": 0.0,
                              "ee_mass_scale": -0.2, "ee_stiffness_scale": 0.0, "ee_damping_ratio_scale": 0.1})
-    optimize("QuadManip-Stance-v0", budget_seconds=1.0, storage=storage, study_name="s", paired_episodes=paired,
-             env_kwargs=TINY)
-    first, second = (t.value for t in optuna.load_study(study_name="s", storage=storage_from(storage)).trials[:2])
+    optimize("QuadManip-Stance-v0", budget_seconds=1.0, storage=storage, paired_episodes=paired, env_kwargs=TINY)
+    first, second = (t.value for t in optuna.load_study(study_name=name, storage=storage_from(storage)).trials[:2])
     assert (first == second) == (paired is not None)
 
 
@@ -400,7 +401,7 @@ def test_the_numpy_export_acts_as_sb3_predicts(algo, tmp_path, make_env):
 
 
 def test_the_lookup_table_families_and_the_policy_that_reads_them(make_env):
-    from agents.lookup import LookupPolicy, families, family_of
+    from agents.tables import LookupPolicy, families, family_of
     from quadmanip_gym.envs.layout import action_names
 
     assert set(families(False, (0.0, 0.0))) == {"light", "medium", "heavy"}
@@ -414,12 +415,70 @@ def test_the_lookup_table_families_and_the_policy_that_reads_them(make_env):
     assert np.allclose(LookupPolicy(env, table)(obs), 0.1 * list(trot).index("light-walking"))
 
 
-def test_evaluate_plays_the_lookup_table_at_the_optuna_budget(tmp_path):
+def test_the_push_table_plays_a_steady_pushs_vector_once_the_sensed_force_shows_one(make_env):
+    """The table per push class: a real step's sensed force reads steady from the segment after its onset on,
+    a chirp's does not while it swings; a family without a steady vector plays its own."""
+    from agents.tables import LookupPolicy, families, push_class
+    from quadmanip_gym.envs.layout import OBSERVATION, action_names
+
+    table_groups = families(False, (0.0, 0.0), push=True)
+    assert set(table_groups) == {"light", "medium", "heavy", "light:steady", "medium:steady", "heavy:steady"}
+    assert table_groups["light:steady"] == {"spec": {"ee_mass": [0.4, 1.5]}, "force": {"kinds": ["step", "ramp"]}}
+    env = make_env("QuadManip-Stance-v0", plant="ideal", episode_duration=2.0, segment_duration=0.25).unwrapped
+    seen = {}
+    for kind, force in (("step", {"kind": "step", "magnitude": 30.0, "direction": [1.0, 0.0, 0.0], "onset": 0.3}),
+                        ("chirp", {"kind": "chirp", "amplitude": 30.0, "axis": "x", "f0": 2.0, "f1": 3.0,
+                                   "duration": 1.5, "onset": 0.3})):
+        obs, _ = env.reset(seed=0, options={"spec": {"ee_mass": 0.8}, "force": force})
+        classes = [push_class(obs)]
+        for _ in range(7):
+            obs = env.step(np.zeros(6, dtype=np.float32))[0]
+            classes.append(push_class(obs))
+        seen[kind] = classes
+    assert seen["step"] == [None, None, None] + ["steady"] * 5  # onset in the second segment: read after the third
+    assert seen["chirp"] == [None] * 8
+    names = action_names(trot=False)
+    table = {key: {"best_params": {n: 0.1 * i for n in names}} for i, key in enumerate(["light", "light:steady",
+                                                                                        "medium", "heavy"])}
+    policy, steady = LookupPolicy(env, table), obs.copy()
+    steady[OBSERVATION.slices["force_mean"]], steady[OBSERVATION.slices["force_std"]] = [0.6, 0.0, 0.0], [0.02, 0, 0]
+    assert np.allclose(policy(steady), 0.1) and np.allclose(policy(obs), 0.0)  # light: steady, then chirp
+    steady[OBSERVATION.slices["spec"].start + 3] = np.log10(3.0)  # a medium EE: no steady vector of its own
+    assert np.allclose(policy(steady), 0.2)
+
+
+@pytest.mark.parametrize("kind, entries", [("family", set()), ("push", {"light:steady", "medium:steady",
+                                                                        "heavy:steady"})])
+def test_evaluate_plays_the_lookup_table_at_the_optuna_budget(tmp_path, kind, entries):
     doc = evaluate(EvaluationJob("QuadManip-Stance-v0", episodes=1, out=tmp_path, optuna_budget=1.5,
-                                 env_kwargs=TINY | {"plant": "ideal"}, lookup=True))
-    assert set(doc["lookup"]["families"]) == {"light", "medium", "heavy"}
+                                 env_kwargs=TINY | {"plant": "ideal"}, lookup=kind))
+    assert set(doc["lookup"]["families"]) == {"light", "medium", "heavy"} | entries
     assert doc["lookup"]["budget_simulated_s"] == doc["optuna"]["budget_simulated_s"] == 1.5
     assert "lookup" in doc["contexts"]["train_like"]["policies"]
+
+
+def test_a_steady_entry_is_tuned_as_its_table_plays_it_starting_at_its_familys_vector(make_env):
+    """Its study starts at the family's vector, the spec's gains and each one's one-gain moves to either box edge
+    (each once), and a trial plays the family's vector until the push reads steady."""
+    from agents.optuna_baseline import TableEntry
+    from quadmanip_gym.envs.layout import OBSERVATION, action_names
+
+    env = make_env("QuadManip-Stance-v0", plant="ideal", **TINY).unwrapped
+    names = action_names(trot=False)
+    family = dict.fromkeys(names, 0.0) | {"base_mass_scale": -1.0}
+    entry = TableEntry("light:steady", {f: {"best_params": family} for f in ("light", "medium", "heavy")})
+    starts = entry.starts(env)
+    spec = dict.fromkeys(names, 0.0)
+    moves = [v | {n: edge} for v in (family, spec) for n in names for edge in (-1.0, 1.0)]
+    assert starts[:2] == [family, spec] and all(m in starts for m in moves)
+    assert len(starts) == len({tuple(s.items()) for s in starts}) == 23  # each once: 2 + 24 moves, 3 the same
+    policy = entry.policy(env, dict.fromkeys(names, 0.5))
+    obs = env.reset(seed=0, options={"spec": {"ee_mass": 0.8}})[0]
+    assert np.allclose(policy(obs), [family[n] for n in names])  # no push yet: the family's vector
+    obs[OBSERVATION.slices["force_mean"]] = [0.6, 0.0, 0.0]
+    assert np.allclose(policy(obs), 0.5)  # a steady 30 N: the trial's vector
+    own = TableEntry("light").starts(env)  # a family's own study (and Optuna's one vector): the spec's gains, moved
+    assert own[0] == spec and len(own) == 13 and all(sum(s[n] != 0.0 for n in names) == 1 for s in own[1:])
 
 
 def test_evaluate_refuses_both_the_whole_suite_and_some_contexts(capsys):
@@ -436,7 +495,7 @@ def test_a_residual_about_the_evaluations_own_table_plays_it_once_and_reports_it
 
     from agents.origin import read_origin
 
-    kwargs = {"episodes": 1, "optuna_budget": 1.5, "env_kwargs": TINY | {"plant": "ideal"}, "lookup": True,
+    kwargs = {"episodes": 1, "optuna_budget": 1.5, "env_kwargs": TINY | {"plant": "ideal"}, "lookup": "family",
               "storage": f"journal:{tmp_path / 'optuna.log'}"}
     first = evaluate(EvaluationJob("QuadManip-Stance-v0", out=tmp_path / "first", **kwargs))
     (tmp_path / "first" / "evaluation.json").write_text(json.dumps(first))

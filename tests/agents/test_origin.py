@@ -8,8 +8,8 @@ import pytest
 
 from agents.export import NumpyPolicy, TunerPolicy
 from agents.jobs import TrainJob
-from agents.lookup import family_of
 from agents.origin import make_origin, read_origin, to_env
+from agents.tables import family_of
 from agents.train import train
 from quadmanip_gym.envs.layout import action_names
 from quadmanip_gym.errors import UserError
@@ -123,6 +123,20 @@ def test_a_table_origin_plays_the_vector_of_the_observations_family(make_env):
     np.testing.assert_array_equal(origin.to_env(np.zeros(6), rows[0]), origin.vectors["light"])
     with pytest.raises(UserError, match="has no vector for family 'heavy'"):
         make_origin({"families": {"light": {}}}, NAMES).at(rows[2])
+
+
+def test_a_push_table_origin_plays_the_steady_vector_under_a_steady_push(make_env):
+    from quadmanip_gym.envs.layout import OBSERVATION
+
+    env = make_env("QuadManip-Stance-v0", **TINY).unwrapped
+    obs = _with_ee_mass(env.reset(seed=0)[0], 0.5)
+    origin = make_origin({"families": TABLE["families"] | {"light:steady": {"base_mass_scale": -1.0}}}, NAMES)
+    steady = obs.copy()
+    steady[OBSERVATION.slices["force_mean"]], steady[OBSERVATION.slices["force_std"]] = [0.0, 0.4, 0.0], 0.0
+    np.testing.assert_array_equal(origin.to_env(np.zeros(6), steady), origin.vectors["light:steady"])
+    np.testing.assert_array_equal(origin.to_env(np.zeros(6), obs), origin.vectors["light"])
+    with pytest.raises(UserError, match="light:chirp"):
+        make_origin({"families": {"light:chirp": {}}}, NAMES)
 
 
 @pytest.mark.parametrize("table, word", [({"families": {"huge": {}}}, "huge"), ({"families": {}}, "none"),

@@ -1,0 +1,92 @@
+"""What a lookup table is and how it plays: the engineer's baseline a tuner must beat, a fixed action vector per
+context family, read from the observation (agents.lookup tunes one).
+
+A family is what an engineer would tune for apart: the spec's EE mass (light < 1.5 kg, medium, heavy > 5 kg)
+and, in trot, standing or walking (commanded forward speed above 0.05 m/s); the policy reads the spec and the
+command from the observation and plays its family's vector.
+
+A table may also hold a vector per family for a steady push, `family:steady` (tuned on steps and ramps), played
+from the segment after one whose sensed force shows a steady push (`push_class`: its mean above 5 N, its spread
+below 0.3 x the mean); before it, under a chirp or an impulse, the family's own. A chirp from 0 Hz reads as a
+ramp for a segment or two near its peaks (measured on the env's pushes, NOTES.md session 23).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from quadmanip_gym.config import merge
+from quadmanip_gym.envs.layout import OBSERVATION
+
+EE_MASS_BINS = (("light", 0.4, 1.5), ("medium", 1.5, 5.0), ("heavy", 5.0, 10.0))  # [kg]
+WALKING_SPEED = 0.05  # [m/s] a commanded forward speed above it is walking
+PUSH_CLASSES = {"steady": ["step", "ramp"]}  # push class -> the kinds its vector is tuned on
+QUIET_FORCE = 5.0  # [N] a segment's mean sensed force below it: no steady push
+STEADY_SPREAD = 0.3  # a segment's force spread below this x its mean's size: a steady push
+
+
+def families(trot: bool, command_speed: tuple[float, float], push: bool = False) -> dict[str, dict]:
+    """Family name -> the env-config overrides that restrict the distribution to it (with `push`, also each
+    family's push classes, `family:class`)."""
+    gaits = {"": {}}
+    if trot:
+        low, high = command_speed
+        gaits = {"-in_place": {"command_speed": [low, min(high, WALKING_SPEED)]}}
+        if high > WALKING_SPEED:
+            gaits["-walking"] = {"command_speed": [max(low, WALKING_SPEED), high]}
+    out = {f"{name}{gait}": merge({"spec": {"ee_mass": [lo, hi]}}, overrides)
+           for name, lo, hi in EE_MASS_BINS for gait, overrides in gaits.items()}
+    classes = PUSH_CLASSES if push else {}
+    return out | {f"{family}:{c}": merge(overrides, {"force": {"kinds": kinds}})
+                  for family, overrides in out.items() for c, kinds in classes.items()}
+
+
+def family_names(trot: bool, push: bool = False) -> list[str]:
+    """Every family an observation can belong to (family_of), and with `push` every table key (table_key)."""
+    return list(families(trot, (0.0, 2 * WALKING_SPEED), push))
+
+
+def family_of(observation: np.ndarray, trot: bool) -> str:
+    """The family of an observation: its spec's EE mass and, in trot, its commanded speed."""
+    ee_mass = 10.0 ** float(OBSERVATION.read(observation, "spec")[3])
+    name = next((n for n, _, hi in EE_MASS_BINS if ee_mass < hi), EE_MASS_BINS[-1][0])
+    if trot:
+        walking = float(OBSERVATION.read(observation, "command")[0]) > WALKING_SPEED
+        name += "-walking" if walking else "-in_place"
+    return name
+
+
+def push_class(observation: np.ndarray) -> str | None:
+    """The push class the last segment's sensed force shows: "steady", or None (no push, or a varying one)."""
+    mean = 50.0 * float(np.linalg.norm(OBSERVATION.read(observation, "force_mean")))  # the layout's N / 50
+    spread = 50.0 * float(np.linalg.norm(OBSERVATION.read(observation, "force_std")))
+    return "steady" if mean >= QUIET_FORCE and spread <= STEADY_SPREAD * mean else None
+
+
+def table_key(observation: np.ndarray, trot: bool, keys) -> str:
+    """The key of a table (with keys `keys`) an observation plays: its family's push class if the table has
+    one and the force shows it, else its family."""
+    family, push = family_of(observation, trot), push_class(observation)
+    return f"{family}:{push}" if push is not None and f"{family}:{push}" in keys else family
+
+
+class LookupPolicy:
+    """Plays the table's vector of the observation's family (action entries by name)."""
+
+    def __init__(self, env, table: dict[str, dict]):
+        from quadmanip_gym.envs.layout import action_names
+
+        self.trot = env.trot
+        names = action_names(env.trot)
+        self.actions = {family: np.array([row["best_params"][n] for n in names], dtype=np.float32)
+                        for family, row in table.items()}
+        if any(not math.isfinite(float(v)) for a in self.actions.values() for v in a):
+            raise ValueError("a lookup table's action is not finite")
+
+    def __call__(self, observation) -> np.ndarray:
+        return self.actions[table_key(observation, self.trot, self.actions)].copy()
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self(observation), None
