@@ -15,7 +15,8 @@ from quadmanip_gym.tools.commands import env_kwargs
 
 ORIGIN_HELP = ("a residual tuner: its zero action plays this env action, a JSON object of action name -> value in "
                "[-1, 1] (or {\"families\": {family: {...}}}, a lookup table), a file of one, or an evaluation.json: "
-               "its Optuna vector, or with a #lookup suffix its lookup table (one vector per EE-mass family)")
+               "its Optuna vector, or with a #lookup suffix its lookup table (one vector per EE-mass family, and "
+               "per push class if it has them)")
 
 
 def _require_rl(command: str) -> None:

@@ -140,7 +140,8 @@ def _origin_line(origin: dict | None) -> str:
         return "Not residual: the policy's action is the env's (zero = the spec's gains)."
     if "families" in origin:
         return ("Residual about a lookup table (agents.origin): its zero action plays, per EE-mass family of the "
-                f"observed spec, {json.dumps(origin['families'])}.")
+                "observed spec (a `family:steady` entry from the segment after the sensed force reads a steady push, "
+                f"agents.tables), {json.dumps(origin['families'])}.")
     return f"Residual about one vector (agents.origin): its zero action plays {json.dumps(origin)}."
 
 
