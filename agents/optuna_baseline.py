@@ -57,7 +57,7 @@ class TableEntry:
         if self.table is not None:
             starts.insert(0, self.table[self.key.split(":")[0]]["best_params"])
         starts += [s | {n: edge} for s in starts for n in names for edge in (-1.0, 1.0)]
-        return [dict(v) for v in dict.fromkeys(tuple(s.items()) for s in starts)]
+        return [dict(zip(names, v)) for v in dict.fromkeys(tuple(s[n] for n in names) for s in starts)]
 
 
 def fixed_policy(env: QuadManipEnv, params: dict[str, float]) -> FixedActionPolicy:

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from quadmanip_gym.config import merge
-from quadmanip_gym.envs.layout import OBSERVATION
+from quadmanip_gym.envs.layout import FORCE_SCALE, OBSERVATION
 
 EE_MASS_BINS = (("light", 0.4, 1.5), ("medium", 1.5, 5.0), ("heavy", 5.0, 10.0))  # [kg]
 WALKING_SPEED = 0.05  # [m/s] a commanded forward speed above it is walking
@@ -60,8 +60,8 @@ def family_of(observation: np.ndarray, trot: bool) -> str:
 
 def push_class(observation: np.ndarray) -> str | None:
     """The push class the last segment's sensed force shows: "steady", or None (no push, or a varying one)."""
-    mean = 50.0 * float(np.linalg.norm(OBSERVATION.read(observation, "force_mean")))  # the layout's N / 50
-    spread = 50.0 * float(np.linalg.norm(OBSERVATION.read(observation, "force_std")))
+    mean = FORCE_SCALE * float(np.linalg.norm(OBSERVATION.read(observation, "force_mean")))
+    spread = FORCE_SCALE * float(np.linalg.norm(OBSERVATION.read(observation, "force_std")))
     return "steady" if mean >= QUIET_FORCE and spread <= STEADY_SPREAD * mean else None
 
 

@@ -11,7 +11,7 @@ from controllers.params import ImpedanceParams
 from quadmanip_gym import metrics
 from quadmanip_gym.config import EnvConfig
 from quadmanip_gym.envs import reward
-from quadmanip_gym.envs.layout import OBSERVATION, SPEC_KEYS
+from quadmanip_gym.envs.layout import FORCE_SCALE, OBSERVATION, SPEC_KEYS
 from quadmanip_gym.envs.sampling import push_magnitude
 from quadmanip_gym.sim.closed_loop import ClosedLoop
 
@@ -105,7 +105,7 @@ def observe(ep: Episode, loop: ClosedLoop, spec_gains: dict, trot: bool, episode
     action[: len(ep.action)] = ep.action
     return OBSERVATION.pack(
         spec=np.log10([spec_gains[k] for k in SPEC_KEYS]),
-        force_mean=ep.force_stats[:3] / 50.0, force_std=ep.force_stats[3:] / 50.0,
+        force_mean=ep.force_stats[:3] / FORCE_SCALE, force_std=ep.force_stats[3:] / FORCE_SCALE,
         base_displacement=10.0 * (dyn.base_pos - ref.base_pos),
         base_velocity=dyn.base_rotation @ v[:3],
         ee_displacement=10.0 * (rec.ee_seen if rec is not None else np.zeros(3)),

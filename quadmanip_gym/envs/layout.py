@@ -17,6 +17,7 @@ LAYOUT = "v4-measured"  # stored with checkpoints; a checkpoint of another layou
 SPEC_KEYS = ("base_mass", "base_stiffness", "base_damping_ratio", "ee_mass", "ee_stiffness", "ee_damping_ratio")
 GAIN_ACTIONS = tuple(f"{k}_scale" for k in SPEC_KEYS)  # commanded gain / spec gain, log-scaled
 GAIT_ACTIONS = ("duty_factor", "step_frequency")  # trot only, linear
+FORCE_SCALE = 50.0  # [N] the observation's force entries are newtons / FORCE_SCALE
 
 
 def action_names(trot: bool) -> tuple[str, ...]:
