@@ -34,8 +34,8 @@ PAIRED = "paired_episodes"  # the study's user attribute: its trials' pairing (N
 
 @dataclass(frozen=True)
 class TableEntry:
-    """A lookup table's entry (agents.tables) that a study tunes; its key names the study. Without `table` the
-    entry is one vector for the whole episode (a family's). With `table` (the families' rows) the trials play
+    """A lookup table's entry (agents.tables) that a study tunes; its key names the study (SINGLE, key "": the
+    env's one vector, no table). Without `table` the entry is one vector for the whole episode. With `table` (the families' rows) the trials play
     that table with this entry in it, as it will be played (a steady-push entry: the family's vector until the
     sensed force reads steady). A study starts at its references, the paper's choice (and with `table` the
     family's vector first), and at each one's moves of one gain to either edge of the box: an engineer turns one
@@ -43,6 +43,9 @@ class TableEntry:
 
     key: str
     table: dict | None = None
+
+    def study_name(self, env_id: str) -> str:
+        return f"quadmanip-{env_id}" + (f"-lookup-{self.key}" if self.key else "")
 
     def policy(self, env: QuadManipEnv, params: dict[str, float]):
         if self.table is None:
@@ -58,6 +61,9 @@ class TableEntry:
             starts.insert(0, self.table[self.key.split(":")[0]]["best_params"])
         starts += [s | {n: edge} for s in starts for n in names for edge in (-1.0, 1.0)]
         return [dict(zip(names, v)) for v in dict.fromkeys(tuple(s[n] for n in names) for s in starts)]
+
+
+SINGLE = TableEntry("")  # Optuna's one vector for the env: study "quadmanip-ENV"
 
 
 def fixed_policy(env: QuadManipEnv, params: dict[str, float]) -> FixedActionPolicy:
@@ -87,14 +93,14 @@ def optimize(
     env_id: str,
     budget_seconds: float,
     storage: str | None = None,
-    entry: TableEntry | None = None,
+    entry: TableEntry = SINGLE,
     seed: int = 0,
     paired_episodes: int | None = None,
     env_kwargs: dict | None = None,
     progress=None,
 ) -> dict:
     """Run (or continue) a TPE study until its trials have simulated `budget_seconds`; returns best params and history.
-    Without `entry`, one vector for the env (study "quadmanip-ENV"); with it, that table entry ("...-lookup-KEY")."""
+    `entry`: what the study tunes, the env's one vector (SINGLE) or a table entry (study "...-lookup-KEY")."""
     import optuna
 
     _check_budget(budget_seconds)
@@ -103,7 +109,6 @@ def optimize(
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     env = make_env(env_id, **(env_kwargs or {}))
     study = _open_study(env, storage, entry, seed, paired_episodes)
-    entry = entry or TableEntry("")
 
     def objective(trial):
         policy = entry.policy(env, _suggest(trial, env))
@@ -131,21 +136,17 @@ def optimize(
             "trials": len(history), "simulated_s": total}  # played trials (a queued start is not one yet)
 
 
-def study_name(env_id: str, entry: TableEntry | None) -> str:
-    return f"quadmanip-{env_id}" if entry is None else f"quadmanip-{env_id}-lookup-{entry.key}"
-
-
-def _open_study(env: QuadManipEnv, storage: str | None, entry: TableEntry | None, seed: int, paired_episodes):
+def _open_study(env: QuadManipEnv, storage: str | None, entry: TableEntry, seed: int, paired_episodes):
     """The study, created with its first trials queued (TableEntry.starts), or loaded if it ran with the same
     pairing (scores of other episodes do not compare)."""
     import optuna
 
     study = optuna.create_study(direction="maximize", storage=storage_from(storage),
-                                study_name=study_name(env.env_id, entry), load_if_exists=True,
+                                study_name=entry.study_name(env.env_id), load_if_exists=True,
                                 sampler=optuna.samplers.TPESampler(seed=seed))
     if not study.trials:
         study.set_user_attr(PAIRED, paired_episodes)  # before the first trial: a parallel worker sees both or neither
-        for start in (entry or TableEntry("")).starts(env):
+        for start in entry.starts(env):
             study.enqueue_trial(start)
     elif study.user_attrs.get(PAIRED) != paired_episodes:
         raise UserError(f"Optuna study {study.study_name!r} in {storage} ran with paired episodes = "
@@ -198,9 +199,10 @@ def optimize_parallel(n_jobs: int, storage: str, progress=None, ray: str | None 
     if storage is None:
         raise UserError("n_jobs > 1 needs a shared --storage (e.g. journal:study.log)")
     seed = kwargs.pop("seed", 0)
-    name = study_name(kwargs["env_id"], kwargs.get("entry"))
+    entry = kwargs.get("entry", SINGLE)
+    name = entry.study_name(kwargs["env_id"])
     env = make_env(kwargs["env_id"], **(kwargs.get("env_kwargs") or {}))
-    _open_study(env, storage, kwargs.get("entry"), seed, kwargs.get("paired_episodes"))  # its starts queued once
+    _open_study(env, storage, entry, seed, kwargs.get("paired_episodes"))  # its starts queued once
     env.close()
     jobs = [dict(kwargs, storage=storage, seed=seed + k) for k in range(n_jobs)]
     from agents.cluster import worker_pool

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from quadmanip_gym.config import merge
-from quadmanip_gym.envs.layout import FORCE_SCALE, OBSERVATION
+from quadmanip_gym.envs.layout import FORCE_SCALE, OBSERVATION, action_names
 
 EE_MASS_BINS = (("light", 0.4, 1.5), ("medium", 1.5, 5.0), ("heavy", 5.0, 10.0))  # [kg]
 WALKING_SPEED = 0.05  # [m/s] a commanded forward speed above it is walking
@@ -76,8 +76,6 @@ class LookupPolicy:
     """Plays the table's vector of the observation's family (action entries by name)."""
 
     def __init__(self, env, table: dict[str, dict]):
-        from quadmanip_gym.envs.layout import action_names
-
         self.trot = env.trot
         names = action_names(env.trot)
         self.actions = {family: np.array([row["best_params"][n] for n in names], dtype=np.float32)
