@@ -3,8 +3,8 @@
 The vector is the tuner's own parametrisation (the env's action entries in [-1, 1]: gain scales
 of the spec, and in trot the gait), held for every step of every episode. Each trial plays
 episodes (seeds disjoint from training and evaluation) and scores their mean reward; the study stops
-when the trials' simulated seconds reach the budget. A new study plays the paper's choice and its one-gain
-moves first (TableEntry.starts), then TPE's samples. By default each trial draws 2 fresh episodes;
+when the trials' simulated seconds reach the budget. A new study plays the spec's gains (GP4 in trot) and their
+one-gain moves first (TableEntry.starts), then TPE's samples. By default each trial draws 2 fresh episodes;
 with `paired_episodes` = N every trial plays the same N, so two trials are compared
 on the same pushes and specs (paired: the episode-to-episode spread, 35-45 % of a cost, cancels) at the
 price of tuning to those episodes (the suite's held-out seeds tell how far that carries).
@@ -37,7 +37,7 @@ class TableEntry:
     """A lookup table's entry (agents.tables) that a study tunes; its key names the study (SINGLE, key "": the
     env's one vector, no table). Without `table` the entry is one vector for the whole episode. With `table` (the families' rows) the trials play
     that table with this entry in it, as it will be played (a steady-push entry: the family's vector until the
-    sensed force reads steady). A study starts at its references, the paper's choice (and with `table` the
+    sensed force reads steady). A study starts at its references, the spec's gains (GP4 in trot; with `table` the
     family's vector first), and at each one's moves of one gain to either edge of the box: an engineer turns one
     knob at a time first, and so does the search (TPE then samples from what they showed)."""
 
@@ -53,10 +53,11 @@ class TableEntry:
         return LookupPolicy(env, self.table | {self.key: {"best_params": params}})
 
     def starts(self, env: QuadManipEnv) -> list[dict[str, float]]:
-        """The trials a new study plays first: its references (the family's vector with a table, and the paper's
-        choice: the spec's gains with GP2) and their one-gain moves, each vector once."""
+        """The trials a new study plays first: its references (the family's vector with a table, and the spec's
+        gains, with GP4 in trot: the baseline the suite measures against, as the headroom grid's centre) and their
+        one-gain moves, each vector once."""
         names = action_names(env.trot)
-        starts = [dict(zip(names, FixedGainPolicy(env, "gp2").action.tolist()))]
+        starts = [dict(zip(names, FixedGainPolicy(env, "gp4").action.tolist()))]
         if self.table is not None:
             starts.insert(0, self.table[self.key.split(":")[0]]["best_params"])
         starts += [s | {n: edge} for s in starts for n in names for edge in (-1.0, 1.0)]

@@ -481,6 +481,18 @@ def test_a_steady_entry_is_tuned_as_its_table_plays_it_starting_at_its_familys_v
     assert own[0] == spec and len(own) == 13 and all(sum(s[n] != 0.0 for n in names) == 1 for s in own[1:])
 
 
+def test_a_trot_study_starts_at_the_spec_gains_with_gp4_the_suites_reference(make_env):
+    from agents.optuna_baseline import SINGLE
+    from controllers.gait import PAPER_GAITS
+    from quadmanip_gym.envs.layout import GAIN_ACTIONS, to_physical
+
+    env = make_env("QuadManip-Trot-v0", plant="ideal", **TINY).unwrapped
+    first = SINGLE.starts(env)[0]
+    assert all(first[n] == 0.0 for n in GAIN_ACTIONS)
+    gait = tuple(to_physical(env.cfg.actions, n, first[n]) for n in ("duty_factor", "step_frequency"))
+    assert np.allclose(gait, PAPER_GAITS["gp4"])
+
+
 def test_evaluate_refuses_both_the_whole_suite_and_some_contexts(capsys):
     from agents.cli import main
 
