@@ -148,15 +148,16 @@ def _origin_line(origin: dict | None) -> str:
 def compare_on_push(env_id: str, folder: str | Path, seed: int = 0, options: dict | None = None,
                     env_kwargs: dict | None = None) -> dict:
     """One episode of `env_id` on the realistic plant, `options` pinned (reset options), played with the spec's
-    gains and with the tuner in `folder`: per policy its episode summary and per segment (time, rendering error
-    base and EE, the commanded gains)."""
+    gains (with GP4 in trot, the suite's reference: named "gp4", else "spec") and with the tuner in `folder`: per
+    policy its episode summary and per segment (time, rendering error base and EE, the commanded gains)."""
     from quadmanip_gym.envs.baselines import FixedGainPolicy, run_episode
     from quadmanip_gym.envs.factory import make_env
 
     env = make_env(env_id, **((env_kwargs or {}) | {"plant": "realistic"}))
     try:
         out = {}
-        for name, policy in (("spec", FixedGainPolicy(env)), ("tuner", load(folder, env))):
+        reference = "gp4" if env.unwrapped.trot else "spec"
+        for name, policy in ((reference, FixedGainPolicy(env.unwrapped, "gp4")), ("tuner", load(folder, env))):
             segments = []
             result = run_episode(env, policy, seed, options, on_step=lambda info: segments.append(
                 {"t": env.loop.time, "render_base": info["render_error_base"], "render_ee": info["render_error_ee"],

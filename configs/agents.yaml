@@ -58,6 +58,11 @@ QuadManip-Trot-v0:
     batch_size: 256
     learning_rate: 1.0e-3
     policy_kwargs: {net_arch: [128, 128]}
+  # The shipped tuner is a residual about a tuned lookup table (as ForceDisturbance's): it explores close to it, every
+  # entry at 0.1 (this replaces the wide start above, std 0.37, which was for a tuner from the paper's choice).
+  initial_action_std: {base_mass_scale: 0.1, base_stiffness_scale: 0.1, base_damping_ratio_scale: 0.1,
+                       ee_mass_scale: 0.1, ee_stiffness_scale: 0.1, ee_damping_ratio_scale: 0.1,
+                       duty_factor: 0.1, step_frequency: 0.1}
 QuadManip-ForceDisturbance-v0:
   sac: *tuner_sac   # the Trot tuner's settings
   # A residual about a tuned table (the tuner this env ships): explore close to it. SAC with its own start (mean
