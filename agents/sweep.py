@@ -1,7 +1,8 @@
 """Training sweeps on Ray Tune (`quadmanip sweep`, the `cluster` extra).
 
 N trainings of one env's tuner; their hyperparameters and seeds (`configs/agents.yaml`, `sweep`) are chosen
-by Optuna (Ray Tune's `OptunaSearch`), and ASHA stops the weak ones early on the rendering error of probe
+by Optuna (Ray Tune's `OptunaSearch`), and ASHA stops the weak ones early on the cost (minus the env's reward:
+rendering error and the secondary energy term, what training optimises and the suite judges) of probe
 episodes run every `probe_every` steps (seeds 5 * 10**6 + i, which training, the suite, the validation runs
 and Optuna never use). Writes `DIR/sweep.json` and `DIR/sweep.md`, and exports the best trial's tuner to
 `DIR/best`, a folder `quadmanip evaluate --model` accepts. A trial that crashes is reported with its error
@@ -21,7 +22,10 @@ from agents.jobs import SweepJob
 from quadmanip_gym.errors import UserError
 
 PROBE_SEED_BASE = 5 * 10**6
-METRIC = "render_err"  # mean over the probe episodes of the time-mean error against the spec (lower is better)
+METRIC = "cost"  # mean over the probe episodes of minus the episode reward (lower is better)
+# Also reported, not chosen on: the probes' time-mean rendering error against the spec. Choosing on it alone let a
+# Trot sweep pick a tuner that rendered 1 % better at 12 % more energy and cost 8 % more than its origin (session 24).
+RENDER = "render_err"
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
 
 
@@ -38,8 +42,8 @@ def search_space(spec: dict[str, dict[str, list]]) -> dict:
     return space
 
 
-def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> float:
-    """The tuner in `folder` on `episodes` probe episodes: its mean rendering error against the spec."""
+def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> dict[str, float]:
+    """The tuner in `folder` on `episodes` probe episodes: its mean cost (METRIC) and rendering error (RENDER)."""
     from agents.export import TunerPolicy
     from quadmanip_gym.envs.baselines import run_episode
     from quadmanip_gym.envs.factory import make_env
@@ -47,7 +51,9 @@ def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> 
     env = make_env(env_id, **(env_kwargs or {}))
     try:
         policy = TunerPolicy(folder, env)
-        return float(np.mean([run_episode(env, policy, PROBE_SEED_BASE + i)["render_err"] for i in range(episodes)]))
+        results = [run_episode(env, policy, PROBE_SEED_BASE + i) for i in range(episodes)]
+        return {METRIC: -float(np.mean([r["reward"] for r in results])),
+                RENDER: float(np.mean([r["render_err"] for r in results]))}
     finally:
         env.close()
 
@@ -70,8 +76,8 @@ def _trial(config: dict, settings: dict) -> None:
                        seed=int(config.get("seed", 0)), out=folder, config=settings["config"],
                        resume=(folder / "meta.json").exists(), env_kwargs=settings["env_kwargs"],
                        hyperparameters=hyperparameters, action_origin=settings.get("action_origin")), progress=False)
-        error = probe(folder, settings["env_id"], settings["env_kwargs"], settings["probe_episodes"])
-        tune.report({METRIC: error, "timesteps": done}, checkpoint=tune.Checkpoint.from_directory(str(folder)))
+        probed = probe(folder, settings["env_id"], settings["env_kwargs"], settings["probe_episodes"])
+        tune.report(probed | {"timesteps": done}, checkpoint=tune.Checkpoint.from_directory(str(folder)))
 
 
 def sweep(job: SweepJob) -> dict:
@@ -121,6 +127,7 @@ def _summary(grid, env_id: str, algo: str, timesteps: int, out: Path) -> dict:
         reached = metrics.get("timesteps", 0)
         status = "error" if result.error else ("done" if reached >= timesteps else "stopped early")
         rows.append({"config": result.config or _params(result.path), "metric": metrics.get(METRIC),
+                     RENDER: metrics.get(RENDER),
                      "status": status, "timesteps": reached,
                      "checkpoint": result.checkpoint.path if result.checkpoint else None,
                      "error": str(result.error).strip().splitlines()[-1] if result.error else None})
@@ -142,11 +149,11 @@ def _params(trial_dir: str | None) -> dict:
 def markdown(doc: dict) -> str:
     lines = [f"# Sweep: {doc['env_id']}, {doc['algo']}, {len(doc['trials'])} trials to {doc['timesteps']} steps", "",
              f"metric: {doc['metric']} on the probe episodes (lower is better)", "",
-             "| trial | config | metric | status | steps |", "|---|---|---|---|---|"]
+             f"| trial | config | metric | {RENDER} | status | steps |", "|---|---|---|---|---|---|"]
     for i, r in enumerate(doc["trials"]):
-        metric = "n/a" if r["metric"] is None else f"{r['metric']:.4f}"
+        metric, render = ("n/a" if r[k] is None else f"{r[k]:.4f}" for k in ("metric", RENDER))
         config = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["config"].items())
-        lines.append(f"| {i} | {config} | {metric} | {r['status']}{': ' + r['error'][:80] if r['error'] else ''} | "
+        lines.append(f"| {i} | {config} | {metric} | {render} | {r['status']}{': ' + r['error'][:80] if r['error'] else ''} | "
                      f"{r['timesteps']} |")
     best = doc["best"]
     lines += ["", f"best: {best['metric']:.4f}, exported to {best['exported']}" if best else "best: none finished"]

@@ -46,6 +46,8 @@ QuadManip-Trot-v0:
     # assigns credit to the action that earned it instead of summing the next steps' noise.
     learning_rate: 5.0e-4
     gamma: 0.5
+    n_steps: 512
+    batch_size: 128
     policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
   sac: &tuner_sac
     # Near a bandit (gamma 0.5) with costly steps (~0.5-0.9 s of wall each here): squeeze each sample
@@ -58,6 +60,12 @@ QuadManip-Trot-v0:
     batch_size: 256
     learning_rate: 1.0e-3
     policy_kwargs: {net_arch: [128, 128]}
+  # A residual's signal is small against the episode-to-episode noise (one episode's cost std is ~30 % of its mean):
+  # 128 steps an update (13 episodes) let PPO's mean wander and cost 8 % over its origin in session 24's first Trot
+  # sweep; 512 steps (51 episodes) an update and a smaller learning rate move it only where the reward says.
+  sweep:
+    ppo:
+      learning_rate: {loguniform: [3.0e-5, 3.0e-4]}
   # The shipped tuner is a residual about a tuned lookup table (as ForceDisturbance's): it explores close to it, every
   # entry at 0.1 (this replaces the wide start above, std 0.37, which was for a tuner from the paper's choice).
   initial_action_std: {base_mass_scale: 0.1, base_stiffness_scale: 0.1, base_damping_ratio_scale: 0.1,

@@ -129,7 +129,7 @@ def test_a_sweep_of_two_trials_exports_a_tuner_that_evaluate_accepts(local_ray, 
     assert saved == json.loads(json.dumps(doc)) and len(saved["trials"]) == 2
     for trial in saved["trials"]:
         assert set(trial["config"]) == {"learning_rate", "gamma", "ent_coef", "seed"}
-        assert trial["status"] in ("done", "stopped early") and trial["metric"] > 0
+        assert trial["status"] in ("done", "stopped early") and trial["metric"] > 0 and trial["render_err"] > 0
     assert saved["best"]["metric"] == min(t["metric"] for t in saved["trials"])
     report = evaluate(EvaluationJob("QuadManip-Stance-v0", model=saved["best"]["exported"], episodes=1,
                                     out=tmp_path / "eval", optuna_budget=0.5, env_kwargs=TINY))
