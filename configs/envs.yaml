@@ -4,7 +4,7 @@
 # configs/robots/<name>.yaml, between `common` and the id's section.
 common:
   episode_duration: 4.0      # [s] simulated per episode (truncation)
-  segment_duration: 0.5      # [s] one env step in stance; in trot one step is one gait cycle (1 / fs)
+  segment_duration: 0.5      # [s] one env step in stance; in trot one step is one gait cycle (1 / fs), the last cut at episode_duration
   settle: 0.5                # [s] the controller holds the stance before each episode
   trot_warmup: 1.0           # [s] trot envs: trot (no push) after the settle; the episode starts mid-trot
   initial_velocity_noise: 0.02   # [m/s, rad/s] uniform velocity kick at reset (from the env's RNG)

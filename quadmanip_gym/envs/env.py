@@ -223,7 +223,13 @@ class QuadManipEnv(gym.Env):
 
     def _apply(self, action: np.ndarray) -> tuple[dict[str, float], int, list[str]]:
         """Command the action's gains (and gait), the EE's clamped to what the push may ask of the arm;
-        the commanded values, the segment's length in ticks and the names of the clamped gains."""
+        the commanded values, the segment's length in ticks and the names of the clamped gains.
+
+        The last segment ends at the episode's duration (a trot's last cycle is cut short), so that every episode
+        covers the same simulated time whatever its gait. Without the cut, an episode summed one more whole cycle
+        when its cycles ended just short of the duration: +0.006 Hz on GP4's 1.8 Hz (9 cycles in 5.00 s, then 10)
+        made the episode 6 % longer and its cost 9 % higher, a sawtooth in the step frequency that a tuner of the
+        summed cost exploits with no better robot (NOTES.md, session 24)."""
         self._episode.action = action
         values, clamped = self.physical(action), []
         if self.cfg.shield:
@@ -236,7 +242,8 @@ class QuadManipEnv(gym.Env):
             gait = GaitParams(duty_factor=values["duty_factor"], step_frequency=values["step_frequency"])
             self.loop.gait.set_params(gait, self.loop.time)
             duration = 1.0 / gait.step_frequency
-        return values, max(1, round(duration / self.dt)), clamped
+        left = round((self.cfg.episode_duration - self.loop.time) / self.dt)
+        return values, max(1, min(round(duration / self.dt), left)), clamped
 
     def _run_segment(self, ticks: int, before: Counters) -> tuple[np.ndarray, str]:
         """Run the loop for `ticks` (or until a fall or a divergence): per tick a row (reward.N_COLUMNS)."""

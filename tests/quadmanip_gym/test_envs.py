@@ -234,6 +234,25 @@ def test_trot_with_a_sampled_velocity_command(make_env):
     np.testing.assert_allclose(OBSERVATION.read(obs, "command"), [vx, vy], rtol=1e-6)  # the command is observed
 
 
+@pytest.mark.parametrize("step_frequency", [1.8, 1.806, 2.3])
+def test_a_trot_episode_covers_its_duration_whatever_the_step_frequency(make_env, step_frequency):
+    """The last segment is cut at the episode's duration: no gait buys a shorter (cheaper) or pays a longer one."""
+    from quadmanip_gym.envs.layout import action_names, to_action
+
+    env = make_env("QuadManip-Trot-v0", plant="ideal", episode_duration=2.0).unwrapped
+    names = action_names(True)
+    action = np.array([to_action(env.cfg.actions, n, step_frequency) if n == "step_frequency" else 0.0 for n in names])
+    env.reset(seed=0)
+    seconds, done = [], False
+    while not done:
+        _, _, terminated, truncated, info = env.step(action)
+        seconds.append(info["segment_seconds"])
+        done = terminated or truncated
+    assert truncated and not terminated
+    assert sum(seconds) == pytest.approx(2.0, abs=1e-9) and env.loop.time == pytest.approx(2.0, abs=1e-9)
+    assert seconds[0] == pytest.approx(round(1000 / step_frequency) / 1000) and seconds[-1] <= seconds[0]
+
+
 def test_render_then_train_does_not_crash():
     """Regression: triton (pulled in by torch's optimisers) after an EGL context used to segfault."""
     import subprocess
