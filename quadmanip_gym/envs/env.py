@@ -225,11 +225,9 @@ class QuadManipEnv(gym.Env):
         """Command the action's gains (and gait), the EE's clamped to what the push may ask of the arm;
         the commanded values, the segment's length in ticks and the names of the clamped gains.
 
-        The last segment ends at the episode's duration (a trot's last cycle is cut short), so that every episode
-        covers the same simulated time whatever its gait. Without the cut, an episode summed one more whole cycle
-        when its cycles ended just short of the duration: +0.006 Hz on GP4's 1.8 Hz (9 cycles in 5.00 s, then 10)
-        made the episode 6 % longer and its cost 9 % higher, a sawtooth in the step frequency that a tuner of the
-        summed cost exploits with no better robot (NOTES.md, session 24)."""
+        The last segment ends at the episode's duration (a trot's last cycle cut short): every episode covers the
+        same time whatever its gait. Uncut, +0.006 Hz on GP4's 1.8 Hz added a 10th cycle to 5 s: the episode 6 %
+        longer, its cost 9 % higher, a sawtooth in the step frequency with no better robot (NOTES.md, session 24)."""
         self._episode.action = action
         values, clamped = self.physical(action), []
         if self.cfg.shield:

@@ -158,7 +158,8 @@ def test_the_suite_smoke_runs_one_episode_per_context(tmp_path):
     doc = evaluate(EvaluationJob("QuadManip-Trot-v0", episodes=1, out=tmp_path, optuna_budget=0.5, env_kwargs=TINY,
                                  contexts=None))
     assert set(doc["contexts"]) == set(load_suite("QuadManip-Trot-v0")) and len(doc["contexts"]) >= 10
-    assert set(doc["overall"]) == {"gp1", "gp2", "gp3", "gp4", "random", "optuna"}
+    # Without --model the shipped Trot tuner plays, and beside it its origin (a residual's start).
+    assert set(doc["overall"]) == {"gp1", "gp2", "gp3", "gp4", "random", "optuna", "tuner", "origin"}
     lateral = doc["contexts"]["lateral_push"]
     assert lateral["overrides"] == {"force": {"kinds": ["step"], "directions": "y"}}
     with pytest.raises(ConfigError, match=r"unknown context\(s\) \['nope'\]"):
