@@ -23,8 +23,8 @@ from quadmanip_gym.errors import UserError
 
 PROBE_SEED_BASE = 5 * 10**6
 METRIC = "cost"  # mean over the probe episodes of minus the episode reward (lower is better)
-# Also reported, not chosen on: the probes' time-mean rendering error against the spec. Choosing on it alone let a
-# Trot sweep pick a tuner that rendered 1 % better at 12 % more energy and cost 8 % more than its origin (session 24).
+# Also reported, not chosen on: the probes' time-mean rendering error against the spec. Chosen on alone, it ranks a
+# tuner that renders a little better at much more energy above one the suite's cost (the same reward) prefers.
 RENDER = "render_err"
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
 
@@ -151,7 +151,7 @@ def markdown(doc: dict) -> str:
              f"metric: {doc['metric']} on the probe episodes (lower is better)", "",
              f"| trial | config | metric | {RENDER} | status | steps |", "|---|---|---|---|---|---|"]
     for i, r in enumerate(doc["trials"]):
-        metric, render = ("n/a" if r[k] is None else f"{r[k]:.4f}" for k in ("metric", RENDER))
+        metric, render = ("n/a" if r.get(k) is None else f"{r[k]:.4f}" for k in ("metric", RENDER))
         config = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["config"].items())
         lines.append(f"| {i} | {config} | {metric} | {render} | {r['status']}{': ' + r['error'][:80] if r['error'] else ''} | "
                      f"{r['timesteps']} |")

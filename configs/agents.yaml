@@ -61,13 +61,14 @@ QuadManip-Trot-v0:
     learning_rate: 1.0e-3
     policy_kwargs: {net_arch: [128, 128]}
   # A residual's signal is small against the episode-to-episode noise (one episode's cost std is ~30 % of its mean):
-  # 128 steps an update (13 episodes) let PPO's mean wander and cost 8 % over its origin in session 24's first Trot
-  # sweep; 512 steps (51 episodes) an update and a smaller learning rate move it only where the reward says.
+  # 512 steps (51 episodes) an update and a smaller learning rate, so that PPO's mean moves where the reward says
+  # rather than with one update's noise (the shipped tuner's sweep, session 24; 128 steps an update was not
+  # retried after that session's episode-length fix, so what it costs is unmeasured).
   sweep:
     ppo:
       learning_rate: {loguniform: [3.0e-5, 3.0e-4]}
-  # The shipped tuner is a residual about a tuned lookup table (as ForceDisturbance's): it explores close to it, every
-  # entry at 0.1 (this replaces the wide start above, std 0.37, which was for a tuner from the paper's choice).
+  # The shipped tuner is a residual about a tuned baseline (Optuna's one vector, session 24): it explores close to
+  # it, every entry at 0.1 (this replaces the wide start above, std 0.37, which was for a tuner from the paper's choice).
   initial_action_std: {base_mass_scale: 0.1, base_stiffness_scale: 0.1, base_damping_ratio_scale: 0.1,
                        ee_mass_scale: 0.1, ee_stiffness_scale: 0.1, ee_damping_ratio_scale: 0.1,
                        duty_factor: 0.1, step_frequency: 0.1}
