@@ -234,7 +234,8 @@ def _add_evaluate(sub) -> None:
     ev.add_argument("--suite", action="store_true", help="every context of configs/suite.yaml (default: train_like)")
     ev.add_argument("--contexts", help="comma-separated context names (a subset of the suite)")
     ev.add_argument("--headroom", action="store_true",
-                    help="also a grid of fixed vectors and their per-episode best in hindsight: what a tuner could gain")
+                    help="also a grid of fixed vectors, their per-episode best in hindsight and the best switch "
+                         "of vector at the push: what a tuner could gain")
     ev.add_argument("--headroom-sobol", type=count, default=128,
                     help="quasi-random joint vectors over the whole action box in the headroom grid (default 128)")
     ev.add_argument("--lookup", nargs="?", const="family", choices=LOOKUPS,

@@ -16,13 +16,13 @@ import numpy as np
 from agents.common import EVAL_SEED_BASE, check_for_env, read_meta
 from agents.episode_cache import check_config, job_key, read_cache
 from agents.export import TunerPolicy
-from agents.headroom import headroom_grid, observable_rows, oracle
+from agents.headroom import SwitchPolicy, headroom_grid, observable_rows, oracle, switch_jobs, switch_oracle
 from agents.jobs import EvaluationJob
 from agents.lookup import LOOKUPS, tune_table
 from agents.optuna_baseline import fixed_policy, optimize_parallel
 from agents.origin import FAMILIES
 from agents.shipped import SHIPPED
-from agents.suite_report import GRID, markdown, plot
+from agents.suite_report import GRID, SWITCH, markdown, plot
 from agents.tables import LookupPolicy
 from controllers.gait import PAPER_GAITS
 from quadmanip_gym.config import merge, read_yaml
@@ -75,11 +75,12 @@ def _episode(job: tuple) -> dict:
     if name not in policies:
         # A grid vector and a residual tuner's single origin are, like Optuna's, action values by name; a table
         # origin (agents.origin) is played as a lookup table.
-        kind = "optuna" if name.startswith(GRID) or name == "origin" else name
+        kind = "optuna" if name.startswith(GRID) or name == "origin" else "switch" if name.startswith(SWITCH) else name
         if name == "origin" and FAMILIES in spec:
             kind, spec = "lookup", {family: {"best_params": v} for family, v in spec[FAMILIES].items()}
         build = {"tuner": lambda: TunerPolicy(spec, env), "optuna": lambda: fixed_policy(env, spec),
-                 "spec": lambda: FixedGainPolicy(env), "lookup": lambda: LookupPolicy(env, spec)}
+                 "spec": lambda: FixedGainPolicy(env), "lookup": lambda: LookupPolicy(env, spec),
+                 "switch": lambda: SwitchPolicy(env, spec)}
         policies[name] = build.get(kind, lambda: FixedGainPolicy(env, name))()
     return run_episode(env, policies[name], seed)
 
@@ -232,6 +233,22 @@ def _origin_is_lookup(specs: dict) -> bool:
     return origin[FAMILIES] == {family: row["best_params"] for family, row in lookup.items()}
 
 
+def _headroom_rows(job: EvaluationJob, chosen: dict, specs: dict, by: dict, progress) -> None:
+    """Into `by` (context -> policy -> episode rows): the grid's oracle, its switching oracle (its episodes played
+    here, after the grid's, into the same cache) and the out-of-sample choice rules."""
+    seeds = [EVAL_SEED_BASE + i for i in range(job.episodes)]
+    for c in by:
+        by[c]["oracle"] = oracle(by[c])
+    jobs = switch_jobs(by, specs, chosen, seeds)
+    results = _run(job.env_id, job.env_kwargs, jobs, job.n_jobs,
+                   None if progress is None else (lambda n: progress("switch", n)), job.ray,
+                   cache=Path(job.out) / "episodes.jsonl", resume=True)  # (appends to this run's cache)
+    for c, rows in switch_oracle(by, jobs, results, seeds).items():
+        by[c]["oracle:switch"] = rows
+    for c, rows in observable_rows(by, _reset_infos(job.env_id, job.env_kwargs, chosen, job.episodes)).items():
+        by[c] |= rows
+
+
 def evaluate(job: EvaluationJob, progress=None) -> dict:
     """Compare the policies on `job.episodes` held-out episodes per context (agents.jobs.EvaluationJob); writes
     tables, JSON and a plot into `job.out`. `progress(stage, amount)`: Optuna's simulated seconds, the suite's
@@ -267,10 +284,7 @@ def evaluate(job: EvaluationJob, progress=None) -> dict:
         for c in by:
             by[c]["origin"] = by[c]["lookup"]
     if job.headroom:
-        for c in by:
-            by[c]["oracle"] = oracle(by[c])
-        for c, rows in observable_rows(by, _reset_infos(env_id, job.env_kwargs, chosen, episodes)).items():
-            by[c] |= rows
+        _headroom_rows(job, chosen, specs, by, progress)
     table = {c: {"overrides": chosen[c], "policies": {n: summarize(r) for n, r in by[c].items()}} for c in chosen}
     doc = {"env": env_id, "episodes": episodes, "contexts": table, "overall": overall(table),
            **{name: row["report"] for name, row in tuned.items()}, "tuner": meta}

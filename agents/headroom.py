@@ -3,7 +3,9 @@
 The grid: the spec's gains; each gain scale moved alone and each pair of gains moved together (trot: at GP4's
 gait); in trot, gaits over the box at the spec's gains; and `sobol` quasi-random joint vectors over the whole
 box. The best of them per episode, in hindsight ("oracle"), bounds what a tuner that picks one vector per
-episode could gain even if it knew the episode (spec, push, command) in advance.
+episode could gain even if it knew the episode (spec, push, command) in advance. The switching oracle
+("oracle:switch") bounds what one that also changes its vector when it sees the push could gain, over the pairs of
+each episode's best vectors (SWITCH_*).
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ import itertools
 import numpy as np
 from scipy.stats import qmc
 
-from agents.suite_report import CHOICE, GRID
+from agents.optuna_baseline import fixed_policy
+from agents.suite_report import CHOICE, GRID, SWITCH, SWITCH_FIRST, SWITCH_THEN
 from controllers.gait import PAPER_GAITS
 from quadmanip_gym.envs.env import QuadManipEnv
 from quadmanip_gym.envs.layout import GAIN_ACTIONS, action_names, to_action
@@ -54,6 +57,43 @@ def oracle(results: dict[str, list[dict]]) -> list[dict]:
     """Per episode, the grid policy's result with the highest reward (episodes in the same order for all)."""
     grid = [r for name, r in results.items() if name.startswith(GRID)]
     return [max(episode, key=lambda r: r["reward"]) for episode in zip(*grid)]
+
+
+class SwitchPolicy:
+    """One vector until the push's onset, another from the first step at or after it: what a tuner that reacts to
+    the push on the step it first sees it could play. `spec`: {"first": ..., "then": ...}, action values by name."""
+
+    def __init__(self, env: QuadManipEnv, spec: dict[str, dict[str, float]]):
+        self.env, self.first, self.then = env, fixed_policy(env, spec["first"]), fixed_policy(env, spec["then"])
+
+    def __call__(self, observation) -> np.ndarray:
+        pushed = self.env.loop.time >= self.env.force_profile.onset - 1e-9
+        return (self.then if pushed else self.first)(observation)
+
+
+def switch_jobs(by: dict[str, dict[str, list[dict]]], specs: dict, chosen: dict, seeds: list[int]) -> list[tuple]:
+    """The switching oracle's episodes (evaluate's job tuples): per context and episode, every pair of its
+    SWITCH_FIRST best grid vectors before the push and its SWITCH_THEN best from it on (the pair's two differ; a
+    vector kept throughout is the grid's own row). by: context -> policy -> episode rows; specs: name -> vector."""
+    jobs = []
+    for c, rows in by.items():
+        grid = [name for name in rows if name.startswith(GRID)]
+        for i, seed in enumerate(seeds):
+            ranked = sorted(grid, key=lambda name: -rows[name][i]["reward"])
+            jobs += [(c, chosen[c], f"{SWITCH}{a}>{b}", {"first": specs[a], "then": specs[b]}, seed)
+                     for a in ranked[:SWITCH_FIRST] for b in ranked[:SWITCH_THEN] if a != b]
+    return jobs
+
+
+def switch_oracle(by: dict[str, dict[str, list[dict]]], jobs: list[tuple], results: list[dict],
+                  seeds: list[int]) -> dict[str, list[dict]]:
+    """Per context, per episode the best of its oracle row and its switched pairs' rows."""
+    best = {c: list(rows["oracle"]) for c, rows in by.items()}
+    for (c, _, _, _, seed), row in zip(jobs, results):
+        i = seeds.index(seed)
+        if row["reward"] > best[c][i]["reward"]:
+            best[c][i] = row
+    return best
 
 
 PUSH_KINDS = ("step", "impulse", "ramp", "chirp")

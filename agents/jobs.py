@@ -66,7 +66,8 @@ class EvaluationJob:
     with `lookup`, the engineer's lookup table at the same budget ("family": a vector per context family, "push":
     also per family and push class, agents.lookup); `episodes` held-out
     episodes per context of `contexts` (None: every context of configs/suite.yaml). With `headroom`, also every
-    vector of the headroom grid (`headroom_sobol` Sobol points) and their per-episode best ("oracle").
+    vector of the headroom grid (`headroom_sobol` Sobol points), their per-episode best ("oracle") and the
+    switching oracle ("oracle:switch": pairs of each episode's best vectors, one until the push, one from it on).
 
     Results go to `out` (and a copy of evaluation.json to `json_path`); every episode's result to
     `out/episodes.jsonl` as it finishes, and `resume` plays only those not in it. `n_jobs` processes (or Ray

@@ -11,6 +11,8 @@ import numpy as np
 
 GRID = "grid:"  # name prefix of the headroom grid's policies (agents.evaluate.headroom_grid)
 CHOICE = "choice:"  # name prefix of the out-of-sample choice rules' rows (agents.headroom.observable_rows)
+SWITCH = "switch:"  # name prefix of the switching oracle's pairs (agents.headroom.switch_jobs)
+SWITCH_FIRST, SWITCH_THEN = 4, 8  # its pairs: one of an episode's 4 best vectors until the push, then one of its 8 best
 
 
 def _row(name: str, s: dict) -> str:
@@ -79,6 +81,11 @@ def headroom_lines(doc: dict) -> list[str]:
              f"{100 * (1 - cost['oracle'] / cost[best]):+.1f} % below the best fixed gait ({best}, {cost[best]:.2f}); "
              f"the grid's best single vector ({grid_best.removeprefix(GRID)}) {cost[grid_best]:.2f}, "
              f"{100 * (1 - cost[grid_best] / cost[best]):+.1f} %.", ""]
+    if "oracle:switch" in o:
+        lines += [f"Switching oracle (per episode, the best of its oracle and of the pairs of its {SWITCH_FIRST} best "
+                  f"grid vectors until the push and its {SWITCH_THEN} best from the first step at or after the onset; "
+                  f"greedy over those pairs, not all the grid's): {cost['oracle:switch']:.2f}, "
+                  f"{100 * (1 - cost['oracle:switch'] / cost[best]):+.1f} % below {best}.", ""]
     gain = cost[best] - cost["oracle"]
     rules = [f"{n.removeprefix(CHOICE)} {cost[n]:.2f} ({100 * (cost[best] - cost[n]) / gain:.0f} %)"
              for n in o if n.startswith(CHOICE) and gain > 0]

@@ -376,6 +376,8 @@ def test_headroom_adds_the_grid_and_its_oracle(tmp_path):
     assert text.count("| grid:") == 2  # only its best single vector, in the context table and overall
     rules = {"choice:single", "choice:context", "choice:spec", "choice:spec+push"}
     assert rules <= set(policies) and "What a tuner that observes more of an episode could learn" in text
+    assert policies["oracle:switch"]["reward_mean"] >= policies["oracle"]["reward_mean"]
+    assert "Switching oracle" in text
     for name in rules:  # each rule plays one grid vector per episode: never better than the oracle
         assert np.isfinite(policies[name]["reward_mean"])
         assert policies[name]["reward_mean"] <= policies["oracle"]["reward_mean"] + 1e-9

@@ -124,3 +124,54 @@ def test_a_residual_about_the_evaluations_own_table_does_not_play_its_origin_twi
     assert not _origin_is_lookup({"origin": {"families": {"light": {"ee_mass_scale": -0.3}}}, "lookup": table})
     assert not _origin_is_lookup({"origin": {"ee_mass_scale": -0.3}, "lookup": table})  # one vector, not a table
     assert not _origin_is_lookup({"origin": origin})  # no lookup evaluated
+
+
+def _rows(rewards):
+    return [{"reward": r} for r in rewards]
+
+
+def test_the_switching_oracle_pairs_each_episodes_best_vectors_and_keeps_its_oracle_where_no_pair_beats_it():
+    from agents.headroom import switch_jobs, switch_oracle
+    from agents.suite_report import SWITCH_FIRST, SWITCH_THEN
+
+    names = [f"grid:v{k}" for k in range(10)]
+    by = {"c": {name: _rows([-k, k]) for k, name in enumerate(names)}}  # episode 0: v0 best; episode 1: v9 best
+    by["c"]["oracle"] = [by["c"]["grid:v0"][0], by["c"]["grid:v9"][1]]
+    specs = {name: {"x": float(k)} for k, name in enumerate(names)}
+    jobs = switch_jobs(by, specs, {"c": {}}, [7, 8])
+    pairs = SWITCH_FIRST * SWITCH_THEN - SWITCH_FIRST  # a vector kept throughout is the grid's own row
+    assert len(jobs) == 2 * pairs
+    first = {job[3]["first"]["x"] for job in jobs if job[4] == 7}
+    then = {job[3]["then"]["x"] for job in jobs if job[4] == 8}
+    assert first == set(range(SWITCH_FIRST)) and then == set(range(9, 9 - SWITCH_THEN, -1))
+    assert all(job[2] == f"switch:grid:v{job[3]['first']['x']:g}>grid:v{job[3]['then']['x']:g}" for job in jobs)
+    results = [{"reward": 50.0 if k == pairs + 3 else -100.0} for k in range(len(jobs))]  # a pair of episode 1
+    best = switch_oracle(by, jobs, results, [7, 8])["c"]
+    assert best[0] is by["c"]["oracle"][0] and best[1]["reward"] == 50.0
+
+
+def test_a_switch_policy_plays_its_first_vector_until_the_push_and_its_second_from_the_first_step_after_it():
+    from agents.headroom import SwitchPolicy
+    from quadmanip_gym.envs.factory import make_env
+
+    env = make_env("QuadManip-Stance-v0", episode_duration=1.0, settle=0.1, segment_duration=0.2)
+    try:
+        obs, _ = env.reset(seed=0, options={"force": {"kind": "step", "magnitude": 20.0, "direction": [1, 0, 0],
+                                                      "onset": 0.5}})
+        policy = SwitchPolicy(env, {"first": {k: -0.5 for k in _names(env)}, "then": {k: 0.5 for k in _names(env)}})
+        seen = []
+        for _ in range(5):
+            start = env.loop.time
+            action = policy(obs)
+            seen.append((start, float(action[0])))
+            obs, *_ = env.step(action)
+        assert [a for _, a in seen] == [-0.5 if t < 0.5 - 1e-9 else 0.5 for t, _ in seen]
+        assert {a for _, a in seen} == {-0.5, 0.5}
+    finally:
+        env.close()
+
+
+def _names(env):
+    from quadmanip_gym.envs.layout import action_names
+
+    return action_names(env.trot)
