@@ -115,21 +115,25 @@ def episode_features(info: dict, push: bool) -> np.ndarray:
     return np.r_[spec, kind, size, direction / max(np.linalg.norm(direction), 1e-12), f["onset"]]
 
 
-def observable_choice(costs: np.ndarray, features: np.ndarray | None = None, k: int = 5) -> np.ndarray:
-    """Per episode, out of sample (leave one out), the index of the grid vector a rule picks without seeing that
-    episode's outcome: the vector of least mean cost over the `k` other episodes nearest in `features`
-    (standardised); with no features, over all other episodes (the best single vector, chosen out of sample).
+def observable_choice(costs: np.ndarray, features: np.ndarray | None = None, k: int = 5,
+                      groups: np.ndarray | None = None) -> np.ndarray:
+    """Per episode, out of sample (leave one group out), the index of the grid vector a rule picks without seeing
+    that episode's outcome: the vector of least mean cost over the `k` episodes of other groups nearest in
+    `features` (standardised); with no features, over all of them (the best single vector, chosen out of sample).
     The share of the oracle's headroom such a rule takes says how much of it a tuner observing those features
-    could learn. costs: (episodes, vectors)."""
+    could learn. costs: (episodes, vectors); groups: per episode, a label it shares with the episodes it must not
+    learn from (the suite's contexts play the same seeds, so one seed's spec and plant recur in every context;
+    default: each episode its own group)."""
     n = costs.shape[0]
-    if n < 2:
-        raise ValueError(f"a leave-one-out choice needs at least 2 episodes, got {n}")
+    groups = np.arange(n) if groups is None else np.asarray(groups)
+    if len(set(groups.tolist())) < 2:
+        raise ValueError(f"a leave-one-out choice needs at least 2 episodes (groups), got {len(set(groups.tolist()))}")
     if features is not None:
         spread = features.std(axis=0)
         scaled = (features - features.mean(axis=0)) / np.where(spread > 0, spread, 1.0)
     out = np.empty(n, dtype=int)
     for i in range(n):
-        others = np.delete(np.arange(n), i)
+        others = np.flatnonzero(groups != groups[i])
         if features is not None:
             near = np.argsort(np.linalg.norm(scaled[others] - scaled[i], axis=1), kind="stable")[:k]
             others = others[near]
@@ -140,7 +144,8 @@ def observable_choice(costs: np.ndarray, features: np.ndarray | None = None, k: 
 def observable_rows(by: dict[str, dict[str, list[dict]]], infos: dict[str, list[dict]], k: int = 5
                     ) -> dict[str, dict[str, list[dict]]]:
     """What a tuner that observes more and more of an episode could take of the grid's headroom, measured out of
-    sample over all contexts' episodes pooled (leave one out, `observable_choice`): per context, the rows of the
+    sample over all contexts' episodes pooled (leave one seed out: one seed's episodes in every context share its
+    spec and plant, `observable_choice`): per context, the rows of the
     grid vectors that these rules pick:
     - `single`: one vector for every episode (the best single vector, out of sample);
     - `context`: the context's own best vector (chosen on its other episodes);
@@ -154,6 +159,7 @@ def observable_rows(by: dict[str, dict[str, list[dict]]], infos: dict[str, list[
     if len(pairs) < 2:  # nothing to choose out of sample from
         return {c: {} for c in contexts}
     costs = np.array([[-by[c][name][i]["reward"] for name in grid] for c, i in pairs])
+    seeds = np.array([i for _, i in pairs])  # episode i of every context is played on the same seed
     context = np.array([[c == d for d in contexts] for c, _ in pairs], dtype=float)
     per_context = max(1, min(len(infos[c]) for c in contexts) - 1)
     rules = {"single": (None, k), "context": (context, per_context),
@@ -161,6 +167,6 @@ def observable_rows(by: dict[str, dict[str, list[dict]]], infos: dict[str, list[
              "spec+push": (np.array([episode_features(infos[c][i], push=True) for c, i in pairs]), k)}
     out = {c: {} for c in contexts}
     for rule, (features, neighbours) in rules.items():
-        for (c, i), j in zip(pairs, observable_choice(costs, features, neighbours)):
+        for (c, i), j in zip(pairs, observable_choice(costs, features, neighbours, seeds)):
             out[c].setdefault(f"{CHOICE}{rule}", []).append(by[c][grid[j]][i])
     return out

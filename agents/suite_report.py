@@ -91,7 +91,7 @@ def headroom_lines(doc: dict) -> list[str]:
              for n in o if n.startswith(CHOICE) and gain > 0]
     if rules:
         lines += ["What a tuner that observes more of an episode could learn of it: a grid vector picked out of sample "
-                  "(leave one out over all contexts' episodes; the share of the oracle's headroom in brackets) by "
+                  "(leave one seed out over all contexts' episodes; the share of the oracle's headroom in brackets) by "
                   "what the rule sees: " + "; ".join(rules) + " (agents.headroom.observable_rows).", ""]
     return [*lines, *headroom_table(doc), ""]
 

@@ -33,6 +33,18 @@ def test_the_choice_never_reads_the_episode_it_scores():
         observable_choice(costs[:1])
 
 
+def test_the_choice_never_reads_an_episode_of_the_same_group():
+    """Episode i of every context is played on the same seed: a twin (same group) whose costs would point at the
+    episode's own best vector is not read; without groups it is."""
+    costs = np.array([[0.0, 5.0], [0.0, 5.0], [2.0, 1.0], [2.0, 1.0]])
+    twins = np.array([0, 0, 1, 2])
+    np.testing.assert_allclose(_cost(costs, np.array([[0.0], [0.0], [1.0], [1.0]]), k=1), [0.0, 0.0, 1.0, 1.0])
+    grouped = costs[np.arange(4), observable_choice(costs, np.array([[0.0], [0.0], [1.0], [1.0]]), 1, twins)]
+    np.testing.assert_allclose(grouped, [5.0, 5.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match="at least 2 episodes"):
+        observable_choice(costs, groups=np.zeros(4))
+
+
 def test_features_of_a_directed_push_and_of_a_chirp():
     spec = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0, "ee_mass": 4.0,
             "ee_stiffness": 500.0, "ee_damping_ratio": 1.0}
