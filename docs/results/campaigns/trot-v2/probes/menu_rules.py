@@ -6,14 +6,7 @@ import numpy as np
 from agents.headroom import episode_features
 from agents.tables import family_of  # noqa: F401  (the lookup's families, mirrored below from the reset info)
 
-CONTEXTS = ["train_like", "walking_push", "light_soft", "heavy_stiff"]
-
-def costs(path):
-    rows = collections.defaultdict(dict)
-    for line in open(path):
-        r = json.loads(line); c, ov, pol, m, s = json.loads(r["key"])
-        rows[(c, pol)][s] = -r["result"]["reward"]
-    return rows
+from menu_probe import CONTEXTS, suite_costs as costs  # (this folder is the script's: on sys.path)
 
 def keys(info):
     f, sp = info["force_profile"], info["spec"]
