@@ -156,10 +156,10 @@ def observable_rows(by: dict[str, dict[str, list[dict]]], infos: dict[str, list[
     contexts = list(by)
     grid = [name for name in by[contexts[0]] if name.startswith(GRID)]
     pairs = [(c, i) for c in contexts for i in range(len(infos[c]))]
-    if len(pairs) < 2:  # nothing to choose out of sample from
+    seeds = np.array([i for _, i in pairs])  # episode i of every context is played on the same seed
+    if len(set(seeds.tolist())) < 2:  # one seed: nothing to choose out of sample from
         return {c: {} for c in contexts}
     costs = np.array([[-by[c][name][i]["reward"] for name in grid] for c, i in pairs])
-    seeds = np.array([i for _, i in pairs])  # episode i of every context is played on the same seed
     context = np.array([[c == d for d in contexts] for c, _ in pairs], dtype=float)
     per_context = max(1, min(len(infos[c]) for c in contexts) - 1)
     rules = {"single": (None, k), "context": (context, per_context),

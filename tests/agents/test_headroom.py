@@ -45,6 +45,27 @@ def test_the_choice_never_reads_an_episode_of_the_same_group():
         observable_choice(costs, groups=np.zeros(4))
 
 
+def test_the_pooled_rules_need_two_seeds_and_then_pick_from_the_other_seed():
+    """observable_rows pools the contexts' episodes; episode i of every context is seed i, so one seed in two
+    contexts gives nothing to choose from, and with two seeds each episode is scored on the other seed's choice."""
+    from agents.headroom import observable_rows
+    from agents.suite_report import CHOICE, GRID
+
+    spec = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0, "ee_mass": 4.0,
+            "ee_stiffness": 500.0, "ee_damping_ratio": 1.0}
+    info = {"spec": spec, "force_profile": {"kind": "step", "magnitude": 40.0, "direction": [1.0, 0.0, 0.0],
+                                            "onset": 1.0}}
+    row = lambda cost: {"reward": -cost}  # noqa: E731
+    # seed 0 is best with vector a, seed 1 with b, in both contexts
+    by = {c: {f"{GRID}a": [row(1.0), row(3.0)], f"{GRID}b": [row(2.0), row(1.5)]} for c in ("x", "y")}
+    one_seed = observable_rows({c: {n: r[:1] for n, r in v.items()} for c, v in by.items()},
+                               {"x": [info], "y": [info]})
+    assert one_seed == {"x": {}, "y": {}}
+    rows = observable_rows(by, {"x": [info, info], "y": [info, info]})
+    # seed 0 reads only seed 1's episodes (b best there): 2.0; seed 1 reads seed 0's (a): 3.0
+    assert [r["reward"] for r in rows["x"][f"{CHOICE}single"]] == [-2.0, -3.0]
+
+
 def test_features_of_a_directed_push_and_of_a_chirp():
     spec = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0, "ee_mass": 4.0,
             "ee_stiffness": 500.0, "ee_damping_ratio": 1.0}
