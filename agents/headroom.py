@@ -126,8 +126,9 @@ def observable_choice(costs: np.ndarray, features: np.ndarray | None = None, k: 
     default: each episode its own group)."""
     n = costs.shape[0]
     groups = np.arange(n) if groups is None else np.asarray(groups)
-    if len(set(groups.tolist())) < 2:
-        raise ValueError(f"a leave-one-out choice needs at least 2 episodes (groups), got {len(set(groups.tolist()))}")
+    distinct = np.unique(groups).size
+    if distinct < 2:
+        raise ValueError(f"a leave-one-out choice needs at least 2 episodes (groups), got {distinct}")
     if features is not None:
         spread = features.std(axis=0)
         scaled = (features - features.mean(axis=0)) / np.where(spread > 0, spread, 1.0)
@@ -157,7 +158,7 @@ def observable_rows(by: dict[str, dict[str, list[dict]]], infos: dict[str, list[
     grid = [name for name in by[contexts[0]] if name.startswith(GRID)]
     pairs = [(c, i) for c in contexts for i in range(len(infos[c]))]
     seeds = np.array([i for _, i in pairs])  # episode i of every context is played on the same seed
-    if len(set(seeds.tolist())) < 2:  # one seed: nothing to choose out of sample from
+    if np.unique(seeds).size < 2:  # one seed: nothing to choose out of sample from
         return {c: {} for c in contexts}
     costs = np.array([[-by[c][name][i]["reward"] for name in grid] for c, i in pairs])
     context = np.array([[c == d for d in contexts] for c, _ in pairs], dtype=float)

@@ -1,11 +1,12 @@
 """Which part of a Trot episode makes its oracle vector best: its plant, its spec or its push? (issue 29, session 26)
 Per episode e, its oracle vector, the grid's best single vector and GP4 are replayed with one factor taken from
 another episode (a donor); the rest (command, kick, noise seeds) stays e's."""
-import collections, json, sys
+import json, sys
 import numpy as np
 import quadmanip_gym.envs.env as envmod
 from agents import evaluate as ev
 from agents.headroom import headroom_grid
+from menu_probe import suite_costs  # (this folder is the script's: on sys.path)
 from quadmanip_gym.envs.baselines import run_episode
 
 STATE = {"force": None, "last": None}
@@ -18,11 +19,7 @@ envmod.sample_force = patched
 
 def main():
     ctx, out_path = sys.argv[1], sys.argv[2]
-    rows = collections.defaultdict(dict)
-    for line in open("out/trot-v2/headroom/episodes.jsonl"):
-        r = json.loads(line); c, ov, pol, model, seed = json.loads(r["key"])
-        if c == ctx:
-            rows[pol][seed] = -r["result"]["reward"]
+    rows = {pol: v for (c, pol), v in suite_costs("out/trot-v2/headroom/episodes.jsonl").items() if c == ctx}
     suite = ev.load_suite("QuadManip-Trot-v0", [ctx])
     ev._init_worker("QuadManip-Trot-v0", None)
     env = ev._env(ctx, suite[ctx])

@@ -1,7 +1,7 @@
 """Issue 29 probe (session 26), stage 2: rules that pick a menu vector from what the robot observes, fitted on the
 menu's training-distribution episodes (menu_probe.py) and scored on the suite's grid rows (out of sample: other
 seeds). Prints each rule's suite-mean cost and its share of the oracle's headroom (the full grid's, GP4 = 0 %)."""
-import collections, json, sys
+import collections, json
 import numpy as np
 from agents.headroom import episode_features
 from agents.tables import family_of  # noqa: F401  (the lookup's families, mirrored below from the reset info)

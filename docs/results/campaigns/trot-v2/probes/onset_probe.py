@@ -1,9 +1,10 @@
 """Does the Trot oracle's per-episode choice survive a shifted push onset? (issue 29 probe, session 26)"""
-import collections, json, sys
+import json, sys
 import numpy as np
 import quadmanip_gym.envs.env as envmod
 from agents import evaluate as ev
 from agents.headroom import headroom_grid
+from menu_probe import suite_costs  # (this folder is the script's: on sys.path)
 
 SHIFT = {"d": 0.0}
 _orig = envmod.sample_force
@@ -15,10 +16,7 @@ envmod.sample_force = shifted
 def main():
     contexts = sys.argv[1].split(",")
     shifts = [float(x) for x in sys.argv[2].split(",")]
-    rows = collections.defaultdict(dict)
-    for line in open("out/trot-v2/headroom/episodes.jsonl"):
-        r = json.loads(line); ctx, ov, pol, model, seed = json.loads(r["key"])
-        rows[(ctx, pol)][seed] = -r["result"]["reward"]
+    rows = suite_costs("out/trot-v2/headroom/episodes.jsonl")
     suite = ev.load_suite("QuadManip-Trot-v0", contexts)
     ev._init_worker("QuadManip-Trot-v0", None)
     env = ev._env(contexts[0], suite[contexts[0]])
