@@ -71,8 +71,10 @@ def _episode(job: tuple) -> dict:
     env = _env(context, overrides)
     if name == "random":
         return run_episode(env, RandomPolicy(env, seed=seed), seed)
-    policies = _process["policies"]
-    if name not in policies:
+    # One policy per context, name and content: a switch policy reads its own env's clock, and two tables of one
+    # name are two policies.
+    policies, key = _process["policies"], json.dumps([context, name, spec], sort_keys=True, default=str)
+    if key not in policies:
         # A grid vector and a residual tuner's single origin are, like Optuna's, action values by name; a table
         # origin (agents.origin) is played as a lookup table.
         kind = "optuna" if name.startswith(GRID) or name == "origin" else "switch" if name.startswith(SWITCH) else name
@@ -81,8 +83,8 @@ def _episode(job: tuple) -> dict:
         build = {"tuner": lambda: TunerPolicy(spec, env), "optuna": lambda: fixed_policy(env, spec),
                  "spec": lambda: FixedGainPolicy(env), "lookup": lambda: LookupPolicy(env, spec),
                  "switch": lambda: SwitchPolicy(env, spec)}
-        policies[name] = build.get(kind, lambda: FixedGainPolicy(env, name))()
-    return run_episode(env, policies[name], seed)
+        policies[key] = build.get(kind, lambda: FixedGainPolicy(env, name))()
+    return run_episode(env, policies[key], seed)
 
 
 def _results(env_id: str, env_kwargs: dict | None, jobs: list, n_jobs: int, ray: str | None = None):

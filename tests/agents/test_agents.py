@@ -431,15 +431,20 @@ def test_the_push_table_plays_a_steady_pushs_vector_once_the_sensed_force_shows_
     seen = {}
     for kind, force in (("step", {"kind": "step", "magnitude": 30.0, "direction": [1.0, 0.0, 0.0], "onset": 0.3}),
                         ("chirp", {"kind": "chirp", "amplitude": 30.0, "axis": "x", "f0": 2.0, "f1": 3.0,
-                                   "duration": 1.5, "onset": 0.3})):
+                                   "duration": 1.5, "onset": 0.3}),
+                        ("impulse", {"kind": "impulse", "magnitude": 40.0, "direction": [0.0, 1.0, 0.0],
+                                     "onset": 0.6, "duration": 0.1})):
         obs, _ = env.reset(seed=0, options={"spec": {"ee_mass": 0.8}, "force": force})
-        classes = [push_class(obs)]
+        classes, pushed = [push_class(obs)], False
         for _ in range(7):
             obs = env.step(np.zeros(6, dtype=np.float32))[0]
-            classes.append(push_class(obs))
+            classes.append(push_class(obs, pushed))
+            pushed = pushed or classes[-1] is not None
         seen[kind] = classes
-    assert seen["step"] == [None, None, None] + ["steady"] * 5  # onset in the second segment: read after the third
-    assert seen["chirp"] == [None] * 8
+    assert seen["step"] == [None, None, "onset"] + ["steady"] * 5  # onset in the second segment
+    assert seen["chirp"][:3] == [None, None, "onset"] and set(seen["chirp"][3:7]) == {"varying"}  # it swings
+    assert seen["impulse"][:3] == [None] * 3 and seen["impulse"][3] == "onset"  # the impulse's segment,
+    assert set(seen["impulse"][4:]) == {"after"}  # then quiet: the memory tells it from before the push
     names = action_names(trot=False)
     table = {key: {"best_params": {n: 0.1 * i for n in names}} for i, key in enumerate(["light", "light:steady",
                                                                                         "medium", "heavy"])}
@@ -448,6 +453,16 @@ def test_the_push_table_plays_a_steady_pushs_vector_once_the_sensed_force_shows_
     assert np.allclose(policy(steady), 0.1) and np.allclose(policy(obs), 0.0)  # light: steady, then chirp
     steady[OBSERVATION.slices["spec"].start + 3] = np.log10(3.0)  # a medium EE: no steady vector of its own
     assert np.allclose(policy(steady), 0.2)
+    every = LookupPolicy(env, {key: {"best_params": {n: value for n in names}} for key, value in (
+        ("*", 0.0), ("*:varying", 0.5), ("*:after", 0.9))})  # one vector per class for every family
+    quiet = obs.copy()
+    quiet[OBSERVATION.slices["force_mean"]], quiet[OBSERVATION.slices["force_std"]] = 0.0, 0.0
+    varying = quiet.copy()
+    varying[OBSERVATION.slices["force_std"]] = [0.5, 0.0, 0.0]
+    fresh = quiet.copy()
+    fresh[OBSERVATION.slices["time"]] = 0.0
+    played = [float(every(o)[0]) for o in (fresh, quiet, varying, varying, quiet, steady, fresh, quiet, varying)]
+    assert played == pytest.approx([0.0, 0.0, 0.0, 0.5, 0.9, 0.0, 0.0, 0.0, 0.0])  # onset: no entry; forgotten
 
 
 @pytest.mark.parametrize("kind, entries", [("family", set()), ("push", {"light:steady", "medium:steady",
