@@ -90,7 +90,7 @@ def table_key(observation: np.ndarray, trot: bool, keys, pushed: bool = False) -
 
 class LookupPolicy:
     """Plays the table's vector of the observation's family and sensed push class (action entries by name),
-    remembering within an episode whether a push was sensed (for "after")."""
+    remembering within an episode whether a push was sensed (which tells onset from varying, after from quiet)."""
 
     def __init__(self, env, table: dict[str, dict]):
         self.trot, self.pushed = env.trot, False

@@ -214,10 +214,10 @@ def test_a_switch_pair_played_in_two_contexts_reads_each_contexts_own_clock():
     """The evaluation's workers keep a policy per context: a pair first built in one context (whose env then sits
     at its episode's end, past its push) switches at the other context's own push, as when played alone."""
     from agents.evaluate import _run
+    from quadmanip_gym.envs.layout import action_names
 
     tiny = {"episode_duration": 1.0, "settle": 0.1, "segment_duration": 0.2, "plant": "ideal"}
-    names = ("base_mass_scale", "base_stiffness_scale", "base_damping_ratio_scale", "ee_mass_scale",
-             "ee_stiffness_scale", "ee_damping_ratio_scale")
+    names = action_names(trot=False)
     pair = {"first": dict.fromkeys(names, -0.8), "then": dict.fromkeys(names, 0.8)}
     late = ("late", {"force": {"kinds": ["step"], "onset": [0.7, 0.7]}}, "switch:a>b", pair, 3)
     early = ("early", {"force": {"kinds": ["step"], "onset": [0.1, 0.1]}}, "switch:a>b", pair, 3)
