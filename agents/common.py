@@ -39,6 +39,9 @@ class AgentConfig(Strict):
     # Initial exploration std per action entry (by name, in action units; agents.train._set_initial_policy): PPO's
     # log std (overriding `log_std_init`), SAC's log-std head (the same std in every state at the start).
     initial_action_std: dict[str, Annotated[float, Field(gt=0.0, le=2.0)]] = {}
+    # Pair each training episode with the baseline's on the same seed and learn from the reward difference
+    # (agents.paired: the residual's origin, or the zero action, as the baseline; twice the simulation).
+    paired_baseline: bool = False
     # `quadmanip sweep` (agents.sweep): per algorithm, {hyperparameter or "seed": {distribution: arguments}}.
     sweep: dict[str, dict[str, dict[str, list]]] = {}
 
@@ -48,13 +51,21 @@ def load_agent_config(env_id: str, name_or_path: str | Path = "agents") -> Agent
     return load_section(AgentConfig, env_id, name_or_path)
 
 
-def make_env(env_id: str, env_kwargs: dict | None = None) -> gym.Env:
+def make_env(env_id: str, env_kwargs: dict | None = None, paired=None) -> gym.Env:
+    """A Monitor-wrapped env; with `paired` (an agents.paired.Baseline) its reward is paired with that baseline's
+    on the same seed (agents.paired.PairedReward; the Monitor keeps the true reward)."""
     from stable_baselines3.common.monitor import Monitor
 
-    return Monitor(gym.make(env_id, **(env_kwargs or {})))
+    env = Monitor(gym.make(env_id, **(env_kwargs or {})))
+    if paired is None:
+        return env
+    from agents.paired import PairedReward
+
+    quiet = {k: v for k, v in (env_kwargs or {}).items() if k not in ("rerun", "rerun_every", "render_mode")}
+    return PairedReward(env, gym.make(env_id, **quiet), paired)  # the shadow neither streams nor renders
 
 
-def _worker_env(env_id: str, env_kwargs: dict | None) -> gym.Env:
+def _worker_env(env_id: str, env_kwargs: dict | None, paired=None) -> gym.Env:
     """An env in a SubprocVecEnv worker, which leaves Ctrl-C to the main process.
 
     The main process then stops, collects the step in flight and saves, asking the still
@@ -63,14 +74,15 @@ def _worker_env(env_id: str, env_kwargs: dict | None) -> gym.Env:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    return make_env(env_id, env_kwargs)
+    return make_env(env_id, env_kwargs, paired)
 
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict | None = None,
-                 first_env_kwargs: dict | None = None, ray: str | None = None):
+                 first_env_kwargs: dict | None = None, ray: str | None = None, paired=None):
     """n_envs Monitor-wrapped envs (subprocesses if more than one), seeded for training; the first env also
     gets `first_env_kwargs` (e.g. a Rerun recording, so that one file has one writer). With `ray` ("local"
-    or a cluster's address) the envs are Ray actors (agents.cluster.RayVecEnv), the same trajectories."""
+    or a cluster's address) the envs are Ray actors (agents.cluster.RayVecEnv), the same trajectories. With
+    `paired` (agents.paired.Baseline) each env's reward is paired with that baseline's (make_env)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     if not 0 <= seed < TRAIN_SEED_STRIDE:
@@ -79,13 +91,13 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict | None = 
     if ray is not None:
         from agents.cluster import RayVecEnv
 
-        venv = RayVecEnv([(lambda k=k: make_env(env_id, k)) for k in kwargs],
+        venv = RayVecEnv([(lambda k=k: make_env(env_id, k, paired)) for k in kwargs],
                          address=None if ray == "local" else ray, num_cpus=None)
     elif n_envs > 1:
-        fns = [(lambda k=k: _worker_env(env_id, k)) for k in kwargs]
+        fns = [(lambda k=k: _worker_env(env_id, k, paired)) for k in kwargs]
         venv = SubprocVecEnv(fns, start_method="spawn")
     else:
-        venv = DummyVecEnv([lambda: make_env(env_id, kwargs[0])])
+        venv = DummyVecEnv([lambda: make_env(env_id, kwargs[0], paired)])
     venv.seed(seed * TRAIN_SEED_STRIDE)
     return venv
 

@@ -34,6 +34,7 @@ from agents.common import (
 from agents.export import export_policy
 from agents.jobs import TrainJob
 from agents.origin import Origin, make_origin
+from agents.paired import Baseline
 from agents.tables import families
 from quadmanip_gym.envs.factory import env_config
 from quadmanip_gym.envs.layout import LAYOUT, action_names, action_ranges, gait_clamp
@@ -209,8 +210,10 @@ def train(job: TrainJob, progress: bool = True) -> TrainResult:
     origin = _origin(meta, job, names)  # a bad origin is refused before any env is made
     if origin is not None:
         origin.require(families(env_cfg.mode == "trot", env_cfg.command_speed))
+    paired = cfg.paired_baseline if meta is None else meta.get("paired_baseline", False)  # a run keeps its own
     venv = make_vec_env(env_id, n_envs, seed, env_kwargs,
-                        {"rerun": job.rerun, "rerun_every": job.rerun_every} if job.rerun else None, ray=job.ray)
+                        {"rerun": job.rerun, "rerun_every": job.rerun_every} if job.rerun else None, ray=job.ray,
+                        paired=Baseline(origin, len(names)) if paired else None)
     ranges, clamp = action_ranges(env_cfg), gait_clamp(env_cfg)
     if meta is not None:
         check_compatible(meta, env_id, venv.observation_space.shape, venv.action_space.shape, ranges, clamp, robot)
@@ -220,7 +223,7 @@ def train(job: TrainJob, progress: bool = True) -> TrainResult:
     settings = {"env_id": env_id, "robot": robot, "algo": algo, "seed": seed, "n_envs": n_envs,
                 "env_kwargs": env_kwargs or {},
                 "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp,
-                "action_origin": None if origin is None else origin.meta()}
+                "action_origin": None if origin is None else origin.meta(), "paired_baseline": paired}
 
     def save(simulated_seconds: float) -> None:
         _save(folder, model, venv, settings | {"simulated_seconds": simulated_seconds})
