@@ -4,6 +4,10 @@ common:
   normalize_observations: true
   normalize_rewards: true
   checkpoint_every: 2048     # env steps between checkpoints
+  # Pair each training episode with the baseline's (the residual's origin) on the same seed and learn from the
+  # reward difference (agents.paired): ~11x less variance in Trot, twice the simulation. Off until a paired sweep
+  # ships (NOTES.md, session 28: 50 % of the oracle's headroom at 12288 steps against 32 % unpaired).
+  paired_baseline: false
   ppo:
     n_steps: 128             # per env: one update per 256 env steps with 2 envs
     batch_size: 64
