@@ -9,7 +9,7 @@ std of ~2.5 where one vector's own std is ~8.4 (the suite's rows: Optuna's vecto
 depend on the policy's actions, so subtracting it leaves the optimal policy unchanged (common random numbers, a
 control variate). The price is a second simulation per step, which the simulated seconds count.
 
-What the policy sees is unchanged (its own env's observations); `info["reward"]` keeps the true reward, and the
+What the policy sees is unchanged (its own env's observations); the env's `info["reward"]` keeps the true reward, and the
 Monitor inside the wrapper records true episode rewards for the learning curve. Episodes are seeded from the env's
 own RNG (saved and restored with checkpoints), so training stays deterministic and resumable.
 """
@@ -59,7 +59,7 @@ class PairedReward(gym.Wrapper):
             self._shadow_obs, baseline_reward, ended, cut, shadow_info = self.shadow.step(
                 self.baseline.action(self._shadow_obs))
             self._shadow_done, shadow_seconds = ended or cut, shadow_info.get("segment_seconds", 0.0)
-        info = {**info, "reward": float(reward), "baseline_reward": float(baseline_reward),
+        info = {**info, "baseline_reward": float(baseline_reward),  # info["reward"] stays the env's true reward
                 "segment_seconds": info.get("segment_seconds", 0.0) + shadow_seconds}
         return observation, float(reward) - float(baseline_reward), terminated, truncated, info
 
