@@ -9,9 +9,9 @@ std of ~2.5 where one vector's own std is ~8.4 (the suite's rows: Optuna's vecto
 depend on the policy's actions, so subtracting it leaves the optimal policy unchanged (common random numbers, a
 control variate). The price is a second simulation per step, which the simulated seconds count.
 
-What the policy sees is unchanged (its own env's observations); the env's `info["reward"]` keeps the true reward, and the
-Monitor inside the wrapper records true episode rewards for the learning curve. Episodes are seeded from the env's
-own RNG (saved and restored with checkpoints), so training stays deterministic and resumable.
+What the policy sees is unchanged (its own env's observations); the env's `info["reward"]` keeps the true reward,
+and the Monitor inside the wrapper records true episode rewards for the learning curve. Episodes are seeded from the
+env's own RNG (saved and restored with checkpoints), so training stays deterministic and resumable.
 """
 
 from __future__ import annotations
