@@ -188,6 +188,8 @@ class EnvConfig(Strict):
     shield: bool = True
     # The ground (quadmanip_gym.terrain): a kind's name or spec, or "random" (a terrain drawn per episode).
     terrain: Annotated[Terrain | Literal["random"], BeforeValidator(_terrain)] = Flat()
+    # With terrain "random": the share of episodes whose terrain is drawn (flat is one of the kinds), the rest flat.
+    terrain_share: Annotated[float, Field(ge=0, le=1)] = 1.0
     # Keys of configs/controller.yaml this env's controller replaces (the env's `controller_overrides` win).
     controller: dict[str, Annotated[float | str | bool | None, Field()]] = Field(default_factory=dict)
 

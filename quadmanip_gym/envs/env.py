@@ -173,7 +173,8 @@ class QuadManipEnv(gym.Env):
         command = sample_command(rng, cfg) if self.trot else np.zeros(2)
         command = pinned.get("command", command)
         # Drawn last, so that a flat env's draws are what they were before terrain existed.
-        self._use_terrain(pinned.get("terrain") or (sample_terrain(rng) if cfg.terrain == "random" else cfg.terrain))
+        drawn = cfg.terrain == "random"
+        self._use_terrain(pinned.get("terrain") or (sample_terrain(rng, cfg.terrain_share) if drawn else cfg.terrain))
         self.loop.set_plant(plant, plant_seed)  # (on the terrain's loop)
         if self.trot:
             self.loop.set_command(command)

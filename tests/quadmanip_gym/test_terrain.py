@@ -131,6 +131,21 @@ def test_terrains_drawn_for_episodes_follow_the_generator():
     assert draws[0] == draws[1]
     kinds = {sample_terrain(np.random.default_rng(s)).kind for s in range(40)}
     assert kinds == set(KINDS)
+    assert {sample_terrain(np.random.default_rng(s), 0.0) for s in range(20)} == {Flat()}
+    mixed = [sample_terrain(np.random.default_rng(s), 0.3) == Flat() for s in range(200)]
+    assert 0.66 < np.mean(mixed) < 0.86  # 0.7 flat, and flat is one of the 5 kinds drawn for the other 0.3: 0.76
+
+
+def test_an_env_draws_terrain_for_its_share_of_episodes_and_refuses_a_share_outside_0_1():
+    import gymnasium as gym
+
+    from quadmanip_gym.errors import ConfigError
+
+    env = gym.make("QuadManip-Stance-v0", terrain="random", terrain_share=0.0, episode_duration=0.5)
+    assert {env.reset(seed=s)[1]["terrain"]["kind"] for s in range(3)} == {"flat"}
+    env.close()
+    with pytest.raises(ConfigError, match="terrain_share"):
+        gym.make("QuadManip-Stance-v0", terrain="random", terrain_share=1.5)
 
 
 def test_a_trot_walks_down_a_slope_without_a_fall(robot, controller_params):
