@@ -85,12 +85,21 @@ def check_config(cache: Path, config: dict, resume: bool) -> None:
     """Record beside the cache (`<cache>.env.json`) the env config its episodes are played in, and refuse to resume
     a cache played in another: its rows would stand for other episodes under the same keys (another action box
     maps the same action values to other gains; another plant or reward scores them otherwise). A cache from
-    before the record is taken as played in this config (a campaign's README says at which commit it was)."""
+    before the record is taken as played in this config (a campaign's README says at which commit it was), and a
+    setting the record lacks (one added since) as played at its default."""
     record = cache.with_name(cache.name + ".env.json")
     if resume and record.exists():
-        played = json.loads(record.read_text())
+        played = _added_defaults() | json.loads(record.read_text())
         changed = sorted(k for k in played.keys() | config.keys() if played.get(k) != config.get(k))
         if changed:
             raise UserError(f"{cache} was played in another env config (differing: {', '.join(changed)}; "
                             f"recorded in {record}): resume it with that config, or evaluate into another --out")
     record.write_text(json.dumps(config, indent=1, sort_keys=True))
+
+
+def _added_defaults() -> dict:
+    """The env config's settings that have a default, at it (as `model_dump(mode="json")` writes them)."""
+    from quadmanip_gym.config import EnvConfig
+
+    fields = EnvConfig.model_fields.items()
+    return {name: field.default for name, field in fields if isinstance(field.default, (bool, int, float, str))}

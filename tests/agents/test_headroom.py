@@ -1,5 +1,7 @@
 """The headroom's out-of-sample choice rules (agents.headroom.observable_choice) and the features they read."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -129,6 +131,11 @@ def test_a_cache_played_in_another_env_config_is_not_resumed(tmp_path):
     check_config(cache, wide, resume=False)  # a fresh evaluation into the folder records its own
     with pytest.raises(UserError, match="differing: actions"):
         check_config(cache, narrow, resume=True)
+    older = {k: v for k, v in narrow.items() if k != "terrain_share"}  # recorded before the setting existed
+    cache.with_name(cache.name + ".env.json").write_text(json.dumps(older))
+    check_config(cache, narrow, resume=True)  # played at its default
+    with pytest.raises(UserError, match="differing: terrain_share"):
+        check_config(cache, narrow | {"terrain_share": 0.5}, resume=True)
 
 
 def test_the_shipped_tuner_is_left_out_of_an_evaluation_on_another_box_and_a_given_one_is_refused(capsys):
