@@ -9,6 +9,9 @@ import hashlib
 import json
 from pathlib import Path
 
+from pydantic import BaseModel
+
+from quadmanip_gym.config import EnvConfig, merge
 from quadmanip_gym.errors import UserError
 
 TUNER_FILES = ("model.zip", "vecnormalize.pkl", "meta.json")  # what its actions depend on (weights, statistics, origin)
@@ -89,7 +92,7 @@ def check_config(cache: Path, config: dict, resume: bool) -> None:
     setting the record lacks (one added since) as played at its default."""
     record = cache.with_name(cache.name + ".env.json")
     if resume and record.exists():
-        played = _added_defaults() | json.loads(record.read_text())
+        played = merge(_added_defaults(), json.loads(record.read_text()))
         changed = sorted(k for k in played.keys() | config.keys() if played.get(k) != config.get(k))
         if changed:
             raise UserError(f"{cache} was played in another env config (differing: {', '.join(changed)}; "
@@ -97,9 +100,13 @@ def check_config(cache: Path, config: dict, resume: bool) -> None:
     record.write_text(json.dumps(config, indent=1, sort_keys=True))
 
 
-def _added_defaults() -> dict:
-    """The env config's settings that have a default, at it (as `model_dump(mode="json")` writes them)."""
-    from quadmanip_gym.config import EnvConfig
-
-    fields = EnvConfig.model_fields.items()
-    return {name: field.default for name, field in fields if isinstance(field.default, (bool, int, float, str))}
+def _added_defaults(model=None) -> dict:
+    """The env config's settings that have a default, at it (as `model_dump(mode="json")` writes them), nested
+    sections' too (e.g. a reward weight added since)."""
+    out = {}
+    for name, field in (model or EnvConfig).model_fields.items():
+        if isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel):
+            out[name] = _added_defaults(field.annotation)
+        elif isinstance(field.default, (bool, int, float, str)):
+            out[name] = field.default
+    return out

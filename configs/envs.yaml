@@ -42,11 +42,13 @@ common:
     chirp_frequency: [0.5, 3.0]      # [Hz] f1 of a chirp from 0 Hz over the rest of the episode
     impulse_duration: [0.05, 0.3]    # [s]
     ramp_rise: [0.3, 1.5]            # [s]
-  # reward = -(render_base e_b + render_ee e_e) T - energy E - fall - qp_failures n - saturation s,
+  # reward = -(render_base e_b + render_ee e_e) T - energy E - fall - qp_failures n - saturation s
+  #          - speed_limit h,
   # where e_b, e_e are the segment's RMS 3D distance between robot and the *spec's* template (driven by
   # the measured force), each divided by the spec's static displacement under the push's magnitude
-  # (at least scale_floor), T the segment's seconds, E its mechanical work [J], n its failed QP solves
-  # and s the fraction of its ticks with a torque at its limit. Term names = weight names (info).
+  # (at least scale_floor), T the segment's seconds, E its mechanical work [J], n its failed QP solves,
+  # s the fraction of its ticks with a torque at its limit and h its ticks with a joint over its speed
+  # limit in the simulator. Term names = weight names (info).
   reward:
     render_base: 20.0
     render_ee: 40.0
@@ -54,6 +56,7 @@ common:
     fall: 100.0
     qp_failures: 1.0
     saturation: 5.0
+    speed_limit: 0.0         # per tick; 0 keeps the suites' costs as cached (a tuner may train with it)
     scale_floor: 0.02        # [m]
   max_failures_per_segment: 50   # more held-torque ticks than this in a segment ends the episode
   # The plant between controller and simulator, per episode (the robot's, configs/robots/<name>.yaml: plant): ideal | realistic | random

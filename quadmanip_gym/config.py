@@ -156,6 +156,7 @@ class RewardWeights(Strict):
     fall: NonNegative
     qp_failures: Annotated[float, Field(ge=0, description="per tick whose primary QP solve failed")]
     saturation: Annotated[float, Field(ge=0, description="per fraction of a segment's ticks at a torque limit")]
+    speed_limit: Annotated[float, Field(ge=0, description="per tick with a joint over its speed limit")] = 0.0
     scale_floor: Annotated[float, Field(gt=0, le=1, description="[m] smallest error scale (weak pushes)")]
 
 

@@ -64,7 +64,9 @@ def score(rows: np.ndarray, reason: str, before: Counters, loop: ClosedLoop, cfg
     qp_failures = events.qp_failures - before.qp_failures
     saturation = (events.torque_limit_hits - before.saturated) / max(n, 1)
     fell = bool(reason) and not reason.startswith("repeated")  # a diverged simulation is as bad as a fall
-    terms = reward.reward_terms(cfg.reward, errors, seconds, energy["energy_J"], fell, qp_failures, saturation)
+    speed_hits = events.velocity_limit_hits - before.speed_hits
+    terms = reward.reward_terms(cfg.reward, errors, seconds, energy["energy_J"], fell, qp_failures, saturation,
+                                speed_hits)
     deviation = float(np.mean([abs(math.log(values[k] / spec[k])) for k in SPEC_KEYS]))
     return {
         "reward": float(sum(terms.values())),
@@ -82,7 +84,7 @@ def score(rows: np.ndarray, reason: str, before: Counters, loop: ClosedLoop, cfg
         "action_clipped": clipped,
         "qp_failures": qp_failures,
         "torque_saturation": saturation,
-        "velocity_limit_hits": events.velocity_limit_hits - before.speed_hits,
+        "velocity_limit_hits": speed_hits,
         "sensor_faults": dict(events.sensor_faults),  # ticks of failed wrist readings this episode, by kind
         "sensor_fault_reason": events.sensor_fault_reason,
         "energy_J": energy["energy_J"],

@@ -69,7 +69,7 @@ def combined(errors: tuple[float, float], weights) -> float:
 
 
 def reward_terms(weights, errors: SegmentErrors, seconds: float, energy_j: float, fell: bool,
-                 qp_failures: int, saturation: float) -> dict[str, float]:
+                 qp_failures: int, saturation: float, speed_hits: int) -> dict[str, float]:
     """Each term of the reward (negative costs); their sum is the reward. Names = the weights' names."""
     w = weights
     return {
@@ -79,4 +79,5 @@ def reward_terms(weights, errors: SegmentErrors, seconds: float, energy_j: float
         "fall": -w.fall * float(fell),
         "qp_failures": -w.qp_failures * qp_failures,
         "saturation": -w.saturation * saturation,
+        "speed_limit": -w.speed_limit * speed_hits,
     }

@@ -132,10 +132,14 @@ def test_a_cache_played_in_another_env_config_is_not_resumed(tmp_path):
     with pytest.raises(UserError, match="differing: actions"):
         check_config(cache, narrow, resume=True)
     older = {k: v for k, v in narrow.items() if k != "terrain_share"}  # recorded before the setting existed
+    older["reward"] = {k: v for k, v in narrow["reward"].items() if k != "speed_limit"}  # a nested one too
     cache.with_name(cache.name + ".env.json").write_text(json.dumps(older))
     check_config(cache, narrow, resume=True)  # played at its default
     with pytest.raises(UserError, match="differing: terrain_share"):
         check_config(cache, narrow | {"terrain_share": 0.5}, resume=True)
+    cache.with_name(cache.name + ".env.json").write_text(json.dumps(older))
+    with pytest.raises(UserError, match="differing: reward"):
+        check_config(cache, narrow | {"reward": narrow["reward"] | {"speed_limit": 1.0}}, resume=True)
 
 
 def test_the_shipped_tuner_is_left_out_of_an_evaluation_on_another_box_and_a_given_one_is_refused(capsys):

@@ -99,8 +99,8 @@ def test_out_of_range_action_is_clipped_and_flagged(make_env):
 
 def test_each_reward_term_is_its_definition_recomputed_from_the_step(make_env):
     """The rendering terms from the per-axis RMS errors [mm] against the spec and the scale the spec and the push
-    set (F / K_b, F / K_b + F / K_e, at least the floor); energy, fall and QP terms from their counts."""
-    env = make_env("QuadManip-Trot-v0")
+    set (F / K_b, F / K_b + F / K_e, at least the floor); energy, fall, QP and speed-limit terms from their counts."""
+    env = make_env("QuadManip-Trot-v0", reward={"speed_limit": 0.5})
     push = {"kind": "step", "magnitude": 40.0, "direction": [1, 0, 0], "onset": 0.1}
     _, reset_info = env.reset(seed=3, options={"command": [0.0, 0.0], "force": push})  # in place
     env.action_space.seed(3)  # the same actions every run (an unseeded sample made this test flaky)
@@ -117,6 +117,7 @@ def test_each_reward_term_is_its_definition_recomputed_from_the_step(make_env):
             assert terms[f"render_{body}"] == pytest.approx(-getattr(w, f"render_{body}") * rms / scales[body] * seconds)
         assert info["energy_J"] > 0 and terms["energy"] == pytest.approx(-w.energy * info["energy_J"])
         assert terms["qp_failures"] == -w.qp_failures * info["qp_failures"] and terms["fall"] == 0.0
+        assert w.speed_limit == 0.5 and terms["speed_limit"] == -0.5 * info["velocity_limit_hits"]
         assert reward == pytest.approx(sum(terms.values()))
         assert info["mechanical_power_W"] == pytest.approx(info["energy_J"] / info["segment_seconds"])
         # trotting in place (a random action may still drive the wrist past its speed limit: issue 28's ticks)
