@@ -161,6 +161,10 @@ class RewardWeights(Strict):
 
 
 def _terrain(value):
+    if isinstance(value, (list, tuple)):
+        if not value:
+            raise ValueError("a list of terrains to draw from needs at least one")
+        return tuple(parse_terrain(v) for v in value)
     return value if value == "random" else parse_terrain(value)
 
 
@@ -187,9 +191,10 @@ class EnvConfig(Strict):
     # (sampling.clamp_to_renderable; info["clamped"]). False commands the action's gains as they are, e.g. to
     # measure what the shield costs where it binds.
     shield: bool = True
-    # The ground (quadmanip_gym.terrain): a kind's name or spec, or "random" (a terrain drawn per episode).
-    terrain: Annotated[Terrain | Literal["random"], BeforeValidator(_terrain)] = Flat()
-    # With terrain "random": the share of episodes whose terrain is drawn (flat is one of the kinds), the rest flat.
+    # The ground (quadmanip_gym.terrain): a kind's name or spec, "random" (a kind and its values drawn per episode
+    # over their whole ranges) or a list of specs (one drawn per episode, with a fresh layout seed).
+    terrain: Annotated[Terrain | Literal["random"] | tuple[Terrain, ...], BeforeValidator(_terrain)] = Flat()
+    # With terrain "random" or a list: the share of episodes whose terrain is drawn, the rest flat.
     terrain_share: Annotated[float, Field(ge=0, le=1)] = 1.0
     # Keys of configs/controller.yaml this env's controller replaces (the env's `controller_overrides` win).
     controller: dict[str, Annotated[float | str | bool | None, Field()]] = Field(default_factory=dict)

@@ -134,6 +134,12 @@ def test_terrains_drawn_for_episodes_follow_the_generator():
     assert {sample_terrain(np.random.default_rng(s), 0.0) for s in range(20)} == {Flat()}
     mixed = [sample_terrain(np.random.default_rng(s), 0.3) == Flat() for s in range(200)]
     assert 0.66 < np.mean(mixed) < 0.86  # 0.7 flat, and flat is one of the 5 kinds drawn for the other 0.3: 0.76
+    choices = (Slope(angle_deg=10.0), Steps(height_m=0.02))  # a list of specs: their values, a fresh layout each
+    listed = [sample_terrain(np.random.default_rng(s), 1.0, choices) for s in range(20)]
+    assert {t.kind for t in listed} == {"slope", "steps"}
+    assert {t.angle_deg for t in listed if t.kind == "slope"} == {10.0}
+    steps = [t for t in listed if t.kind == "steps"]
+    assert {t.height_m for t in steps} == {0.02} and len({t.seed for t in steps}) == len(steps)
 
 
 def test_an_env_draws_terrain_for_its_share_of_episodes_and_refuses_a_share_outside_0_1():
@@ -146,6 +152,20 @@ def test_an_env_draws_terrain_for_its_share_of_episodes_and_refuses_a_share_outs
     env.close()
     with pytest.raises(ConfigError, match="terrain_share"):
         gym.make("QuadManip-Stance-v0", terrain="random", terrain_share=1.5)
+
+
+def test_an_env_draws_from_a_list_of_terrains_and_refuses_an_empty_one():
+    import gymnasium as gym
+
+    from quadmanip_gym.errors import ConfigError
+
+    env = gym.make("QuadManip-Stance-v0", terrain=[{"kind": "slope", "angle_deg": 10.0}, "slippery"],
+                   terrain_share=0.5, episode_duration=0.5)
+    kinds = [env.reset(seed=s)[1]["terrain"]["kind"] for s in range(8)]
+    assert set(kinds) <= {"flat", "slope", "slippery"} and "flat" in kinds and len(set(kinds)) > 1
+    env.close()
+    with pytest.raises(ConfigError, match="at least one"):
+        gym.make("QuadManip-Stance-v0", terrain=[])
 
 
 def test_a_trot_walks_down_a_slope_without_a_fall(robot, controller_params):
