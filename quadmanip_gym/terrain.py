@@ -72,15 +72,15 @@ def parse_terrain(value) -> Terrain:
         raise ConfigError(f"terrain {value}: {err}") from None
 
 
-def sample_terrain(rng: np.random.Generator, share: float = 1.0, choices: tuple[Terrain, ...] = ()) -> Terrain:
-    """A terrain drawn for an episode (an env's `terrain: random`): the flat floor with probability 1 - `share`,
-    otherwise a kind (flat among them), uniformly, then its values uniformly over their ranges and a fresh seed.
-    With `choices` (an env's list of terrains), one of them, uniformly, with a fresh seed (its values as given, its
-    layout new). (A share of 1 draws no coin, so its draws are what they were before the share existed.)"""
+def sample_terrain(rng: np.random.Generator, share: float = 1.0, setting: str | tuple = "random") -> Terrain:
+    """A terrain drawn for an episode (an env's `terrain`: "random" or a list): the flat floor with probability
+    1 - `share`, otherwise for "random" a kind (flat among them), uniformly, then its values uniformly over their
+    ranges and a fresh seed; for a list, one of its terrains, uniformly, its values as given and a fresh seed (a
+    new layout). (A share of 1 draws no coin, so its draws are what they were before the share existed.)"""
     if share < 1.0 and rng.uniform() >= share:
         return Flat()
-    if choices:
-        chosen, seed = choices[int(rng.integers(len(choices)))], int(rng.integers(2**31))
+    if setting != "random":
+        chosen, seed = setting[int(rng.integers(len(setting)))], int(rng.integers(2**31))
         return chosen.model_copy(update={"seed": seed}) if "seed" in type(chosen).model_fields else chosen
     kind, seed = KINDS[int(rng.integers(len(KINDS)))], int(rng.integers(2**31))
     if kind == "slope":

@@ -113,8 +113,7 @@ class QuadManipEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBSERVATION.size,), dtype=np.float32)
         self._robot, self._render_args = robot, (render_mode, render_fps, render_realtime)
         self.terrain, self._renderer = None, None  # the loop's terrain and renderer (`_use_terrain`)
-        drawn = isinstance(self.cfg.terrain, (str, tuple))  # "random" or a list: drawn per episode, from flat
-        self._use_terrain(Flat() if drawn else self.cfg.terrain)
+        self._use_terrain(Flat() if isinstance(self.cfg.terrain, (str, tuple)) else self.cfg.terrain)
         self.metadata = {**self.metadata, "render_fps": self._renderer.fps}
         self._logger = None
         if rerun:
@@ -174,10 +173,8 @@ class QuadManipEnv(gym.Env):
         command = sample_command(rng, cfg) if self.trot else np.zeros(2)
         command = pinned.get("command", command)
         # Drawn last, so that a flat env's draws are what they were before terrain existed.
-        listed = cfg.terrain if isinstance(cfg.terrain, tuple) else ()
-        drawn = isinstance(cfg.terrain, (str, tuple))
-        terrain = sample_terrain(rng, cfg.terrain_share, listed) if drawn else cfg.terrain
-        self._use_terrain(pinned.get("terrain") or terrain)
+        drawn = sample_terrain(rng, cfg.terrain_share, cfg.terrain) if isinstance(cfg.terrain, (str, tuple)) else None
+        self._use_terrain(pinned.get("terrain") or drawn or cfg.terrain)
         self.loop.set_plant(plant, plant_seed)  # (on the terrain's loop)
         if self.trot:
             self.loop.set_command(command)
