@@ -72,6 +72,11 @@ def parse_terrain(value) -> Terrain:
         raise ConfigError(f"terrain {value}: {err}") from None
 
 
+def drawn_per_episode(setting) -> bool:
+    """Whether an env's `terrain` setting is drawn per episode ("random" or a list of specs), not one terrain."""
+    return isinstance(setting, (str, tuple))
+
+
 def sample_terrain(rng: np.random.Generator, share: float = 1.0, setting: str | tuple = "random") -> Terrain:
     """A terrain drawn for an episode (an env's `terrain`: "random" or a list): the flat floor with probability
     1 - `share`, otherwise for "random" a kind (flat among them), uniformly, then its values uniformly over their

@@ -53,7 +53,7 @@ from quadmanip_gym.sim.closed_loop import ClosedLoop
 from quadmanip_gym.sim.plant_params import PlantParams
 from quadmanip_gym.sim.robot import Robot
 from quadmanip_gym.sim.simulation import SimulationDiverged
-from quadmanip_gym.terrain import Flat, Terrain, sample_terrain
+from quadmanip_gym.terrain import Flat, Terrain, drawn_per_episode, sample_terrain
 from quadmanip_gym.viz.rendering import RENDER_MODES, EnvRenderer, markers
 
 PAPER_SPEC = {"base_mass": 92.0, "base_stiffness": 1000.0, "base_damping_ratio": 1.0,
@@ -113,7 +113,7 @@ class QuadManipEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBSERVATION.size,), dtype=np.float32)
         self._robot, self._render_args = robot, (render_mode, render_fps, render_realtime)
         self.terrain, self._renderer = None, None  # the loop's terrain and renderer (`_use_terrain`)
-        self._use_terrain(Flat() if isinstance(self.cfg.terrain, (str, tuple)) else self.cfg.terrain)
+        self._use_terrain(Flat() if drawn_per_episode(self.cfg.terrain) else self.cfg.terrain)
         self.metadata = {**self.metadata, "render_fps": self._renderer.fps}
         self._logger = None
         if rerun:
@@ -173,7 +173,7 @@ class QuadManipEnv(gym.Env):
         command = sample_command(rng, cfg) if self.trot else np.zeros(2)
         command = pinned.get("command", command)
         # Drawn last, so that a flat env's draws are what they were before terrain existed.
-        drawn = sample_terrain(rng, cfg.terrain_share, cfg.terrain) if isinstance(cfg.terrain, (str, tuple)) else None
+        drawn = sample_terrain(rng, cfg.terrain_share, cfg.terrain) if drawn_per_episode(cfg.terrain) else None
         self._use_terrain(pinned.get("terrain") or drawn or cfg.terrain)
         self.loop.set_plant(plant, plant_seed)  # (on the terrain's loop)
         if self.trot:
