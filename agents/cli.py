@@ -188,7 +188,8 @@ def _add_train(sub) -> None:
     tr.add_argument("--out", default="out/train", help="checkpoint folder")
     tr.add_argument("--config", default="agents", help="hyperparameters (default: shipped agents.yaml)")
     tr.add_argument("--resume", metavar="DIR", help="continue the run in DIR (same step count, statistics, RNG)")
-    tr.add_argument("--env-kwargs", help='JSON overrides of the env config, e.g. \'{"episode_duration": 3}\'')
+    tr.add_argument("--env-kwargs", help='JSON overrides of the env config, e.g. \'{"episode_duration": 3}\' (with '
+                    '--resume: the checkpoint\'s unless given; given ones start a new stage, kept in the meta)')
     tr.add_argument("--rerun", help="stream the first env to Rerun: spawn | connect[:URL] | save:PATH.rrd")
     tr.add_argument("--rerun-every", type=positive_int, default=50,
                     help="with --rerun, log every Nth episode (default 50; ~1.5 MB of file per logged 4 s episode)")

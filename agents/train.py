@@ -129,7 +129,19 @@ def _settings(folder: Path, job: TrainJob) -> tuple:
         if given is not None and given != recorded:
             raise UserError(f"--{name} {given} contradicts the checkpoint in {folder}, trained with {recorded}; "
                              f"leave --{name} out to resume it")
-    return meta, meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"], meta.get("env_kwargs") or job.env_kwargs
+    return meta, meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"], _next_stage(meta, job.env_kwargs)
+
+
+def _next_stage(meta: dict, given: dict | None) -> dict:
+    """A resumed run's env kwargs: the checkpoint's, unless others are given; then the run goes on with those (a
+    curriculum's next stage, e.g. a flat-trained policy on a terrain mix) and the meta's `stages` keep the ones
+    before, each with the step count it ended at."""
+    recorded = meta.get("env_kwargs") or {}
+    if not given or given == recorded:
+        return recorded
+    meta.setdefault("stages", []).append({"until_step": meta["num_timesteps"], "env_kwargs": recorded})
+    print(f"resuming at step {meta['num_timesteps']} on other env kwargs: {given} (the checkpoint's: {recorded})")
+    return given
 
 
 def _origin(meta: dict | None, job: TrainJob, names: list[str]) -> Origin | None:
@@ -223,7 +235,8 @@ def train(job: TrainJob, progress: bool = True) -> TrainResult:
     settings = {"env_id": env_id, "robot": robot, "algo": algo, "seed": seed, "n_envs": n_envs,
                 "env_kwargs": env_kwargs or {},
                 "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp,
-                "action_origin": None if origin is None else origin.meta(), "paired_baseline": paired}
+                "action_origin": None if origin is None else origin.meta(), "paired_baseline": paired,
+                "stages": [] if meta is None else meta.get("stages", [])}
 
     def save(simulated_seconds: float) -> None:
         _save(folder, model, venv, settings | {"simulated_seconds": simulated_seconds})

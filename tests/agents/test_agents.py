@@ -82,6 +82,21 @@ def test_resume_reads_env_and_algorithm_from_the_checkpoint_and_refuses_contradi
     assert read_meta(folder)["num_timesteps"] == before + 32  # refused before training
 
 
+def test_resume_on_other_env_kwargs_goes_on_with_them_and_records_the_stage_before(trained, tmp_path):
+    import shutil
+
+    folder = tmp_path / "run"
+    shutil.copytree(trained, folder)
+    before = read_meta(folder)["num_timesteps"]
+    longer = TINY | {"episode_duration": 0.8}
+    train(TrainJob("QuadManip-Stance-v0", timesteps=before + 32, out=folder, resume=True, env_kwargs=longer),
+          progress=False)
+    meta = read_meta(folder)
+    assert meta["env_kwargs"] == longer and meta["stages"] == [{"until_step": before, "env_kwargs": TINY}]
+    train(TrainJob("QuadManip-Stance-v0", timesteps=before + 64, out=folder, resume=True), progress=False)
+    assert read_meta(folder)["env_kwargs"] == longer and len(read_meta(folder)["stages"]) == 1  # kept, not undone
+
+
 def test_sac_resume_keeps_its_replay_buffer(tmp_path):
     from stable_baselines3 import SAC
 
