@@ -129,19 +129,20 @@ def _settings(folder: Path, job: TrainJob) -> tuple:
         if given is not None and given != recorded:
             raise UserError(f"--{name} {given} contradicts the checkpoint in {folder}, trained with {recorded}; "
                              f"leave --{name} out to resume it")
-    return meta, meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"], _next_stage(meta, job.env_kwargs)
+    env_kwargs = job.env_kwargs or meta.get("env_kwargs") or {}  # given ones start a new stage (_stages)
+    return meta, meta["env_id"], meta["algo"], meta["seed"], meta["n_envs"], env_kwargs
 
 
-def _next_stage(meta: dict, given: dict | None) -> dict:
-    """A resumed run's env kwargs: the checkpoint's, unless others are given; then the run goes on with those (a
-    curriculum's next stage, e.g. a flat-trained policy on a terrain mix) and the meta's `stages` keep the ones
-    before, each with the step count it ended at."""
-    recorded = meta.get("env_kwargs") or {}
-    if not given or given == recorded:
-        return recorded
-    meta.setdefault("stages", []).append({"until_step": meta["num_timesteps"], "env_kwargs": recorded})
-    print(f"resuming at step {meta['num_timesteps']} on other env kwargs: {given} (the checkpoint's: {recorded})")
-    return given
+def _stages(meta: dict | None, env_kwargs: dict) -> list[dict]:
+    """The run's earlier stages: a resume on env kwargs other than the checkpoint's (a curriculum's next stage, e.g.
+    a flat-trained policy on a terrain mix) adds the checkpoint's, with the step count it ended at."""
+    if meta is None:
+        return []
+    before, recorded = meta.get("stages", []), meta.get("env_kwargs") or {}
+    if env_kwargs == recorded:
+        return before
+    print(f"resuming at step {meta['num_timesteps']} on other env kwargs: {env_kwargs} (the checkpoint's: {recorded})")
+    return before + [{"until_step": meta["num_timesteps"], "env_kwargs": recorded}]
 
 
 def _origin(meta: dict | None, job: TrainJob, names: list[str]) -> Origin | None:
@@ -236,7 +237,7 @@ def train(job: TrainJob, progress: bool = True) -> TrainResult:
                 "env_kwargs": env_kwargs or {},
                 "layout": LAYOUT, "action_ranges": ranges, "gait_clamp": clamp,
                 "action_origin": None if origin is None else origin.meta(), "paired_baseline": paired,
-                "stages": [] if meta is None else meta.get("stages", [])}
+                "stages": _stages(meta, env_kwargs or {})}
 
     def save(simulated_seconds: float) -> None:
         _save(folder, model, venv, settings | {"simulated_seconds": simulated_seconds})
