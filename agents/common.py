@@ -126,24 +126,30 @@ def read_meta(folder: Path) -> dict:
 
 
 def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, ranges: dict,
-                     clamp: dict | None = None, robot: str = DEFAULT_ROBOT) -> None:
+                     clamp: dict | None = None, robot: str = DEFAULT_ROBOT, play: bool = False) -> None:
     """Refuse a checkpoint made for another env id, robot, observation / action layout, action ranges or gait clamp.
+
+    `play`: the checkpoint is only to act (not to be trained on), so a layout this one extends is accepted
+    (`quadmanip_gym.envs.layout.EARLIER_LAYOUTS`: the policy reads the observation's first entries).
 
     `ranges`: the env's `quadmanip_gym.envs.layout.action_ranges`; an action of the same shape means
     other gains under other ranges, so a policy trained on one set would act wrongly on another.
     `clamp`: the env's `gait_clamp`; a checkpoint from before clamps were recorded is accepted with a warning.
     """
-    from quadmanip_gym.envs.layout import LAYOUT
+    from quadmanip_gym.envs.layout import EARLIER_LAYOUTS, LAYOUT
 
     if meta["env_id"] != env_id:
         raise UserError(f"checkpoint was trained on {meta['env_id']}, not {env_id}")
     trained_robot = meta.get("robot", DEFAULT_ROBOT)  # checkpoints from before robots were recorded: HyQ + Gen3's
     if trained_robot != robot:
         raise UserError(f"checkpoint was trained on the robot {trained_robot}, not {robot}")
-    if meta.get("layout") != LAYOUT:
-        raise UserError(f"checkpoint has observation/action layout {meta.get('layout')!r}; this version uses {LAYOUT!r} "
-                         f"(v4: the observation holds only what the robot measures: its state estimate, the sensed force, "
-                         f"its own view of the error): retrain")
+    layout = meta.get("layout")
+    if layout in EARLIER_LAYOUTS and play:
+        observation_shape = (EARLIER_LAYOUTS[layout],)  # the first entries of this layout's observation
+    elif layout != LAYOUT:
+        raise UserError(f"checkpoint has observation/action layout {layout!r}; this version uses {LAYOUT!r} (v5: the "
+                        f"observation also holds the ground as the feet found it): "
+                        f"{'it can be played, not trained on' if layout in EARLIER_LAYOUTS else 'retrain'}")
     if tuple(meta["observation_shape"]) != tuple(observation_shape) or tuple(meta["action_shape"]) != tuple(action_shape):
         raise UserError(
             f"checkpoint layout obs {tuple(meta['observation_shape'])}, action {tuple(meta['action_shape'])} does not "
@@ -164,12 +170,12 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, r
 
 
 def check_for_env(meta: dict, env) -> None:
-    """Refuse a checkpoint that was not trained for this env (id, layout, action ranges, gait clamp)."""
+    """Refuse a checkpoint that was not trained for this env (id, layout, action ranges, gait clamp) to play on it."""
     from quadmanip_gym.envs.layout import action_ranges, gait_clamp
 
     env = env.unwrapped
     check_compatible(meta, env.env_id, env.observation_space.shape, env.action_space.shape, action_ranges(env.cfg),
-                     gait_clamp(env.cfg), env.robot_name)
+                     gait_clamp(env.cfg), env.robot_name, play=True)
 
 
 def save_rng(folder: Path, venv) -> None:

@@ -10,6 +10,7 @@ scaled onto it. Tested equal to SB3's to 1e-5.
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -83,6 +84,7 @@ class NumpyPolicy:
         n = len(arrays["activations"])
         self.layers = [(arrays[f"w{i}"], arrays[f"b{i}"], ACTIVATIONS[str(arrays["activations"][i])]) for i in range(n)]
         self.low, self.high, self.squash = arrays["low"], arrays["high"], bool(arrays["squash"])
+        self.n_observation = self.layers[0][0].shape[1]  # an earlier layout's policy reads the first entries
         self.origin = Origin.from_arrays(arrays, _names(self.low.size))  # a residual tuner's (agents.origin), or None
         self.normalize = "obs_mean" in arrays
         if self.normalize:
@@ -90,7 +92,7 @@ class NumpyPolicy:
             self.clip = float(arrays["obs_clip"])
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
-        x = np.asarray(observation, dtype=np.float32).astype(np.float64)
+        x = np.asarray(observation, dtype=np.float32)[..., : self.n_observation].astype(np.float64)
         if self.normalize:
             x = np.clip((x - self.mean) * self.scale, -self.clip, self.clip).astype(np.float32).astype(np.float64)
         for w, b, activation in self.layers:
@@ -110,20 +112,21 @@ class TunerPolicy:
 
     def __init__(self, folder: str | Path, env):
         from stable_baselines3 import PPO, SAC
-        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
         folder = Path(folder)
         self.meta = read_meta(folder)
         check_for_env(self.meta, env)
+        self.n_observation = int(self.meta["observation_shape"][0])  # an earlier layout's reads the first entries
         self.model = {"ppo": PPO, "sac": SAC}[self.meta["algo"]].load(folder / "model.zip", device="cpu")
         self.origin = make_origin(self.meta.get("action_origin"), action_names(env.trot))  # agents.origin
         self.normalizer = None
-        if (folder / "vecnormalize.pkl").exists():  # trusted input: SB3's own pickle
-            self.normalizer = VecNormalize.load(str(folder / "vecnormalize.pkl"), DummyVecEnv([lambda: env]))
+        if (folder / "vecnormalize.pkl").exists():  # trusted input: SB3's VecNormalize pickle (it normalises alone)
+            with open(folder / "vecnormalize.pkl", "rb") as f:
+                self.normalizer = pickle.load(f)
             self.normalizer.training = False
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
-        obs = np.asarray(observation, dtype=np.float32)
+        obs = np.asarray(observation, dtype=np.float32)[..., : self.n_observation]
         if self.normalizer is not None and self.normalizer.norm_obs:
             obs = self.normalizer.normalize_obs(obs)
         action, _ = self.model.predict(obs.astype(np.float32), deterministic=True)

@@ -2,8 +2,8 @@
 action plays the baseline and training learns per-context corrections to it.
 
 The origin is one env action for every observation (e.g. Optuna's best single vector), or a lookup table's
-vector of the observation's context family (agents.lookup: the spec's EE mass, and in trot walking or not),
-so a residual tuner starts where the engineer's table is and can only learn what the table leaves.
+vector of the observation's context family (agents.lookup: the spec's EE mass, and in trot walking or not;
+a `terrain` vector where the controller reads the ground from its feet, agents.tables), so a residual tuner starts where the engineer's table is and can only learn what the table leaves.
 
 `to_env(action, origin)` maps a policy action in [-1, 1] onto the env's, piecewise linear per entry: 0 goes
 to the origin and -1 and +1 stay the box's edges, so every env action is still reachable. Training wraps its
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.tables import family_names, table_key
+from agents.tables import TERRAIN, family_names, table_key
 from quadmanip_gym.errors import UserError
 
 FAMILIES = "families"  # the meta key of a table origin
@@ -98,7 +98,7 @@ def make_origin(origin: dict | None, names: list[str]) -> Origin | None:
         return None
     if FAMILIES not in origin:
         return Origin({None: _vector(origin, names)}, names)
-    known = family_names(trot="duty_factor" in names, push=True)
+    known = [*family_names(trot="duty_factor" in names, push=True), TERRAIN]
     if not isinstance(origin[FAMILIES], dict):
         raise UserError(f"action origin table: {FAMILIES} must map family -> {{action: value}}, got {origin[FAMILIES]!r}")
     unknown = sorted(set(origin[FAMILIES]) - set(known))

@@ -14,7 +14,10 @@ Where the table has no entry for the class, the family's own plays (or `*`, a ve
 `agents.lookup` tunes `family:steady` (on steps and ramps); a chirp from 0 Hz reads as a ramp for a segment or two
 near its peaks (measured on the env's pushes, NOTES.md session 23). All classes but "steady" need the episode's
 past: LookupPolicy remembers whether a push was sensed (it forgets at an observation of time 0, a new episode).
-A residual's origin (agents.origin) takes only the keys agents.lookup tunes. Tables keyed by the sensed class over
+A table may also hold a vector for every observation whose controller reads the ground from its feet, `terrain`
+(the observation's ground mode: the operator's switch off the flat floor, controllers.params `ground_model`); it
+plays before any other key there. A residual's origin (agents.origin) takes the keys agents.lookup tunes and
+`terrain`. Tables keyed by the sensed class over
 a menu of grid vectors were measured in session 27 (NOTES.md): below Optuna's one vector on the suite.
 """
 
@@ -25,12 +28,13 @@ import math
 import numpy as np
 
 from quadmanip_gym.config import merge
-from quadmanip_gym.envs.layout import FORCE_SCALE, OBSERVATION, action_names
+from quadmanip_gym.envs.layout import FORCE_SCALE, GROUND_MODE, OBSERVATION, action_names
 
 EE_MASS_BINS = (("light", 0.4, 1.5), ("medium", 1.5, 5.0), ("heavy", 5.0, 10.0))  # [kg]
 WALKING_SPEED = 0.05  # [m/s] a commanded forward speed above it is walking
 PUSH_CLASSES = {"steady": ["step", "ramp"]}  # push class -> the kinds agents.lookup tunes its vector on
 ANY = "*"  # a table key's family that stands for every family
+TERRAIN = "terrain"  # the table key of every observation whose controller reads the ground from its feet
 QUIET_FORCE = 5.0  # [N] a segment's mean sensed force below it: no steady push
 STEADY_SPREAD = 0.3  # a segment's force spread below this x its mean's size: a steady push
 
@@ -66,6 +70,11 @@ def family_of(observation: np.ndarray, trot: bool) -> str:
     return name
 
 
+def reads_ground(observation: np.ndarray) -> bool:
+    """Whether the observation's controller reads the ground from its feet (its ground mode, not the terrain)."""
+    return float(OBSERVATION.read(observation, "ground")[GROUND_MODE]) > 0.5
+
+
 def push_class(observation: np.ndarray, pushed: bool = False) -> str | None:
     """The push class the last segment's sensed force shows: "steady"; "onset" or, if `pushed` (a push was sensed
     before in this episode), "varying"; quiet: "after" if `pushed`, else None (no push yet)."""
@@ -81,6 +90,8 @@ def push_class(observation: np.ndarray, pushed: bool = False) -> str | None:
 def table_key(observation: np.ndarray, trot: bool, keys, pushed: bool = False) -> str:
     """The key of a table (with keys `keys`) an observation plays: its family's push class if the table has one
     and the force shows it, else the class's entry for every family (`*:class`), else its family (or `*`)."""
+    if TERRAIN in keys and reads_ground(observation):
+        return TERRAIN
     family, push = family_of(observation, trot), push_class(observation, pushed)
     for key in (f"{family}:{push}", f"{ANY}:{push}") if push is not None else ():
         if key in keys:

@@ -7,6 +7,10 @@ touch-down on a step moves the references gradually rather than in one tick.
 
 The template itself stays in the world frame, gravity-aligned, as in the paper: the plane moves where the
 template is anchored (the base's desired height and orientation), not the directions it renders along.
+
+`GroundSense` is what the feet tell a tuner of the ground, on every floor (the flat one too): how uneven the last
+touch-downs lie about their plane, the plane's tilt and how fast the planted feet slide, all as the robot measures
+them (its kinematics at its state estimate). It steers nothing; the env's observation carries it.
 """
 
 from __future__ import annotations
@@ -128,3 +132,51 @@ class GroundFollower:
         self.controller.set_anchor(anchor._replace(base_pos=pos, base_vel=vel,
                                                    base_rotation=tilt_between(self._start_normal, normal)
                                                    @ self._start_rotation))
+
+
+class GroundSense:
+    """The ground as the robot measures it with its feet, for a tuner: `features()` = (unevenness [m], tilt [rad],
+    slide [m/s]).
+
+    unevenness: the RMS height of the last `memory` touch-downs (at t = 0: the feet then in stance) about their
+    least-squares plane (0 until 4 are known); tilt: that plane's angle from the horizontal; slide: the planted feet's
+    mean horizontal contact-point speed (rolling moves none), smoothed over `smoothing` [s].
+    """
+
+    def __init__(self, control_period: float, memory: int = 8, smoothing: float = 0.5):
+        self._rate = min(float(control_period) / float(smoothing), 1.0)
+        self.points = np.zeros((memory, 3))  # a ring of touch-down points [m, world]
+        self.count, self.slide, self._stance = 0, 0.0, (True,) * 4
+
+    def reset(self, contact_points: np.ndarray, stance: tuple[bool, ...]) -> None:
+        """t = 0: the feet in stance are the first touch-downs; nothing has slid."""
+        self.count, self.slide, self._stance = 0, 0.0, tuple(stance)
+        for leg in range(4):
+            if stance[leg]:
+                self._add(contact_points[leg])
+
+    def tick(self, stance: tuple[bool, ...], planted: tuple[bool, ...], contact_points: np.ndarray,
+             contact_velocity: np.ndarray) -> None:
+        """One control period: feet that entered stance touched down at their contact points [m, world]; the
+        `planted` feet's (12,) contact-point velocity [m/s, world] is their slide."""
+        for leg in range(4):
+            if stance[leg] and not self._stance[leg]:
+                self._add(contact_points[leg])
+        self._stance = stance
+        speeds = [float(np.hypot(*contact_velocity[3 * i:3 * i + 2])) for i in range(4) if planted[i]]
+        speed = sum(speeds) / len(speeds) if speeds else 0.0
+        self.slide += self._rate * (speed - self.slide)
+
+    def features(self) -> tuple[float, float, float]:
+        """(unevenness [m], tilt [rad], slide [m/s]) as of now."""
+        if self.count < 4:
+            return 0.0, 0.0, self.slide
+        points = self.points[: min(self.count, len(self.points))]
+        coeffs = plane_through(points)
+        residual = points[:, 2] - (coeffs[0] + points[:, :2] @ coeffs[1:])
+        tilt = float(np.arccos(np.clip(plane_normal(coeffs)[2], -1.0, 1.0)))
+        return float(np.sqrt(np.mean(residual**2))), tilt, self.slide
+
+    def _add(self, point: np.ndarray) -> None:
+        self.points[self.count % len(self.points)] = point
+        self.count += 1

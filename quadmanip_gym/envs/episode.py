@@ -11,7 +11,7 @@ from controllers.params import ImpedanceParams
 from quadmanip_gym import metrics
 from quadmanip_gym.config import EnvConfig
 from quadmanip_gym.envs import reward
-from quadmanip_gym.envs.layout import FORCE_SCALE, OBSERVATION, SPEC_KEYS
+from quadmanip_gym.envs.layout import FORCE_SCALE, GROUND_SCALE, OBSERVATION, SPEC_KEYS
 from quadmanip_gym.envs.sampling import push_magnitude
 from quadmanip_gym.sim.closed_loop import ClosedLoop
 
@@ -118,4 +118,5 @@ def observe(ep: Episode, loop: ClosedLoop, spec_gains: dict, trot: bool, episode
         action=action,
         command=ep.command,
         time=loop.time / episode_duration,
+        ground=(float(loop.reads_ground), *GROUND_SCALE * loop.ground_sense.features()),
     )

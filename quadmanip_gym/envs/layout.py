@@ -12,7 +12,7 @@ import numpy as np
 
 from quadmanip_gym.config import EnvConfig
 
-LAYOUT = "v4-measured"  # stored with checkpoints; a checkpoint of another layout is refused
+LAYOUT = "v5-ground"  # stored with checkpoints; a checkpoint of another layout is refused, but for EARLIER_LAYOUTS
 
 SPEC_KEYS = ("base_mass", "base_stiffness", "base_damping_ratio", "ee_mass", "ee_stiffness", "ee_damping_ratio")
 GAIN_ACTIONS = tuple(f"{k}_scale" for k in SPEC_KEYS)  # commanded gain / spec gain, log-scaled
@@ -104,7 +104,14 @@ seen_error         2  last segment's dimensionless base and EE errors as the rob
 action             8  the parameters in force, as action values in [-1, 1] (the gait's two trot only)
 command            2  commanded planar velocity [m/s] (trot)
 time               1  time since the episode start / episode duration
+ground             4  the controller's ground mode (1: it reads the ground from its feet, ground_model; 0: a flat floor), and the ground as the feet found it (controllers.ground.GroundSense): touch-downs' RMS height about their plane [m] x 100, its tilt [rad], the feet's slide [m/s] x 10
 """)
+GROUND_SCALE = np.array([100.0, 1.0, 10.0])  # the ground entry's scales of (unevenness [m], tilt [rad], slide [m/s])
+GROUND_MODE = 0  # the ground entry's index of the controller's mode (what a table keyed by the ground reads)
+
+# Layouts this one extends by entries at its end: a checkpoint of one plays on the observation's first entries
+# (its size here), so older tuners keep working; it cannot be trained on (resumed) with this layout.
+EARLIER_LAYOUTS = {"v4-measured": OBSERVATION.slices["ground"].start}
 
 
 def action_ranges(cfg: EnvConfig) -> dict[str, list[float]]:

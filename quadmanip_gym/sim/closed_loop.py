@@ -10,7 +10,8 @@ bank's "commanded" member renders the gains in force; a user adds others (the en
 With a plant (quadmanip_gym.sim.plant) the controller sees the state, the force and the joint torques through it, and
 its torques reach MuJoCo through the plant's actuators (`senses`, quadmanip_gym.sim.senses); the record stays the
 truth. The ideal plant is no plant: the loop then runs exactly as without one. On a terrain (quadmanip_gym.terrain)
-a trot follows the ground its feet find (controllers.ground, `ground_model`)."""
+a trot follows the ground its feet find (controllers.ground, `ground_model`); on every floor `ground_sense` tells
+what the feet found."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from controllers.gait import GaitParams, TrotGait, push_lean
-from controllers.ground import GroundFollower
+from controllers.ground import GroundFollower, GroundSense
 from controllers.params import ControllerParams, ImpedanceParams
 from controllers.state import yaw_angle, yaw_matrix
 from controllers.template import TemplateBank
@@ -87,21 +88,19 @@ class ClosedLoop:
         self.templates.set("commanded", impedance)
         self.events = Events(robot.index.n_leg_joints, robot.index.n_joints, robot.config.fall_height)
         self.ground: GroundFollower | None = None  # the ground read from the feet (params.ground_model), from t = 0
-        self._reads_ground = params.ground_model == "feet" or (
+        self.reads_ground = params.ground_model == "feet" or (  # the controller's mode (the operator's switch)
             params.ground_model == "auto" and self.sim.terrain.kind != "flat")
+        self.ground_sense = GroundSense(params.control_period)  # the ground as the robot measures it (steers nothing)
         self.senses = Senses(self.sim, self.controller, params, robot.foot_radius)
         self.senses.set_plant(plant, 0)
         self._inverse_speed_limits = 1.0 / robot.velocity_limits
         self._timestep = robot.mj_model.opt.timestep  # [s]
         self._substeps = round(params.control_period / self._timestep)
         if self._substeps < 1 or abs(self._substeps * robot.mj_model.opt.timestep - params.control_period) > 1e-12:
-            raise ValueError(f"control_period {params.control_period} s must be a whole multiple of the timestep "
-                             f"{robot.mj_model.opt.timestep} s")
-        self.t0 = 0.0
-        self.stance = ALL_STANCE
-        self._touching = np.ones(4, dtype=bool)
-        self.feet_at_start = np.zeros((4, 3))
-        self._slip = np.zeros(12)
+            raise ValueError(f"control_period {params.control_period} s: not a whole multiple of the timestep "
+                             f"{self._timestep} s")
+        self.t0, self.stance, self._touching = 0.0, ALL_STANCE, np.ones(4, dtype=bool)
+        self.feet_at_start, self._slip = np.zeros((4, 3)), np.zeros(12)
         self._masks: dict[tuple[bool, ...], np.ndarray] = {}
 
     def set_plant(self, plant: PlantParams | None, seed: int = 0) -> None:
@@ -128,7 +127,7 @@ class ClosedLoop:
         """Start at the standing keyframe (or a given state), settle, then anchor controller and template."""
         self.sim.reset(qpos, qvel)
         self.gait, self.ground = None, None  # the settle is a stance; a gait (re)starts at t = 0
-        if self._reads_ground:  # every settle starts from the flat assumption (the same seed, the same run)
+        if self.reads_ground:  # every settle starts from the flat assumption (the same seed, the same run)
             self.controller.set_ground_normal(None)
         self.stance = ALL_STANCE
         self.senses.reset()
@@ -141,10 +140,10 @@ class ClosedLoop:
             yaw = yaw_angle(dyn.base_rotation)
             nominal = (self.feet_at_start - dyn.base_pos) @ yaw_matrix(yaw)  # rows: R_yaw^T (p - p_b)
             p = self.params
-            self.gait = TrotGait(self.gait_params, p.trot_placement(self._reads_ground), nominal, p.swing_stiffness,
+            self.gait = TrotGait(self.gait_params, p.trot_placement(self.reads_ground), nominal, p.swing_stiffness,
                                  p.swing_damping, compiled=self.compiled)
             self.gait.reset(0.0)
-        if self._reads_ground:  # the plane under the feet now, and (trotting) the ground they find from here
+        if self.reads_ground:  # the plane under the feet now, and (trotting) the ground they find from here
             p = self.params
             self.ground = GroundFollower(self.controller, self.gait, p.control_period, p.ground_smoothing)
             self.ground.reset(self.feet_at_start)
@@ -170,6 +169,7 @@ class ClosedLoop:
         self.controller.reset(*self.senses.state())
         self.feet_at_start = self.controller.dyn.contact_points.copy()  # contact points at t = 0 [m, world]
         self._base_start = self.controller.anchor.base_pos.copy()
+        self.ground_sense.reset(self.feet_at_start, self.stance)
         if self.ground is not None:
             self.ground.reset(self.feet_at_start)
         self.t0 = self.sim.time
@@ -238,8 +238,10 @@ class ClosedLoop:
             self.events.stance_contact_lost += sum(s and not p for s, p in zip(stance, planted))
         base_seen = seen.base_pos - ref.base_pos
         ee_seen = seen.ee_pos - ref.base_pos - ref.ee_offset
+        seen_velocity = seen.foot_jac.dot(self.senses.velocity)  # the contact points' as the robot knows them
+        self.ground_sense.tick(stance, planted, seen.contact_points, seen_velocity)
         if truth is None:  # the QP saw x_k itself
-            base, ee, contact_velocity, body = base_seen, ee_seen, seen.foot_jac.dot(v), seen
+            base, ee, contact_velocity, body = base_seen, ee_seen, seen_velocity, seen
         else:  # x_k from MuJoCo; the anchor where the truth was at t = 0 (the controller's is the estimate's)
             truth.read()
             base = truth.base_pos - ref.base_pos - self._true_offsets[0]

@@ -14,9 +14,10 @@ from agents.jobs import EvaluationJob, TrainJob
 from agents.optuna_baseline import optimize, optimize_parallel, storage_from
 from agents.train import train
 from quadmanip_gym.envs.factory import env_config
-from quadmanip_gym.envs.layout import action_ranges
+from quadmanip_gym.envs.layout import OBSERVATION, action_ranges
 from quadmanip_gym.errors import ConfigError
 
+OBS = OBSERVATION.size
 TINY = {"episode_duration": 0.6, "settle": 0.1, "trot_warmup": 0.1, "segment_duration": 0.2}
 SMOKE = {"n_steps": 32, "batch_size": 32, "n_epochs": 1}
 
@@ -122,27 +123,27 @@ def test_the_gait_clamp_is_recorded_and_checked(trained):
     assert clamp == {"min_step_frequency": cfg.actions.min_step_frequency,
                      "max_swing_duration": cfg.actions.max_swing_duration}
     trot = {**meta, "env_id": "QuadManip-Trot-v0", "action_shape": [8], "action_ranges": ranges, "gait_clamp": clamp}
-    check_compatible(trot, "QuadManip-Trot-v0", (43,), (8,), ranges, clamp)  # the same clamp: accepted
+    check_compatible(trot, "QuadManip-Trot-v0", (OBS,), (8,), ranges, clamp)  # the same clamp: accepted
     other = clamp["max_swing_duration"] + 0.03
     with pytest.raises(ValueError, match=rf"gait clamp .*'max_swing_duration': {clamp['max_swing_duration']}.*"
                                          rf"'max_swing_duration': {other}"):
-        check_compatible(trot, "QuadManip-Trot-v0", (43,), (8,), ranges, {**clamp, "max_swing_duration": other})
+        check_compatible(trot, "QuadManip-Trot-v0", (OBS,), (8,), ranges, {**clamp, "max_swing_duration": other})
     older = {k: v for k, v in trot.items() if k != "gait_clamp"}  # e.g. trot-sac-s7, made before it was recorded
     with pytest.warns(UserWarning, match="records no gait clamp"):
-        check_compatible(older, "QuadManip-Trot-v0", (43,), (8,), ranges, clamp)
+        check_compatible(older, "QuadManip-Trot-v0", (OBS,), (8,), ranges, clamp)
 
 
 def test_wrong_env_checkpoint_is_refused(trained, make_env):
     meta = read_meta(trained)
     ranges = action_ranges(env_config("QuadManip-Stance-v0"))
-    check_compatible(meta, "QuadManip-Stance-v0", (43,), (6,), ranges)  # its own env: accepted
+    check_compatible(meta, "QuadManip-Stance-v0", (OBS,), (6,), ranges)  # its own env: accepted
     with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0, not QuadManip-Trot-v0"):
-        check_compatible(meta, "QuadManip-Trot-v0", (43,), (8,), ranges)
+        check_compatible(meta, "QuadManip-Trot-v0", (OBS,), (8,), ranges)
     with pytest.raises(ValueError, match="layout"):
         check_compatible(meta, "QuadManip-Stance-v0", (40,), (6,), ranges)
     other = action_ranges(env_config("QuadManip-Stance-v0", {"actions": {**ranges, "ee_mass_scale": [0.8, 1.25]}}))
     with pytest.raises(ValueError, match=r"action ranges .*'ee_mass_scale': \[0.8, 1.25\]"):
-        check_compatible(meta, "QuadManip-Stance-v0", (43,), (6,), other)  # same shapes, other gains
+        check_compatible(meta, "QuadManip-Stance-v0", (OBS,), (6,), other)  # same shapes, other gains
     env = make_env("QuadManip-Trot-v0", **TINY).unwrapped
     with pytest.raises(ValueError, match="trained on QuadManip-Stance-v0"):
         TunerPolicy(trained, env)  # the evaluation path refuses it too

@@ -139,6 +139,23 @@ def test_a_push_table_origin_plays_the_steady_vector_under_a_steady_push(make_en
         make_origin({"families": {"light:chirp": {}}}, NAMES)
 
 
+def test_a_terrain_table_origin_plays_its_vector_where_the_controller_reads_the_ground(make_env):
+    from agents.tables import TERRAIN, LookupPolicy
+    from quadmanip_gym.envs.layout import GROUND_MODE, OBSERVATION
+
+    env = make_env("QuadManip-Stance-v0", **TINY).unwrapped
+    obs = _with_ee_mass(env.reset(seed=0)[0], 0.5)
+    assert OBSERVATION.read(obs, "ground")[GROUND_MODE] == 0.0  # the flat floor: the flat-floor controller
+    origin = make_origin({"families": TABLE["families"] | {TERRAIN: {"base_mass_scale": -1.0}}}, NAMES)
+    off_flat = obs.copy()
+    off_flat[OBSERVATION.slices["ground"].start + GROUND_MODE] = 1.0  # the controller reads the ground
+    np.testing.assert_array_equal(origin.to_env(np.zeros(6), off_flat), origin.vectors[TERRAIN])
+    np.testing.assert_array_equal(origin.to_env(np.zeros(6), obs), origin.vectors["light"])
+    table = {key: {"best_params": dict(zip(NAMES, v.tolist()))} for key, v in origin.vectors.items()}
+    lookup = LookupPolicy(env, table)  # the engineer's table plays the same key
+    np.testing.assert_array_equal(lookup(off_flat), origin.vectors[TERRAIN].astype(np.float32))
+
+
 @pytest.mark.parametrize("table, word", [({"families": {"huge": {}}}, "huge"), ({"families": {}}, "none"),
                                          ({"families": {"light": {"ee_mass_scale": 2.0}}}, "2.0")])
 def test_a_bad_table_origin_is_refused_naming_it(table, word):

@@ -1,9 +1,10 @@
-"""The ground as the feet find it: the plane, its slope over a step, the tilt between planes, rotated pyramids."""
+"""The ground as the feet find it: the plane, its slope over a step, the tilt between planes, rotated pyramids, and
+what the feet tell a tuner (GroundSense)."""
 
 import numpy as np
 import pytest
 
-from controllers.ground import GroundEstimate, plane_normal, plane_through, tilt_between
+from controllers.ground import GroundEstimate, GroundSense, plane_normal, plane_through, tilt_between
 from controllers.ingredients import FrictionPyramids
 
 
@@ -34,6 +35,27 @@ def test_touchdowns_move_the_plane_and_footholds_follow_its_slope():
     for _ in range(3000):
         est.step()
     np.testing.assert_allclose(est.smoothed, slope, atol=1e-4 * slope[1])  # ... by its time constant (10 of them)
+
+
+def test_the_ground_sense_reads_unevenness_tilt_and_slide_from_the_feet():
+    sense, stance, swing = GroundSense(0.001, memory=8, smoothing=0.05), (True,) * 4, (False, True, True, False)
+    slope = (0.0, np.tan(np.radians(10.0)), 0.0)
+    sense.reset(_on_plane(slope, FEET_XY), stance)  # t = 0: four feet in stance on a 10 deg slope
+    unevenness, tilt, slide = sense.features()
+    assert unevenness == pytest.approx(0.0, abs=1e-12) and tilt == pytest.approx(np.radians(10.0)) and slide == 0.0
+    bumpy = _on_plane(slope, FEET_XY + [0.3, 0.0]) + [[0, 0, 0.02], [0, 0, -0.02], [0, 0, -0.02], [0, 0, 0.02]]
+    for pattern in (swing, stance):  # the LF and RH feet lift and land 2 cm above the slope
+        sense.tick(pattern, pattern, bumpy, np.zeros(12))
+    assert sense.count == 6 and sense.features()[0] > 0.005
+    assert sense.features()[1] == pytest.approx(np.radians(10.0), abs=0.02)
+    velocity = np.tile([0.3, 0.4, 0.1], 4)  # every planted foot slides 0.5 m/s horizontally (vertical: none)
+    for _ in range(500):  # ten time constants
+        sense.tick(stance, (True, False, True, True), bumpy, velocity)
+    assert sense.features()[2] == pytest.approx(0.5, rel=1e-4)
+    sense.tick(swing, (False,) * 4, bumpy, velocity)  # nothing planted: nothing slides
+    assert sense.features()[2] < 0.5
+    sense.reset(bumpy, swing)  # only the two feet in stance at t = 0 are known: too few for a plane
+    assert sense.features() == (0.0, 0.0, 0.0)
 
 
 def test_the_tilt_between_two_planes_turns_one_normal_into_the_other():

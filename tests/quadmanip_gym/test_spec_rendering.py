@@ -153,16 +153,23 @@ def test_the_layout_packs_and_reads_by_name():
     assert v.tolist() == [1.0, 2.0, 3.0] and layout.read(v, "b").tolist() == [3.0]
     with pytest.raises(KeyError, match="missing"):
         layout.pack(a=[1.0, 2.0])
-    assert OBSERVATION.size == 43
+    assert OBSERVATION.size == 47 and OBSERVATION.slices["ground"] == slice(43, 47)  # v5 = v4 + the ground
 
 
-def test_an_old_layout_checkpoint_is_refused_naming_the_change():
+def test_an_old_layout_checkpoint_is_refused_naming_the_change_and_v4_plays_on_the_prefix():
     from agents.common import check_compatible
 
-    meta = {"env_id": "QuadManip-Trot-v0", "layout": "v3-spec-template", "observation_shape": [43], "action_shape": [8]}
-    with pytest.raises(ValueError, match=r"layout 'v3-spec-template'; this version uses 'v4-measured' \(v4: the "
-                                         r"observation holds only what the robot measures"):
-        check_compatible(meta, "QuadManip-Trot-v0", (43,), (8,), {})
+    meta = {"env_id": "QuadManip-Trot-v0", "layout": "v3-spec-template", "observation_shape": [43], "action_shape": [8],
+            "action_ranges": {}}
+    with pytest.raises(ValueError, match=r"layout 'v3-spec-template'; this version uses 'v5-ground' \(v5: the "
+                                         r"observation also holds the ground.*retrain"):
+        check_compatible(meta, "QuadManip-Trot-v0", (47,), (8,), {}, play=True)
+    v4 = {**meta, "layout": "v4-measured"}  # v5 extends it: a v4 tuner acts on the first 43 entries, trains on none
+    check_compatible(v4, "QuadManip-Trot-v0", (47,), (8,), {}, play=True)
+    with pytest.raises(ValueError, match="it can be played, not trained on"):
+        check_compatible(v4, "QuadManip-Trot-v0", (47,), (8,), {})
+    with pytest.raises(ValueError, match=r"obs \(40,\), action \(8,\) does not match .* obs \(43,\)"):
+        check_compatible({**v4, "observation_shape": [40]}, "QuadManip-Trot-v0", (47,), (8,), {}, play=True)
 
 
 def test_box_corners_and_random_policy_are_safe_ci_sized():

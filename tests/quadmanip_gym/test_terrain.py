@@ -210,6 +210,20 @@ def test_an_env_takes_its_terrain_from_its_config_or_a_reset_option_and_reports_
     env.close()
 
 
+def test_the_observation_holds_the_controllers_ground_mode_and_what_the_feet_found():
+    import gymnasium as gym
+
+    from quadmanip_gym.envs.layout import GROUND_SCALE, OBSERVATION
+
+    env = gym.make("QuadManip-Stance-v0", episode_duration=0.5)
+    flat = OBSERVATION.read(env.reset(seed=0)[0], "ground")
+    sloped = OBSERVATION.read(env.reset(seed=0, options={"terrain": {"kind": "slope", "angle_deg": 10.0}})[0], "ground")
+    assert flat[0] == 0.0 and sloped[0] == 1.0  # the operator's switch (ground_model auto), as the robot knows it
+    assert flat[1] / GROUND_SCALE[0] < 5e-4 and abs(flat[2]) < 0.005  # standing feet: level and even within mm
+    assert sloped[2] / GROUND_SCALE[1] == pytest.approx(np.radians(10.0), abs=0.01)  # the slope, from the feet
+    env.close()
+
+
 def test_a_random_terrain_env_draws_the_same_terrains_for_the_same_seeds_and_keeps_its_plant():
     import gymnasium as gym
 
