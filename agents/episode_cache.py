@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import warnings
 from pathlib import Path
 
 from pydantic import BaseModel
@@ -84,15 +85,33 @@ def read_cache(path: Path) -> dict[str, dict]:
     return done
 
 
+def played_config(env_id: str, env_kwargs: dict | None = None) -> dict:
+    """What the episodes of an evaluation are played in, as JSON: the env config and the controller's settings it
+    makes (configs/controller.yaml with the robot's, the env's and `controller_overrides` keys), `controller_params`."""
+    from quadmanip_gym.envs.factory import controller_params, env_config
+    from quadmanip_gym.robots import DEFAULT_ROBOT, load_robot_config
+
+    kwargs = env_kwargs or {}
+    cfg = env_config(env_id, kwargs)
+    params = controller_params(load_robot_config(kwargs.get("robot", DEFAULT_ROBOT)), cfg,
+                               kwargs.get("controller_config", "controller"), kwargs.get("controller_overrides"))
+    return cfg.model_dump(mode="json") | {"controller_params": params.model_dump(mode="json")}
+
+
 def check_config(cache: Path, config: dict, resume: bool) -> None:
     """Record beside the cache (`<cache>.env.json`) the env config its episodes are played in, and refuse to resume
     a cache played in another: its rows would stand for other episodes under the same keys (another action box
     maps the same action values to other gains; another plant or reward scores them otherwise). A cache from
     before the record is taken as played in this config (a campaign's README says at which commit it was), and a
-    setting the record lacks (one added since) as played at its default."""
+    setting the record lacks (one added since) as played at its default; one without the controller's settings
+    (from before session 32, when they were first recorded) as played with today's, said in a warning."""
     record = cache.with_name(cache.name + ".env.json")
     if resume and record.exists():
         played = merge(_added_defaults(), json.loads(record.read_text()))
+        if "controller_params" in config and "controller_params" not in played:
+            warnings.warn(f"{record} does not record the controller's settings (written before they were): its "
+                          f"episodes are taken as played with today's (configs/controller.yaml)", stacklevel=2)
+            played["controller_params"] = config["controller_params"]
         changed = sorted(k for k in played.keys() | config.keys() if played.get(k) != config.get(k))
         if changed:
             raise UserError(f"{cache} was played in another env config (differing: {', '.join(changed)}; "

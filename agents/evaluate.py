@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.common import EVAL_SEED_BASE, check_for_env, read_meta
-from agents.episode_cache import check_config, job_key, read_cache
+from agents.episode_cache import check_config, job_key, played_config, read_cache
 from agents.export import TunerPolicy
 from agents.headroom import SwitchPolicy, headroom_grid, observable_rows, oracle, switch_jobs, switch_oracle
 from agents.jobs import EvaluationJob
@@ -267,7 +267,7 @@ def evaluate(job: EvaluationJob, progress=None) -> dict:
     out = Path(job.out)
     out.mkdir(parents=True, exist_ok=True)
     # before any tuning: a cache from another env config is refused before Optuna spends its budget
-    check_config(out / "episodes.jsonl", env_config(env_id, job.env_kwargs).model_dump(mode="json"), job.resume)
+    check_config(out / "episodes.jsonl", played_config(env_id, job.env_kwargs), job.resume)
     meta, specs = _policies(env_id, folder, job.env_kwargs, job.headroom, job.headroom_sobol, model is None)
     budget = job.optuna_budget if job.optuna_budget is not None else (meta["simulated_seconds"] if meta else 60.0)
     tuned = _tuned_baselines(job, budget, progress)

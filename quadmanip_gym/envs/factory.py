@@ -30,6 +30,13 @@ def env_config(env_id: str, env_kwargs: dict | None = None) -> EnvConfig:
     return load_env_config(env_id, robot_env, **{k: v for k, v in kwargs.items() if k not in skip})
 
 
+def controller_params(robot_config, cfg: EnvConfig, controller_config: str = "controller",
+                      overrides: dict | None = None) -> ControllerParams:
+    """The controller's settings of an env: `configs/<controller_config>.yaml` with the robot's, the env config's and
+    `overrides` keys replaced, in that order."""
+    return load(ControllerParams, controller_config, **(robot_config.controller | cfg.controller | (overrides or {})))
+
+
 def make_env(env_id: str = "QuadManip-Stance-v0", config: EnvConfig | None = None, robot: str = DEFAULT_ROBOT,
              controller_config: str = "controller", controller_overrides: dict | None = None, **kwargs
              ) -> QuadManipEnv:
@@ -46,8 +53,7 @@ def make_env(env_id: str = "QuadManip-Stance-v0", config: EnvConfig | None = Non
         raise ConfigError(f"{env_id}: pass either config or keyword overrides, not both")
     robot = build_robot(load_robot_config(robot))
     cfg = config if config is not None else load_env_config(env_id, robot.config.env, **kwargs)
-    params = load(ControllerParams, controller_config,
-                  **(robot.config.controller | cfg.controller | (controller_overrides or {})))
+    params = controller_params(robot.config, cfg, controller_config, controller_overrides)
     cfg = scaled_spec(cfg, robot.config.template.base_mass_scale)
     setup = EnvSetup(env_id, cfg, robot, params,
                      load_plant("ideal" if cfg.plant == "ideal" else "realistic", robot.config),

@@ -142,6 +142,26 @@ def test_a_cache_played_in_another_env_config_is_not_resumed(tmp_path):
         check_config(cache, narrow | {"reward": narrow["reward"] | {"speed_limit": 1.0}}, resume=True)
 
 
+def test_a_cache_played_with_other_controller_settings_is_not_resumed(tmp_path):
+    """The controller's settings (configs/controller.yaml, not the env config) are recorded too: a cache played with
+    another swing over terrain is refused; one recorded before they were is taken as today's, with a warning."""
+    from agents.episode_cache import check_config, played_config
+    from quadmanip_gym.errors import UserError
+
+    cache, record = tmp_path / "episodes.jsonl", tmp_path / "episodes.jsonl.env.json"
+    today = played_config("QuadManip-Trot-v0")
+    placement = today["controller_params"]["terrain_foot_placement"]
+    assert placement["swing_height"] == 0.14 and today["controller"] == {"speed_limit_horizon": 0.005}
+    lower = played_config("QuadManip-Trot-v0", {"controller_overrides": {"terrain_foot_placement": {
+        **placement, "swing_height": 0.11}}})
+    check_config(cache, today, resume=True)
+    with pytest.raises(UserError, match="differing: controller_params"):
+        check_config(cache, lower, resume=True)
+    record.write_text(json.dumps({k: v for k, v in today.items() if k != "controller_params"}))
+    with pytest.warns(UserWarning, match="does not record the controller's settings"):
+        check_config(cache, lower, resume=True)
+
+
 def test_the_shipped_tuner_is_left_out_of_an_evaluation_on_another_box_and_a_given_one_is_refused(capsys):
     from agents.evaluate import _policies
     from agents.shipped import SHIPPED
