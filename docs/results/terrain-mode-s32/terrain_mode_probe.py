@@ -1,7 +1,8 @@
 """Session 32 probe: what the controller's terrain mode (ground_model feet: the plane read from the feet, and the trot
 of terrain_foot_placement) costs on the suite's terrain contexts, and which of its settings. Zero action (the spec's
 gains, the gait box centre), the Trot env's distribution, seeds 1000000-1 (the suite's first two); walking rows at
-0.3 m/s over steps, seeds 0-1. One JSON row per episode (cost = -reward summed, energy, mean rendering error, fall).
+0.3 m/s over steps, seeds 0-1. One JSON row per episode (cost = -reward summed, energy, mean rendering error, fall). The "mode" and "placement"
+parts play the terrain trot as it was until session 32 (apex 14 cm), whatever configs/controller.yaml says now.
 
 Usage: python terrain_mode_probe.py OUT.jsonl  (mode | placement | swing, default all)"""
 import json
@@ -69,7 +70,7 @@ if __name__ == "__main__":
         for part in parts:
             for label, kwargs, replaced, seeds in runs(part):
                 PLACEMENT.clear()
-                PLACEMENT.update(replaced)
+                PLACEMENT.update({"swing_height": 0.14} | replaced)
                 for seed in seeds:
                     row = {"part": part, "run": label, "seed": seed} | play(kwargs, seed)
                     out.write(json.dumps(row) + "\n")
