@@ -97,6 +97,15 @@ def cmd_ship(args) -> int:
     return 0
 
 
+def cmd_upgrade(args) -> int:
+    """A PPO checkpoint of an earlier observation layout, as one of this layout that acts the same (agents.upgrade)."""
+    _require_rl("upgrade")
+    from agents.upgrade import upgrade_checkpoint
+
+    print(f"upgraded {args.checkpoint} -> {upgrade_checkpoint(args.checkpoint, args.out)} (resume it with train)")
+    return 0
+
+
 def cmd_bench_cluster(args) -> int:
     """Ray actors against SubprocVecEnv on this machine, the actor round trip, a projection (agents.cluster)."""
     _require_rl("bench --cluster")
@@ -173,7 +182,7 @@ def build_parser():
     parser, sub = simulator_parser()
     _add_cluster_bench(sub)
     _add_tuner_demo(sub)
-    for add in (_add_train, _add_sweep, _add_ship, _add_evaluate):
+    for add in (_add_train, _add_sweep, _add_ship, _add_upgrade, _add_evaluate):
         add(sub)
     return parser
 
@@ -225,6 +234,13 @@ def _add_ship(sub) -> None:
     sh.add_argument("--command", help="the commands that made it, for its README (default: a pointer to the sweep)")
     sh.add_argument("--dest", help="where to (default: agents/tuners/<env-id>/)")
     sh.set_defaults(func=cmd_ship)
+
+
+def _add_upgrade(sub) -> None:
+    up = sub.add_parser("upgrade", help="a PPO checkpoint of an earlier observation layout into this one, to resume")
+    up.add_argument("checkpoint", help="the checkpoint folder (left as it is)")
+    up.add_argument("--out", required=True, help="a new folder for the upgraded checkpoint")
+    up.set_defaults(func=cmd_upgrade)
 
 
 def _add_evaluate(sub) -> None:

@@ -147,9 +147,10 @@ def check_compatible(meta: dict, env_id: str, observation_shape, action_shape, r
     if layout in EARLIER_LAYOUTS and play:
         observation_shape = (EARLIER_LAYOUTS[layout],)  # the first entries of this layout's observation
     elif layout != LAYOUT:
+        remedy = ("it can be played, not trained on (`quadmanip upgrade` makes a copy that can)"
+                  if layout in EARLIER_LAYOUTS else "retrain")
         raise UserError(f"checkpoint has observation/action layout {layout!r}; this version uses {LAYOUT!r} (v5: the "
-                        f"observation also holds the ground as the feet found it): "
-                        f"{'it can be played, not trained on' if layout in EARLIER_LAYOUTS else 'retrain'}")
+                        f"observation also holds the ground as the feet found it): {remedy}")
     if tuple(meta["observation_shape"]) != tuple(observation_shape) or tuple(meta["action_shape"]) != tuple(action_shape):
         raise UserError(
             f"checkpoint layout obs {tuple(meta['observation_shape'])}, action {tuple(meta['action_shape'])} does not "
