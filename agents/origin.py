@@ -3,7 +3,8 @@ action plays the baseline and training learns per-context corrections to it.
 
 The origin is one env action for every observation (e.g. Optuna's best single vector), or a lookup table's
 vector of the observation's context family (agents.lookup: the spec's EE mass, and in trot walking or not;
-a `terrain` vector where the controller reads the ground from its feet, agents.tables), so a residual tuner starts where the engineer's table is and can only learn what the table leaves.
+a `terrain` vector where the controller reads the ground from its feet, agents.tables), so a residual tuner
+starts where the engineer's table is and can only learn what the table leaves.
 
 `to_env(action, origin)` maps a policy action in [-1, 1] onto the env's, piecewise linear per entry: 0 goes
 to the origin and -1 and +1 stay the box's edges, so every env action is still reachable. Training wraps its

@@ -17,8 +17,8 @@ past: LookupPolicy remembers whether a push was sensed (it forgets at an observa
 A table may also hold a vector for every observation whose controller reads the ground from its feet, `terrain`
 (the observation's ground mode: the operator's switch off the flat floor, controllers.params `ground_model`); it
 plays before any other key there. A residual's origin (agents.origin) takes the keys agents.lookup tunes and
-`terrain`. Tables keyed by the sensed class over
-a menu of grid vectors were measured in session 27 (NOTES.md): below Optuna's one vector on the suite.
+`terrain`. Tables keyed by the sensed class over a menu of grid vectors were measured in session 27 (NOTES.md):
+below Optuna's one vector on the suite.
 """
 
 from __future__ import annotations

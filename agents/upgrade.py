@@ -52,9 +52,7 @@ def upgrade_checkpoint(folder: str | Path, out: str | Path) -> Path:
             wider.bias.copy_(net[0].bias)
         net[0] = wider
     space = gym.spaces.Box(-np.inf, np.inf, shape=(new,), dtype=np.float32)
-    model.observation_space = policy.observation_space = space
-    for extractor in (policy.features_extractor, policy.pi_features_extractor, policy.vf_features_extractor):
-        extractor._features_dim = new
+    model.observation_space = policy.observation_space = space  # (a load rebuilds the policy from it)
     policy.optimizer = policy.optimizer_class(policy.parameters(), lr=policy.optimizer.param_groups[0]["lr"],
                                               **policy.optimizer_kwargs)
     model.save(out / "model.zip")

@@ -159,12 +159,13 @@ class GroundSense:
              contact_velocity: np.ndarray) -> None:
         """One control period: feet that entered stance touched down at their contact points [m, world]; the
         `planted` feet's (12,) contact-point velocity [m/s, world] is their slide."""
-        for leg in range(4):
-            if stance[leg] and not self._stance[leg]:
-                self._add(contact_points[leg])
-        self._stance = stance
-        speeds = [float(np.hypot(*contact_velocity[3 * i:3 * i + 2])) for i in range(4) if planted[i]]
-        speed = sum(speeds) / len(speeds) if speeds else 0.0
+        if stance != self._stance:  # (most ticks: no foot changed)
+            for leg in range(4):
+                if stance[leg] and not self._stance[leg]:
+                    self._add(contact_points[leg])
+            self._stance = stance
+        n = sum(planted)
+        speed = float(np.hypot(contact_velocity[0::3], contact_velocity[1::3]) @ planted) / n if n else 0.0
         self.slide += self._rate * (speed - self.slide)
 
     def features(self) -> tuple[float, float, float]:
