@@ -47,7 +47,9 @@ foot_placement:                # trot (controllers.gait)
   touchdown_speed: 0.3         # [m/s] late touch-down: keep descending at this speed ...
   max_touchdown_delay: 0.1     # [s] ... for at most this long, then count the foot as standing
 terrain_foot_placement:        # the trot where the controller reads the ground from its feet (ground_model feet; auto off the flat floor)
-  swing_height: 0.11           # [m] apex (0.14 until session 32: more falls on 8 cm steps, ~1.5x the cost on 2 cm ground)
+  swing_height: 0.08           # [m] apex on even ground (the flat trot's) ...
+  swing_height_gain: 2.0       # ... + 2 x the RMS height of the feet's last touch-downs about their plane (8 cm steps: ~1.6 cm)
+  swing_height_max: 0.11       # [m] ... at most (fixed 0.14 until session 32, 0.11 in 32: NOTES, session 33)
   swing_lift: 0.15             # the foot rises in the first 15 % of the swing before it moves, comes down in the last (0.25: slips on mu 0.3 at GP4)
   raibert_gain: 0.1
   retarget_swing: true

@@ -118,6 +118,7 @@ class TrotGait:
         self._lost = np.zeros(4, dtype=int)  # ticks a stance foot that stood has been off the ground
         self.compiled = compiled
         self.ground = None  # the slope footholds follow (controllers.ground.GroundEstimate; None: a flat floor)
+        self.apex = placement.swing_height  # [m] the swings' apex above lift-off (over uneven ground: higher)
         self._legs = self._legs_numba if compiled else self._legs_numpy  # the per-leg loop's path, chosen once
         self._swinging, self._elapsed = np.zeros(4, dtype=bool), np.zeros(4)  # buffers of the compiled path
         self._acc, self._no_lean = np.zeros((4, 3)), np.zeros(3)
@@ -153,6 +154,7 @@ class TrotGait:
         self._planned = (True, True, True, True)
         self._waiting, self._t_last = False, t
         self._stood[:], self._lost[:] = False, 0
+        self.apex = self.placement.swing_height
 
     def update(
         self,
@@ -202,7 +204,7 @@ class TrotGait:
                 continue
             if s <= 1.0:
                 ref_pos, ref_vel, ref_acc = swing_reference(
-                    self.liftoff[leg], self.foothold[leg], fp.swing_height, s, p.swing_duration, fp.swing_lift
+                    self.liftoff[leg], self.foothold[leg], self.apex, s, p.swing_duration, fp.swing_lift
                 )
             else:  # late touch-down: keep descending below the foothold
                 ref_pos = self.foothold[leg] - np.array([0.0, 0.0, fp.touchdown_speed * (elapsed - p.swing_duration)])
@@ -222,7 +224,7 @@ class TrotGait:
                     self._lift_off(leg, t, dyn, v, command_vel, lean)
         p, fp = self.params, self.placement
         retarget = fp.retarget_swing and lean is not None
-        shape = gait_kernels.SwingShape(fp.swing_height, p.swing_duration, fp.max_touchdown_delay, fp.touchdown_speed,
+        shape = gait_kernels.SwingShape(self.apex, p.swing_duration, fp.max_touchdown_delay, fp.touchdown_speed,
                                         self.kp, self.kd, fp.swing_lift)
         swinging = gait_kernels.gait_swings(self._leg_arrays, shape, t, touching, retarget,
                                             self._no_lean if lean is None else lean, dyn.contact_points_view,
@@ -262,6 +264,8 @@ class TrotGait:
         self.foothold[leg, 2] = self.liftoff[leg, 2]  # the ground where the foot left ...
         if self.ground is not None:  # ... and its slope over the step (controllers.ground.GroundEstimate)
             self.foothold[leg, 2] += self.ground.rise(self.liftoff[leg], self.foothold[leg])
+            fp = self.placement  # the apex over the ground the feet found (the pair lifts off together: one apex)
+            self.apex = min(fp.swing_height + fp.swing_height_gain * self.ground.unevenness, fp.swing_height_max)
 
     def _foothold(self, leg: int, com, base_vel, base_yaw: float, command_vel) -> np.ndarray:
         """Raibert: the stance pattern around the centre of mass at touch-down, plus v T_stance / 2 and k (v - v_cmd)."""

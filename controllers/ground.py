@@ -33,6 +33,12 @@ def plane_normal(coeffs: np.ndarray) -> np.ndarray:
     return n / np.linalg.norm(n)
 
 
+def _rms_about(points: np.ndarray, coeffs: np.ndarray) -> float:
+    """[m] the RMS height of (n, 3) points about the plane z = c + gx x + gy y."""
+    residual = points[:, 2] - (coeffs[0] + points[:, :2] @ coeffs[1:])
+    return float(np.sqrt(np.mean(residual**2)))
+
+
 def tilt_between(normal_from: np.ndarray, normal_to: np.ndarray) -> np.ndarray:
     """(3, 3) the smallest rotation that turns one unit normal into the other (pinocchio's FromTwoVectors)."""
     return pin.Quaternion.FromTwoVectors(normal_from, normal_to).matrix()
@@ -51,18 +57,22 @@ class GroundEstimate:
         self.points = np.zeros((history, 4, 3))  # each foot's last `history` touch-downs [m, world]
         self.coeffs = np.zeros(3)  # (c, gx, gy) through the touch-downs
         self.smoothed = np.zeros(3)
+        self.unevenness = 0.0  # [m] the RMS height of the touch-downs about that plane
 
     def reset(self, contact_points: np.ndarray) -> None:
         """Every foot standing where it is (the plane at t = 0, smoothed and raw alike)."""
         self.points[:] = contact_points
         self.coeffs[:] = plane_through(self.points[0])
         self.smoothed[:] = self.coeffs
+        self.unevenness = _rms_about(self.points[0], self.coeffs)
 
     def touchdown(self, leg: int, point: np.ndarray) -> None:
         """A foot landed at `point` [m, world]: the plane through the feet's last touch-downs."""
         self.points[1:, leg] = self.points[:-1, leg].copy()
         self.points[0, leg] = point
-        self.coeffs[:] = plane_through(self.points.reshape(-1, 3))
+        points = self.points.reshape(-1, 3)
+        self.coeffs[:] = plane_through(points)
+        self.unevenness = _rms_about(points, self.coeffs)
 
     def step(self) -> None:
         """One control period of the smoothed plane's first-order lag."""
@@ -174,9 +184,8 @@ class GroundSense:
             return 0.0, 0.0, self.slide
         points = self.points[: min(self.count, len(self.points))]
         coeffs = plane_through(points)
-        residual = points[:, 2] - (coeffs[0] + points[:, :2] @ coeffs[1:])
         tilt = float(np.arccos(np.clip(plane_normal(coeffs)[2], -1.0, 1.0)))
-        return float(np.sqrt(np.mean(residual**2))), tilt, self.slide
+        return _rms_about(points, coeffs), tilt, self.slide
 
     def _add(self, point: np.ndarray) -> None:
         self.points[self.count % len(self.points)] = point

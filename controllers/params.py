@@ -128,6 +128,17 @@ class FootPlacement(Strict):
     # standing) until it touches or gives up, and a stance foot that loses the ground it stood on (slides off an
     # edge) is a late touch-down again (controllers.gait.TrotGait).
     contact_decides: bool = False
+    # Where the controller reads the ground from its feet, the apex rises over ground they found uneven: each swing's
+    # apex is swing_height + swing_height_gain x the RMS height of the feet's last touch-downs about their plane
+    # (controllers.ground.GroundEstimate.unevenness, at lift-off), at most swing_height_max (gain 0: a fixed apex).
+    swing_height_gain: Annotated[float, Field(ge=0.0, le=20.0, description="apex rise per RMS unevenness")] = 0.0
+    swing_height_max: Annotated[float, Field(gt=0.0, le=0.3, description="largest apex [m]")] = 0.3
+
+    @model_validator(mode="after")
+    def _apex_range(self):
+        if self.swing_height_max < self.swing_height:
+            raise ValueError(f"swing_height_max {self.swing_height_max} is below swing_height {self.swing_height}")
+        return self
 
 
 class JointFriction(Strict):

@@ -151,9 +151,9 @@ def test_a_cache_played_with_other_controller_settings_is_not_resumed(tmp_path):
     cache, record = tmp_path / "episodes.jsonl", tmp_path / "episodes.jsonl.env.json"
     today = played_config("QuadManip-Trot-v0")
     placement = today["controller_params"]["terrain_foot_placement"]
-    assert placement["swing_height"] == 0.11 and today["controller"] == {"speed_limit_horizon": 0.005}
+    assert placement["swing_height_max"] == 0.11 and today["controller"] == {"speed_limit_horizon": 0.005}
     lower = played_config("QuadManip-Trot-v0", {"controller_overrides": {"terrain_foot_placement": {
-        **placement, "swing_height": 0.14}}})
+        **placement, "swing_height_max": 0.14}}})
     check_config(cache, today, resume=True)
     with pytest.raises(UserError, match="differing: controller_params"):
         check_config(cache, lower, resume=True)

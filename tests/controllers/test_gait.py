@@ -5,6 +5,7 @@ import pytest
 from pydantic import ValidationError
 
 from controllers.gait import GaitParams, TrotGait, push_lean, scheduled_phase, scheduled_stance, swing_reference
+from controllers.ground import GroundEstimate
 from controllers.params import FootPlacement
 
 
@@ -83,6 +84,10 @@ class _StandingDynamics:
 
     def contact_point(self, leg):
         return self.feet[leg]
+
+    @property
+    def contact_points_view(self):  # the compiled path's (4, 3) view
+        return self.feet
 
 
 @pytest.mark.parametrize("retarget", [False, True])
@@ -174,3 +179,34 @@ def test_a_stance_foot_that_falls_off_its_ground_touches_down_again_when_contact
     assert list(gait.in_stance) == [True, True, False, True]  # three ticks off the ground, falling: a late swing
     assert gait.swing_start[2] == pytest.approx(0.003 - gait.params.swing_duration)
     np.testing.assert_allclose(gait.foothold[2], dyn.feet[2])  # descending from where it is
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_the_apex_rises_over_ground_the_feet_found_uneven_up_to_its_maximum(compiled):
+    feet = np.array([[0.4, 0.3, 0.0], [-0.4, 0.3, 0.0], [0.4, -0.3, 0.0], [-0.4, -0.3, 0.0]])
+    placement = FootPlacement(swing_height=0.08, raibert_gain=0.1, retarget_swing=False, touchdown_speed=0.3,
+                              max_touchdown_delay=0.1, swing_height_gain=2.0, swing_height_max=0.11)
+    peaks = {}
+    for bump in (None, 0.0, 0.005, 0.02):  # None: the flat floor (no ground read); else feet +-bump about a plane
+        gait = TrotGait(GaitParams(duty_factor=0.6, step_frequency=2.0), placement, feet, 400.0, 40.0, compiled)
+        if bump is not None:
+            gait.ground = GroundEstimate(0.001)
+            gait.ground.reset(feet + np.outer([1.0, -1.0, -1.0, 1.0], [0.0, 0.0, bump]))  # a saddle: RMS = bump
+            assert gait.ground.unevenness == pytest.approx(bump, abs=1e-12)
+        dyn, v, touching, still = _StandingDynamics(feet.copy()), np.zeros(3), np.zeros(4, dtype=bool), np.zeros(3)
+        peak = -np.inf
+        for tick in range(250):  # RF + LH swing from 0.05 s to 0.25 s; the foot follows its reference's acceleration
+            _, acc = gait.update(tick * 0.001, dyn, v, touching, still)
+            if acc is not None:
+                peak = max(peak, acc[1, 2])
+        peaks[bump] = peak
+        expected = 0.08 if bump is None else min(0.08 + 2.0 * bump, 0.11)
+        assert gait.apex == pytest.approx(expected, abs=1e-12)
+    # A foot held where it stands: the PD pulls it up by kp (apex - 0) at mid-swing, so a higher apex pulls harder.
+    assert peaks[None] == pytest.approx(peaks[0.0]) and peaks[0.0] < peaks[0.005] < peaks[0.02]
+
+
+def test_an_apex_below_its_base_is_refused_with_both_values():
+    with pytest.raises(ValidationError, match="swing_height_max 0.05 is below swing_height 0.08"):
+        FootPlacement(swing_height=0.08, raibert_gain=0.1, retarget_swing=False, touchdown_speed=0.3,
+                      max_touchdown_delay=0.1, swing_height_max=0.05)

@@ -30,11 +30,16 @@ def test_touchdowns_move_the_plane_and_footholds_follow_its_slope():
         for leg in range(4):
             est.touchdown(leg, _on_plane(slope, FEET_XY + [0.1 * step, 0.0])[leg])
     np.testing.assert_allclose(est.coeffs, slope, atol=1e-12)
+    assert est.unevenness == pytest.approx(0.0, abs=1e-12)  # a slope is even ground
     assert est.rise(np.zeros(3), np.array([0.3, 0.0, 0.0])) == pytest.approx(0.3 * slope[1])
     np.testing.assert_allclose(est.smoothed, 0.0)  # the smoothed copy lags ...
     for _ in range(3000):
         est.step()
     np.testing.assert_allclose(est.smoothed, slope, atol=1e-4 * slope[1])  # ... by its time constant (10 of them)
+    est.touchdown(0, est.points[0, 0] + [0.0, 0.0, 0.06])  # one of the 12 touch-downs 6 cm higher: uneven
+    points = est.points.reshape(-1, 3)
+    residual = points[:, 2] - (est.coeffs[0] + points[:, :2] @ est.coeffs[1:])
+    assert est.unevenness == pytest.approx(np.sqrt(np.mean(residual**2)), rel=1e-9) and est.unevenness > 0.01
 
 
 def test_the_ground_sense_reads_unevenness_tilt_and_slide_from_the_feet():
