@@ -7,12 +7,14 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import typing
 import warnings
 from pathlib import Path
 
 from pydantic import BaseModel
 
-from quadmanip_gym.config import EnvConfig, merge
+from controllers.params import ControllerParams
+from quadmanip_gym.config import EnvConfig
 from quadmanip_gym.errors import UserError
 
 TUNER_FILES = ("model.zip", "vecnormalize.pkl", "meta.json")  # what its actions depend on (weights, statistics, origin)
@@ -103,11 +105,14 @@ def check_config(cache: Path, config: dict, resume: bool) -> None:
     a cache played in another: its rows would stand for other episodes under the same keys (another action box
     maps the same action values to other gains; another plant or reward scores them otherwise). A cache from
     before the record is taken as played in this config (a campaign's README says at which commit it was), and a
-    setting the record lacks (one added since) as played at its default; one without the controller's settings
-    (from before session 32, when they were first recorded) as played with today's, said in a warning."""
+    setting the record lacks (one added since, the env's or the controller's) as played at its default; one
+    without the controller's settings (from before session 32, when they were first recorded) as played with
+    today's, said in a warning."""
     record = cache.with_name(cache.name + ".env.json")
     if resume and record.exists():
-        played = merge(_added_defaults(), json.loads(record.read_text()))
+        played = _filled(EnvConfig, json.loads(record.read_text()))
+        if "controller_params" in played:
+            played["controller_params"] = _filled(ControllerParams, played["controller_params"])
         if "controller_params" in config and "controller_params" not in played:
             warnings.warn(f"{record} does not record the controller's settings (written before they were): its "
                           f"episodes are taken as played with today's (configs/controller.yaml)", stacklevel=2)
@@ -119,13 +124,22 @@ def check_config(cache: Path, config: dict, resume: bool) -> None:
     record.write_text(json.dumps(config, indent=1, sort_keys=True))
 
 
-def _added_defaults(model=None) -> dict:
-    """The env config's settings that have a default, at it (as `model_dump(mode="json")` writes them), nested
-    sections' too (e.g. a reward weight added since)."""
-    out = {}
-    for name, field in (model or EnvConfig).model_fields.items():
-        if isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel):
-            out[name] = _added_defaults(field.annotation)
-        elif isinstance(field.default, (bool, int, float, str)):
+def _filled(model: type[BaseModel], data: dict) -> dict:
+    """`data` (a `model_dump(mode="json")` of `model`, maybe older) with the settings it lacks that have a default, at
+    it, nested sections' too (e.g. a reward weight or a swing setting added since)."""
+    out = dict(data)
+    for name, field in model.model_fields.items():
+        section = _section(field.annotation)
+        if section is not None and (isinstance(out.get(name), dict) or name not in out and section is field.annotation):
+            out[name] = _filled(section, out.get(name, {}))
+        elif name not in out and isinstance(field.default, (bool, int, float, str)):
             out[name] = field.default
     return out
+
+
+def _section(annotation):
+    """The settings model an annotation holds (itself, or in `Model | None`), else None."""
+    for kind in (annotation, *typing.get_args(annotation)):
+        if isinstance(kind, type) and issubclass(kind, BaseModel):
+            return kind
+    return None

@@ -160,6 +160,18 @@ def test_a_cache_played_with_other_controller_settings_is_not_resumed(tmp_path):
     record.write_text(json.dumps({k: v for k, v in today.items() if k != "controller_params"}))
     with pytest.warns(UserWarning, match="does not record the controller's settings"):
         check_config(cache, lower, resume=True)
+    older = json.loads(json.dumps(today))  # recorded before the adaptive apex's settings existed (session 33) ...
+    for section in ("foot_placement", "terrain_foot_placement"):
+        del older["controller_params"][section]["swing_height_gain"], older["controller_params"][section][
+            "swing_height_max"]
+    record.write_text(json.dumps(older))
+    with pytest.raises(UserError, match="differing: controller_params"):  # ... is today's where at their defaults
+        check_config(cache, today, resume=True)  # (the flat trot's), not where the terrain trot's differ
+    older["controller_params"]["terrain_foot_placement"] = {
+        k: v for k, v in placement.items() if k not in ("swing_height_gain", "swing_height_max")} | {"swing_height": 0.08}
+    record.write_text(json.dumps(older))
+    today["controller_params"]["terrain_foot_placement"] |= {"swing_height_gain": 0.0, "swing_height_max": 0.3}
+    check_config(cache, today, resume=True)
 
 
 def test_the_shipped_tuner_is_left_out_of_an_evaluation_on_another_box_and_a_given_one_is_refused(capsys):
