@@ -130,7 +130,8 @@ def _filled(model: type[BaseModel], data: dict) -> dict:
     out = dict(data)
     for name, field in model.model_fields.items():
         section = _section(field.annotation)
-        if section is not None and (isinstance(out.get(name), dict) or name not in out and section is field.annotation):
+        missing_section = name not in out and section is field.annotation  # (an optional one stays absent)
+        if section is not None and (isinstance(out.get(name), dict) or missing_section):
             out[name] = _filled(section, out.get(name, {}))
         elif name not in out and isinstance(field.default, (bool, int, float, str)):
             out[name] = field.default
