@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import types
 import typing
 import warnings
 from pathlib import Path
@@ -139,8 +140,9 @@ def _filled(model: type[BaseModel], data: dict) -> dict:
 
 
 def _section(annotation):
-    """The settings model an annotation holds (itself, or in `Model | None`), else None."""
-    for kind in (annotation, *typing.get_args(annotation)):
-        if isinstance(kind, type) and issubclass(kind, BaseModel):
-            return kind
-    return None
+    """The settings model an annotation is (itself, or `Model | None`), else None (a union of models, whose dump
+    says nothing of which, is not one)."""
+    args = typing.get_args(annotation)
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType) and len(args) == 2 and type(None) in args:
+        annotation = next(a for a in args if a is not type(None))
+    return annotation if isinstance(annotation, type) and issubclass(annotation, BaseModel) else None

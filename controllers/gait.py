@@ -264,8 +264,17 @@ class TrotGait:
         self.foothold[leg, 2] = self.liftoff[leg, 2]  # the ground where the foot left ...
         if self.ground is not None:  # ... and its slope over the step (controllers.ground.GroundEstimate)
             self.foothold[leg, 2] += self.ground.rise(self.liftoff[leg], self.foothold[leg])
-            fp = self.placement  # the apex over the ground the feet found (the pair lifts off together: one apex)
-            self.apex = min(fp.swing_height + fp.swing_height_gain * self.ground.unevenness, fp.swing_height_max)
+            self._raise_apex(leg, t)
+
+    def _raise_apex(self, leg: int, t: float) -> None:
+        """The swings' apex over the ground the feet found, set as a pair lifts off (both legs alike), unless another
+        foot is still mid-swing (after a change of gait): its swing keeps the apex it started with."""
+        d = self.params.swing_duration
+        if any(not self.in_stance[i] and self.swing_start[i] < t and t - self.swing_start[i] < d
+               for i in range(4) if i != leg):
+            return
+        fp = self.placement
+        self.apex = min(fp.swing_height + fp.swing_height_gain * self.ground.unevenness, fp.swing_height_max)
 
     def _foothold(self, leg: int, com, base_vel, base_yaw: float, command_vel) -> np.ndarray:
         """Raibert: the stance pattern around the centre of mass at touch-down, plus v T_stance / 2 and k (v - v_cmd)."""

@@ -108,15 +108,21 @@ class GroundFollower:
         self._cos_step = np.cos(normal_step)
         self._stance = (True, True, True, True)
 
-    def reset(self, contact_points: np.ndarray) -> None:
-        """At t = 0: the plane under the feet, and the anchor it carries from here (its height and tilt)."""
-        self.estimate.reset(contact_points)
+    def reset(self, contact_points: np.ndarray, stance: tuple[bool, ...] = (True,) * 4) -> None:
+        """At t = 0: the plane under the feet, and the anchor it carries from here (its height and tilt). A foot in
+        swing (t = 0 mid-trot, after a warm-up) counts where it lifted off, the ground it last stood on: its point in
+        the air would tilt and raise the plane and read as uneven ground."""
+        points = np.array(contact_points, dtype=float)
+        for leg in range(4):
+            if not stance[leg]:
+                points[leg] = self.gait.liftoff[leg]
+        self.estimate.reset(points)
         anchor = self.controller.anchor
         self._start_rotation = anchor.base_rotation.copy()
         self._start_height = self.estimate.height(anchor.base_pos[0], anchor.base_pos[1])  # the ground under it
         self._start_normal = self._normal = plane_normal(self.estimate.smoothed)  # the pyramids' normal, t = 0's
         self.controller.set_ground_normal(self._normal)
-        self._stance = (True, True, True, True)
+        self._stance = tuple(stance)
 
     def tick(self, stance: tuple[bool, ...], contact_points: np.ndarray, base_pos: np.ndarray, base_vel: np.ndarray
              ) -> None:

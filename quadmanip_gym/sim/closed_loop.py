@@ -146,7 +146,7 @@ class ClosedLoop:
         if self.reads_ground:  # the plane under the feet now, and (trotting) the ground they find from here
             p = self.params
             self.ground = GroundFollower(self.controller, self.gait, p.control_period, p.ground_smoothing)
-            self.ground.reset(self.feet_at_start)
+            self.ground.reset(self.feet_at_start, self.stance)
         if self.gait is not None and self.warmup > 0:
             # Trot without a push until the gait is steady, then anchor again: t = 0 falls mid-trot.
             for _ in range(round(self.warmup / self.params.control_period)):
@@ -171,7 +171,7 @@ class ClosedLoop:
         self._base_start = self.controller.anchor.base_pos.copy()
         self.ground_sense.reset(self.feet_at_start, self.stance)
         if self.ground is not None:
-            self.ground.reset(self.feet_at_start)
+            self.ground.reset(self.feet_at_start, self.stance)
         self.t0 = self.sim.time
 
     def set_command(self, planar_velocity) -> None:

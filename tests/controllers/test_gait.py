@@ -206,6 +206,31 @@ def test_the_apex_rises_over_ground_the_feet_found_uneven_up_to_its_maximum(comp
     assert peaks[None] == pytest.approx(peaks[0.0]) and peaks[0.0] < peaks[0.005] < peaks[0.02]
 
 
+def test_a_pair_lifting_off_under_a_foot_still_mid_swing_leaves_its_apex():
+    """After a change of gait the other pair may lift off while a foot is mid-swing: that foot's swing keeps the
+    apex it started with (one apex for all legs), and the next lift-off with no foot mid-swing takes the new one."""
+    feet = np.array([[0.4, 0.3, 0.0], [-0.4, 0.3, 0.0], [0.4, -0.3, 0.0], [-0.4, -0.3, 0.0]])
+    placement = FootPlacement(swing_height=0.08, raibert_gain=0.1, retarget_swing=False, touchdown_speed=0.3,
+                              max_touchdown_delay=0.1, swing_height_gain=2.0, swing_height_max=0.11)
+    gait = TrotGait(GaitParams(duty_factor=0.6, step_frequency=2.0), placement, feet, 400.0, 40.0)
+    gait.ground = GroundEstimate(0.001)
+    gait.ground.reset(feet)  # even ground
+    dyn, v, touching, still = _StandingDynamics(feet.copy()), np.zeros(3), np.zeros(4, dtype=bool), np.zeros(3)
+    apex, lifted = {}, {}
+    for tick in range(700):
+        t = tick * 0.001
+        if tick == 100:  # RF + LH mid-swing (lifted at 0.05 s): the ground reads uneven, and the gait changes so
+            gait.ground.touchdown(0, feet[0] + [0.0, 0.0, 0.05])  # that LF + RH lift off at 0.25 s, RF + LH at
+            gait.set_params(GaitParams(duty_factor=0.5, step_frequency=2.0), t)  # s = 0.8 of their 0.25 s swing
+        gait.update(t, dyn, v, touching, still)
+        apex[tick] = gait.apex
+        if not gait.in_stance[0]:
+            lifted.setdefault(0, t)
+    assert lifted[0] == pytest.approx(0.25, abs=2e-3)  # while RF + LH (lifted at 0.05 s, for 0.25 s) still swing
+    assert apex[99] == apex[260] == 0.08  # LF + RH lifted off at 0.25 s under a swinging RF: no change
+    assert apex[699] == pytest.approx(min(0.08 + 2.0 * gait.ground.unevenness, 0.11))  # the next lift-off's
+
+
 def test_an_apex_below_its_base_is_refused_with_both_values():
     with pytest.raises(ValidationError, match="swing_height_max 0.05 is below swing_height 0.08"):
         FootPlacement(swing_height=0.08, raibert_gain=0.1, retarget_swing=False, touchdown_speed=0.3,

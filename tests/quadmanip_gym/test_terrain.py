@@ -185,6 +185,21 @@ def test_a_trot_walks_down_a_slope_without_a_fall(robot, controller_params):
     assert loop.gait.placement == controller_params.terrain_foot_placement  # ... and lets contact end each step
 
 
+def test_a_trot_anchored_mid_stride_reads_even_ground_from_where_its_swinging_feet_last_stood(robot, controller_params):
+    """After a warm-up t = 0 falls mid-trot: the feet in the air count where they lifted off, so a slope reads as
+    even (apex at its base) and the plane is the ground's, not raised by the lifted feet."""
+    loop = ClosedLoop(robot, controller_params, ImpedanceParams.paper_nominal(), settle=0.3, warmup=0.5,
+                      gait=GaitParams(duty_factor=0.65, step_frequency=1.8), terrain=Slope(angle_deg=10.0))
+    loop.reset()
+    assert not all(loop.stance)  # anchored with a pair in the air
+    est = loop.ground.estimate
+    assert est.unevenness < 2e-3  # (with the lifted feet's points: ~half their 7 cm lift)
+    x, y = loop.feet_at_start[:, :2].mean(axis=0)
+    assert est.height(x, y) == pytest.approx(loop.sim.ground_height(np.array([x, y, 0.0])), abs=5e-3)
+    loop.run(600)  # every lift-off over the slope keeps the base apex
+    assert loop.gait.apex == pytest.approx(controller_params.terrain_foot_placement.swing_height, abs=5e-3)
+
+
 def test_on_the_flat_floor_auto_is_the_flat_controller(robot, controller_params):
     loop = ClosedLoop(robot, controller_params, ImpedanceParams.paper_nominal(),
                       gait=GaitParams(duty_factor=0.65, step_frequency=1.8))
