@@ -202,6 +202,8 @@ def test_the_apex_rises_over_ground_the_feet_found_uneven_up_to_its_maximum(comp
         peaks[bump] = peak
         expected = 0.08 if bump is None else min(0.08 + 2.0 * bump, 0.11)
         assert gait.apex == pytest.approx(expected, abs=1e-12)
+        gait.reset(0.3)
+        assert gait.apex == 0.08  # a new walk starts at the base apex
     # A foot held where it stands: the PD pulls it up by kp (apex - 0) at mid-swing, so a higher apex pulls harder.
     assert peaks[None] == pytest.approx(peaks[0.0]) and peaks[0.0] < peaks[0.005] < peaks[0.02]
 

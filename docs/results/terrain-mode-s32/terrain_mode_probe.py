@@ -70,7 +70,7 @@ if __name__ == "__main__":
         for part in parts:
             for label, kwargs, replaced, seeds in runs(part):
                 PLACEMENT.clear()
-                PLACEMENT.update({"swing_height": 0.14} | replaced)
+                PLACEMENT.update({"swing_height": 0.14, "swing_height_gain": 0.0, "swing_height_max": 0.3} | replaced)
                 for seed in seeds:
                     row = {"part": part, "run": label, "seed": seed} | play(kwargs, seed)
                     out.write(json.dumps(row) + "\n")
