@@ -6,7 +6,8 @@ rendering error and the secondary energy term, what training optimises and the s
 episodes run every `probe_every` steps (seeds 5 * 10**6 + i, which training, the suite, the validation runs
 and Optuna never use). Writes `DIR/sweep.json` and `DIR/sweep.md`, and exports the best trial's tuner to
 `DIR/best`, a folder `quadmanip evaluate --model` accepts. A trial that crashes is reported with its error
-and the others go on; `--resume` continues a sweep from `DIR/tune`.
+and the others go on; `--resume` continues a sweep from `DIR/tune`, each unfinished trial from its last
+probe's checkpoint.
 """
 
 from __future__ import annotations
@@ -58,6 +59,18 @@ def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> 
         env.close()
 
 
+def restore_trial(folder: Path, checkpoint) -> int:
+    """A trial that Ray restores (`--resume`) goes on from its last reported checkpoint, not from step 0: its tuner
+    is copied back into `folder` (a new Ray session's trial folder starts empty). Returns the env steps that tuner
+    has trained (0 for a new trial, `checkpoint` None)."""
+    if checkpoint is None:
+        return 0
+    shutil.rmtree(folder, ignore_errors=True)
+    with checkpoint.as_directory() as saved:
+        shutil.copytree(saved, folder)
+    return int(json.loads((folder / "meta.json").read_text())["num_timesteps"])
+
+
 def _trial(config: dict, settings: dict) -> None:
     """One training (a Ray Tune function trainable): train to each probe point, probe, report."""
     import torch
@@ -69,9 +82,9 @@ def _trial(config: dict, settings: dict) -> None:
     torch.set_num_threads(1)
     hyperparameters = {k: v for k, v in config.items() if k != "seed"}
     folder = Path(tune.get_context().get_trial_dir()) / "tuner"
-    done = 0
+    done, every = restore_trial(folder, tune.get_checkpoint()), settings["probe_every"]
     while done < settings["timesteps"]:
-        done = min(done + settings["probe_every"], settings["timesteps"])
+        done = min((done // every + 1) * every, settings["timesteps"])  # the next probe point
         train(TrainJob(settings["env_id"], algo=settings["algo"], timesteps=done, n_envs=1,
                        seed=int(config.get("seed", 0)), out=folder, config=settings["config"],
                        resume=(folder / "meta.json").exists(), env_kwargs=settings["env_kwargs"],

@@ -163,3 +163,25 @@ def test_a_crashed_trial_is_reported_and_a_sweep_resumes(local_ray, tmp_path):
                            config=path, probe_episodes=1, resume=True))
     assert sorted(json.dumps(t["config"], sort_keys=True) for t in again["trials"]) == \
         sorted(json.dumps(t["config"], sort_keys=True) for t in doc["trials"])
+
+
+def test_a_restored_trial_goes_on_from_its_checkpoint_not_from_step_0(tmp_path):
+    # A resumed sweep runs in a new Ray session, whose trial folders start empty: the trial's tuner must come back
+    # from its last reported checkpoint (session 34: without it every unfinished trial trained again from step 0).
+    import json
+
+    from ray import tune
+
+    from agents.sweep import restore_trial
+
+    saved = tmp_path / "checkpoint"
+    saved.mkdir()
+    (saved / "meta.json").write_text(json.dumps({"num_timesteps": 96}))
+    (saved / "model.zip").write_bytes(b"weights")
+    folder = tmp_path / "trial" / "tuner"
+    folder.mkdir(parents=True)
+    (folder / "stale.txt").write_text("from another session")
+    assert restore_trial(folder, None) == 0 and (folder / "stale.txt").exists()  # a new trial keeps its folder
+    assert restore_trial(folder, tune.Checkpoint.from_directory(str(saved))) == 96
+    assert sorted(p.name for p in folder.iterdir()) == ["meta.json", "model.zip"]
+    assert (folder / "model.zip").read_bytes() == b"weights"
