@@ -27,6 +27,7 @@ METRIC = "cost"  # mean over the probe episodes of minus the episode reward (low
 # Also reported, not chosen on: the probes' time-mean rendering error against the spec. Chosen on alone, it ranks a
 # tuner that renders a little better at much more energy above one the suite's cost (the same reward) prefers.
 RENDER = "render_err"
+POINT = "sweep_point.json"  # in a trial's checkpoint: the probe point it was reported at
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
 
 
@@ -61,14 +62,23 @@ def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> 
 
 def restore_trial(folder: Path, checkpoint) -> int:
     """A trial that Ray restores (`--resume`) goes on from its last reported checkpoint, not from step 0: its tuner
-    is copied back into `folder` (a new Ray session's trial folder starts empty). Returns the env steps that tuner
-    has trained (0 for a new trial, `checkpoint` None)."""
+    is copied back into `folder` (a new Ray session's trial folder starts empty). Returns the probe point that
+    checkpoint was reported at (0 for a new trial, `checkpoint` None); the tuner may have trained a few steps past
+    it (PPO fills whole rollouts), and the next probe point follows the reported one, as without the restore."""
     if checkpoint is None:
         return 0
     shutil.rmtree(folder, ignore_errors=True)
     with checkpoint.as_directory() as saved:
         shutil.copytree(saved, folder)
-    return int(json.loads((folder / "meta.json").read_text())["num_timesteps"])
+    point = folder / POINT
+    if point.is_file():
+        return int(json.loads(point.read_text())["timesteps"])
+    return int(json.loads((folder / "meta.json").read_text())["num_timesteps"])  # a checkpoint from before POINT
+
+
+def next_point(done: int, every: int, timesteps: int) -> int:
+    """The probe point after `done` (the last one reported): the next multiple of `every`, at most `timesteps`."""
+    return min((done // every + 1) * every, timesteps)
 
 
 def _trial(config: dict, settings: dict) -> None:
@@ -84,12 +94,13 @@ def _trial(config: dict, settings: dict) -> None:
     folder = Path(tune.get_context().get_trial_dir()) / "tuner"
     done, every = restore_trial(folder, tune.get_checkpoint()), settings["probe_every"]
     while done < settings["timesteps"]:
-        done = min((done // every + 1) * every, settings["timesteps"])  # the next probe point
+        done = next_point(done, every, settings["timesteps"])
         train(TrainJob(settings["env_id"], algo=settings["algo"], timesteps=done, n_envs=1,
                        seed=int(config.get("seed", 0)), out=folder, config=settings["config"],
                        resume=(folder / "meta.json").exists(), env_kwargs=settings["env_kwargs"],
                        hyperparameters=hyperparameters, action_origin=settings.get("action_origin")), progress=False)
         probed = probe(folder, settings["env_id"], settings["env_kwargs"], settings["probe_episodes"])
+        (folder / POINT).write_text(json.dumps({"timesteps": done}))
         tune.report(probed | {"timesteps": done}, checkpoint=tune.Checkpoint.from_directory(str(folder)))
 
 

@@ -167,21 +167,39 @@ def test_a_crashed_trial_is_reported_and_a_sweep_resumes(local_ray, tmp_path):
 
 def test_a_restored_trial_goes_on_from_its_checkpoint_not_from_step_0(tmp_path):
     # A resumed sweep runs in a new Ray session, whose trial folders start empty: the trial's tuner must come back
-    # from its last reported checkpoint (session 34: without it every unfinished trial trained again from step 0).
+    # from its last reported checkpoint (session 34: without it every unfinished trial trained again from step 0),
+    # and the trial's next probe point follows the one that checkpoint was reported at.
     import json
 
     from ray import tune
 
-    from agents.sweep import restore_trial
+    from agents.sweep import POINT, next_point, restore_trial
 
     saved = tmp_path / "checkpoint"
     saved.mkdir()
-    (saved / "meta.json").write_text(json.dumps({"num_timesteps": 96}))
+    (saved / "meta.json").write_text(json.dumps({"num_timesteps": 64}))  # PPO filled a rollout past the point
     (saved / "model.zip").write_bytes(b"weights")
     folder = tmp_path / "trial" / "tuner"
     folder.mkdir(parents=True)
     (folder / "stale.txt").write_text("from another session")
     assert restore_trial(folder, None) == 0 and (folder / "stale.txt").exists()  # a new trial keeps its folder
-    assert restore_trial(folder, tune.Checkpoint.from_directory(str(saved))) == 96
+    assert restore_trial(folder, tune.Checkpoint.from_directory(str(saved))) == 64  # a checkpoint before POINT
     assert sorted(p.name for p in folder.iterdir()) == ["meta.json", "model.zip"]
     assert (folder / "model.zip").read_bytes() == b"weights"
+    (saved / POINT).write_text(json.dumps({"timesteps": 58}))
+    done = restore_trial(folder, tune.Checkpoint.from_directory(str(saved)))
+    assert done == 58 and next_point(done, 58, 59) == 59  # the last point is still probed, though 64 > 59
+
+
+def test_the_probe_points_are_every_multiple_and_the_end():
+    from agents.sweep import next_point
+
+    def points(every, timesteps):
+        done, out = 0, []
+        while done < timesteps:
+            done = next_point(done, every, timesteps)
+            out.append(done)
+        return out
+
+    assert points(3072, 12288) == [3072, 6144, 9216, 12288]
+    assert points(58, 59) == [58, 59] and points(40, 100) == [40, 80, 100] and points(100, 64) == [64]
