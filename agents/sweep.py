@@ -47,17 +47,23 @@ def search_space(spec: dict[str, dict[str, list]]) -> dict:
 def probe(folder: Path, env_id: str, env_kwargs: dict | None, episodes: int) -> dict[str, float]:
     """The tuner in `folder` on `episodes` probe episodes: its mean cost (METRIC) and rendering error (RENDER)."""
     from agents.export import TunerPolicy
-    from quadmanip_gym.envs.baselines import run_episode
     from quadmanip_gym.envs.factory import make_env
 
     env = make_env(env_id, **(env_kwargs or {}))
     try:
-        policy = TunerPolicy(folder, env)
-        results = [run_episode(env, policy, PROBE_SEED_BASE + i) for i in range(episodes)]
-        return {METRIC: -float(np.mean([r["reward"] for r in results])),
-                RENDER: float(np.mean([r["render_err"] for r in results]))}
+        return probe_policy(env, TunerPolicy(folder, env), episodes)
     finally:
         env.close()
+
+
+def probe_policy(env, policy, episodes: int) -> dict[str, float]:
+    """`policy` on the first `episodes` probe episodes of `env`: its mean cost (METRIC) and rendering error (RENDER)
+    (also what a fixed vector scores there, to read a trial's probes against)."""
+    from quadmanip_gym.envs.baselines import run_episode
+
+    results = [run_episode(env, policy, PROBE_SEED_BASE + i) for i in range(episodes)]
+    return {METRIC: -float(np.mean([r["reward"] for r in results])),
+            RENDER: float(np.mean([r["render_err"] for r in results]))}
 
 
 def restore_trial(folder: Path, checkpoint) -> int:

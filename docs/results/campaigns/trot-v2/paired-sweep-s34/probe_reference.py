@@ -1,14 +1,13 @@
-"""The sweep's probe episodes (agents.sweep.probe's seeds) played by fixed vectors: what a trial's probe cost compares
-with. Usage: python probe_reference.py EPISODES [NAME=ORIGIN_JSON ...] (default: GP4 and the residuals' origin)."""
+"""The sweep's probe episodes (agents.sweep.probe_policy, what the trials are ranked on) played by fixed vectors: what
+a trial's probe cost compares with. Usage: python probe_reference.py EPISODES [NAME=VECTOR_JSON ...]; GP4 always,
+and the residuals' origin unless vectors are given."""
 import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from agents.optuna_baseline import fixed_policy
-from agents.sweep import PROBE_SEED_BASE
-from quadmanip_gym.envs.baselines import FixedGainPolicy, run_episode
+from agents.sweep import probe_policy
+from quadmanip_gym.envs.baselines import FixedGainPolicy
 from quadmanip_gym.envs.factory import make_env
 
 episodes = int(sys.argv[1])
@@ -18,6 +17,5 @@ env = make_env("QuadManip-Trot-v0")
 policies = {"gp4": FixedGainPolicy(env, "gp4")} | {
     name: fixed_policy(env, json.loads(Path(path).read_text())) for name, path in vectors.items()}
 for name, policy in policies.items():
-    results = [run_episode(env, policy, PROBE_SEED_BASE + i) for i in range(episodes)]
-    print(f"{name}: cost {-np.mean([r['reward'] for r in results]):.4f}, "
-          f"render_err {np.mean([r['render_err'] for r in results]):.4f} over {episodes} probe episodes")
+    probed = probe_policy(env, policy, episodes)
+    print(f"{name}: cost {probed['cost']:.4f}, render_err {probed['render_err']:.4f} over {episodes} probe episodes")
